@@ -1,0 +1,107 @@
+// swsph run SCENE: simulate, export frames, print a summary.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <stdexcept>
+
+#include "cli.h"
+#include "swsph/swsph.hpp"
+
+namespace swsph_cli {
+
+namespace {
+void make_dir(const std::string& d) {
+  std::string cur;
+  for (size_t i = 0; i <= d.size(); ++i) {
+    if (i == d.size() || d[i] == '/') {
+      if (!cur.empty() && mkdir(cur.c_str(), 0755) != 0 && errno != EEXIST)
+        throw std::runtime_error("cannot create directory '" + cur + "'");
+    }
+    if (i < d.size()) cur += d[i];
+  }
+}
+
+void progress(long done, long total, double elapsed) {
+  const int width = 40;
+  const int fill = total > 0 ? int(width * done / total) : width;
+  std::fprintf(stderr, "\r[%.*s%*s] %ld/%ld steps  %.1f steps/s ", fill,
+               "########################################", width - fill, "", done, total,
+               elapsed > 0 ? double(done) / elapsed : 0.0);
+  std::fflush(stderr);
+}
+}  // namespace
+
+int cmd_run(const Args& a) {
+  if (a.has("help") || a.positional.size() != 1) {
+    std::fputs("usage: swsph run SCENE [--backend cpu|cuda|auto] [--steps N] [--out DIR]\n"
+               "                 [--export-every K] [--ghosts] [--quiet]\n",
+               a.has("help") ? stdout : stderr);
+    return a.has("help") ? 0 : 2;
+  }
+  const swsph::Scene scene = swsph::load_scene(a.positional[0]);
+  const std::string backend = a.get("backend", "auto");
+  if (backend != "cpu" && backend != "cuda" && backend != "auto")
+    throw std::runtime_error("--backend: '" + backend + "' is not one of cpu, cuda, auto");
+  const long steps = a.get_long("steps", scene.default_steps, 0, 100000000);
+  const long every = a.get_long("export-every", 10, 1, 100000000);
+  const std::string out = a.get("out");
+  const bool quiet = a.has("quiet");
+  if (a.has("render"))
+    throw std::runtime_error("--render: rendering is not part of this build yet");
+
+  swsph::Solver solver(scene, backend);
+  if (backend == "auto") {
+    const std::string why = swsph::cuda_unavailable_reason();
+    std::cout << "backend: " << solver.backend_name() << " (auto"
+              << (why.empty() ? "" : "; cuda not available: " + why) << ")\n";
+  } else {
+    std::cout << "backend: " << solver.backend_name() << "\n";
+  }
+  std::cout << "device: " << solver.device_name() << "\n";
+  const swsph::Counters c0 = solver.counters();
+  std::cout << "scene: " << scene.name << ", " << c0.n2d << " 2D particles, " << c0.n3d
+            << " 3D particles, " << c0.n_boundary << " boundary particles, " << steps
+            << " steps of dt = " << scene.params.dt << " s\n";
+
+  if (!out.empty()) make_dir(out);
+  auto export_frame = [&](long k) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/frame_%06ld.ply", k);
+    swsph::write_ply(out + name, solver.snapshot(), a.has("ghosts"));
+  };
+  const bool bar = !quiet && isatty(2);
+  long max3d = c0.n3d;
+  double sim_seconds = 0.0;
+  const auto t_start = std::chrono::steady_clock::now();
+  if (!out.empty()) export_frame(0);
+  for (long k = 1; k <= steps; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    solver.step();
+    sim_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!out.empty() && k % every == 0) export_frame(k);
+    if (k % every == 0 || k == steps) max3d = std::max(max3d, solver.counters().n3d);
+    if (bar && (k % 10 == 0 || k == steps)) progress(k, steps, sim_seconds);
+  }
+  if (bar) std::fputs("\n", stderr);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  const swsph::Counters c = solver.counters();
+
+  std::printf("summary: %ld steps, simulated %.3f s\n", steps, solver.time());
+  std::printf("  particles: %ld 2D, %ld 3D now (max seen %ld), %ld ghosts\n", c.n2d, c.n3d, max3d,
+              c.n_ghosts);
+  std::printf("  spawned %ld, deleted %ld, refused spawns %ld (capacity %d)\n", c.spawned, c.deleted,
+              c.refused_spawns, scene.params.max_particles_3d);
+  std::printf("  steps per second: %.1f (simulation only), wall time %.2f s\n",
+              sim_seconds > 0 ? double(steps) / sim_seconds : 0.0, wall);
+  std::printf("  time per stage (ms per step):\n");
+  for (const auto& st : solver.stage_times())
+    if (st.seconds > 0)
+      std::printf("    %-14s %8.3f\n", st.stage.c_str(), steps > 0 ? 1e3 * st.seconds / double(steps) : 0.0);
+  if (!out.empty()) std::printf("  frames written to %s\n", out.c_str());
+  return 0;
+}
+
+}  // namespace swsph_cli

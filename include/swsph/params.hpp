@@ -1,0 +1,100 @@
+// Simulation parameters. One table (params_table()) gives every parameter's name, unit, default,
+// valid range and description; it drives the scene file's "params" keys, their validation and
+// `swsph params`. Defaults follow the paper (dt = 0.005, Table 1's scene-1 column) and Macklin &
+// Mueller 2013 for PBF; docs/equations.md says why each was chosen.
+#pragma once
+#include <string>
+#include <vector>
+
+namespace swsph {
+
+enum class WallContact { Stop, Slip };   // "stop": paper (velocity set to 0); "slip": normal part only
+enum class MassMode { Conserve, Paper };  // spawning/deletion moves mass (conserve) or creates/destroys it
+
+struct Params {
+  // --- time and physics ---
+  float dt = 0.005f;               // s
+  float gravity = 9.81f;           // m/s^2, along -y
+  float rest_density = 1000.0f;    // kg/m^3
+  float ext_accel_x = 0.0f;        // m/s^2, external horizontal acceleration a_ext
+  float ext_accel_z = 0.0f;        // m/s^2
+
+  // --- 2D shallow-water layer (SPEC 1) ---
+  float spacing_2d = 0.05f;          // m, lattice spacing the 2D water is filled at
+  float kernel_ratio_2d = 2.5f;      // support radius / spacing_2d
+  float viscosity_2d = 0.01f;        // m^2/s, kinematic viscosity nu of eq. 5
+  float speed_limit_2d = 1.0f;       // multiple of sqrt(g h) the speed is clamped to; 0 = off
+  WallContact wall_contact = WallContact::Stop;
+
+  // --- 3D Position Based Fluids (SPEC 2) ---
+  float spacing_3d = 0.05f;          // m, rest spacing of 3D particles
+  float kernel_ratio_3d = 2.0f;      // support radius / spacing_3d
+  int pbf_iterations = 4;            // constraint iterations per step
+  float pbf_relaxation = 100.0f;     // 1/m^2, eps in the lambda denominator
+  float scorr_k = 0.1f;              // tensile correction strength
+  int scorr_n = 4;                   // tensile correction exponent
+  float scorr_dq = 0.2f;             // |dq| / support radius
+  float xsph_c = 0.01f;              // XSPH viscosity coefficient
+  float vorticity_eps = 0.0002f;     // vorticity confinement strength, m^3/s... see docs
+  float collision_restitution = 0.0f;// normal restitution at walls, terrain, obstacles
+  int max_particles_3d = 200000;     // capacity of the 3D particle arrays
+
+  // --- spawning (SPEC 3, Table 1) ---
+  float alpha_height = 0.3f;
+  float gamma_3d = 3.0f;             // m/s, depth rise rate that spawns
+  float gamma_top = 0.10f;           // m
+  float gamma_steep = 0.15f;         // m
+  float k_top = 0.3f;
+  float k_steep = 0.2f;
+  MassMode mass_mode = MassMode::Conserve;
+
+  // --- deletion (SPEC 4) ---
+  float delete_radius_ratio = 1.0f;  // l2D / 2D support radius
+
+  // --- ghost particles (SPEC 5, eq. 15) ---
+  bool ghosts = true;
+  float k_ghost = 2.0f;
+  float gamma_ghost_ratio = 0.5f;    // gamma_ghost / r2D
+  float radius_ratio_2d = 0.5f;      // r2D / spacing_2d
+  int max_ghosts = 400000;
+
+  // --- screen space meshes (SPEC 5) ---
+  float ssm_grid_px = 2.0f;          // px, depth grid spacing
+  float ssm_radius_ratio = 1.0f;     // splat radius / particle radius
+  float ssm_zmax_ratio = 1.8f;       // z_max / splat radius
+  int ssm_filter_passes = 1;
+  int ssm_silhouette_passes = 3;
+
+  // derived quantities
+  float support_2d() const { return kernel_ratio_2d * spacing_2d; }
+  float support_3d() const { return kernel_ratio_3d * spacing_3d; }
+  float mass_3d() const { return rest_density * spacing_3d * spacing_3d * spacing_3d; }
+  float radius_2d() const { return radius_ratio_2d * spacing_2d; }
+  float delete_radius() const { return delete_radius_ratio * support_2d(); }
+};
+
+struct ParamInfo {
+  enum class Type { Real, Int, Bool, Choice };
+  std::string name;
+  std::string unit;
+  Type type;
+  double def, min, max;            // for Choice: index of the default
+  std::vector<std::string> choices;
+  std::string description;
+};
+
+// The table, in display order.
+const std::vector<ParamInfo>& params_table();
+// Sets one parameter from a number (Real/Int/Bool) after validating type and range.
+// Throws swsph::Error naming the key and the problem.
+void set_param(Params& p, const std::string& name, double value);
+void set_param_bool(Params& p, const std::string& name, bool value);
+void set_param_choice(Params& p, const std::string& name, const std::string& value);
+double get_param(const Params& p, const std::string& name);
+std::string get_param_string(const Params& p, const std::string& name);
+// Checks relations between parameters (gamma_top <= gamma_steep, ...). Throws swsph::Error.
+void validate(const Params& p);
+// The help text of `swsph params`.
+std::string params_help();
+
+}  // namespace swsph

@@ -1,0 +1,276 @@
+#include "swsph/params.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "swsph/error.hpp"
+
+namespace swsph {
+namespace {
+
+struct Entry {
+  ParamInfo info;
+  float Params::*f = nullptr;
+  int Params::*i = nullptr;
+  bool Params::*b = nullptr;
+  // Choice parameters are read and written through these two.
+  int (*get_choice)(const Params&) = nullptr;
+  void (*set_choice)(Params&, int) = nullptr;
+};
+
+Entry real(const char* name, const char* unit, float Params::*m, double lo, double hi,
+           const char* desc) {
+  Entry e;
+  Params d;
+  e.info = {name, unit, ParamInfo::Type::Real, double(d.*m), lo, hi, {}, desc};
+  e.f = m;
+  return e;
+}
+Entry integer(const char* name, const char* unit, int Params::*m, double lo, double hi,
+              const char* desc) {
+  Entry e;
+  Params d;
+  e.info = {name, unit, ParamInfo::Type::Int, double(d.*m), lo, hi, {}, desc};
+  e.i = m;
+  return e;
+}
+Entry boolean(const char* name, bool Params::*m, const char* desc) {
+  Entry e;
+  Params d;
+  e.info = {name, "", ParamInfo::Type::Bool, d.*m ? 1.0 : 0.0, 0, 1, {}, desc};
+  e.b = m;
+  return e;
+}
+
+const std::vector<Entry>& entries() {
+  static const std::vector<Entry> table = [] {
+    std::vector<Entry> t;
+    using P = Params;
+    t.push_back(real("dt", "s", &P::dt, 1e-5, 0.1, "time step (paper: 0.005)"));
+    t.push_back(real("gravity", "m/s^2", &P::gravity, 0.0, 100.0, "gravity g, acting along -y"));
+    t.push_back(real("rest_density", "kg/m^3", &P::rest_density, 1.0, 1e5,
+                     "rest density rho0 of water (eq. 3)"));
+    t.push_back(real("ext_accel_x", "m/s^2", &P::ext_accel_x, -100.0, 100.0,
+                     "external horizontal acceleration a_ext, x component (eq. 4, 5)"));
+    t.push_back(real("ext_accel_z", "m/s^2", &P::ext_accel_z, -100.0, 100.0,
+                     "external horizontal acceleration a_ext, z component (eq. 4, 5)"));
+
+    t.push_back(real("spacing_2d", "m", &P::spacing_2d, 1e-4, 100.0,
+                     "lattice spacing at which 2D water regions are filled"));
+    t.push_back(real("kernel_ratio_2d", "1", &P::kernel_ratio_2d, 1.5, 5.0,
+                     "2D kernel support radius in units of spacing_2d"));
+    t.push_back(real("viscosity_2d", "m^2/s", &P::viscosity_2d, 0.0, 10.0,
+                     "kinematic viscosity nu of the 2D layer (eq. 5)"));
+    t.push_back(real("speed_limit_2d", "1", &P::speed_limit_2d, 0.0, 100.0,
+                     "2D speed clamp as a multiple of sqrt(g h); 0 turns it off (paper: 1)"));
+    {
+      Entry e;
+      e.info = {"wall_contact", "", ParamInfo::Type::Choice, 0, 0, 1, {"stop", "slip"},
+                "2D particle touching a wall or obstacle: stop (paper: velocity 0) or slip "
+                "(normal velocity removed)"};
+      e.get_choice = [](const Params& p) { return p.wall_contact == WallContact::Stop ? 0 : 1; };
+      e.set_choice = [](Params& p, int v) {
+        p.wall_contact = v == 0 ? WallContact::Stop : WallContact::Slip;
+      };
+      t.push_back(e);
+    }
+
+    t.push_back(real("spacing_3d", "m", &P::spacing_3d, 1e-4, 100.0,
+                     "rest spacing of 3D particles; a 3D particle's mass is rho0 spacing_3d^3"));
+    t.push_back(real("kernel_ratio_3d", "1", &P::kernel_ratio_3d, 1.5, 5.0,
+                     "3D kernel support radius in units of spacing_3d"));
+    t.push_back(integer("pbf_iterations", "1", &P::pbf_iterations, 1, 100,
+                        "PBF constraint iterations per step"));
+    t.push_back(real("pbf_relaxation", "1/m^2", &P::pbf_relaxation, 0.0, 1e9,
+                     "constraint force mixing eps in the PBF lambda denominator"));
+    t.push_back(real("scorr_k", "1", &P::scorr_k, 0.0, 10.0,
+                     "tensile correction strength k (Macklin & Mueller: 0.1)"));
+    t.push_back(integer("scorr_n", "1", &P::scorr_n, 1, 8,
+                        "tensile correction exponent n (Macklin & Mueller: 4)"));
+    t.push_back(real("scorr_dq", "1", &P::scorr_dq, 0.0, 0.9,
+                     "tensile correction |dq| as a fraction of the 3D support radius (0.1 to 0.3)"));
+    t.push_back(real("xsph_c", "1", &P::xsph_c, 0.0, 1.0, "XSPH viscosity coefficient c"));
+    t.push_back(real("vorticity_eps", "m^2/s^2", &P::vorticity_eps, 0.0, 100.0,
+                     "vorticity confinement strength"));
+    t.push_back(real("collision_restitution", "1", &P::collision_restitution, 0.0, 1.0,
+                     "normal restitution of 3D particles at walls, terrain and obstacles"));
+    t.push_back(integer("max_particles_3d", "1", &P::max_particles_3d, 0, 1 << 28,
+                        "capacity of the 3D particle arrays; spawns beyond it are refused"));
+
+    t.push_back(real("alpha_height", "1", &P::alpha_height, 0.0, 1.0,
+                     "spawn height blend alpha_height of eq. 8 (paper: 0 to 0.3)"));
+    t.push_back(real("gamma_3d", "m/s", &P::gamma_3d, 0.0, 1e6,
+                     "depth rise rate above which a 2D particle spawns (eq. 6)"));
+    t.push_back(real("gamma_top", "m", &P::gamma_top, 0.0, 1e6,
+                     "hdiff at or below which a spawn is a Top particle"));
+    t.push_back(real("gamma_steep", "m", &P::gamma_steep, 0.0, 1e6,
+                     "hdiff at or above which a spawn is a Steep particle"));
+    t.push_back(real("k_top", "1", &P::k_top, 0.0, 100.0, "Top vertical speed coefficient (eq. 10)"));
+    t.push_back(real("k_steep", "1", &P::k_steep, 0.0, 100.0,
+                     "Steep vertical speed coefficient (eq. 12)"));
+    {
+      Entry e;
+      e.info = {"mass_mode", "", ParamInfo::Type::Choice, 0, 0, 1, {"conserve", "paper"},
+                "conserve: a spawn takes its mass from the 2D particle and deletion gives it back; "
+                "paper: spawning adds water and deletion removes it"};
+      e.get_choice = [](const Params& p) { return p.mass_mode == MassMode::Conserve ? 0 : 1; };
+      e.set_choice = [](Params& p, int v) {
+        p.mass_mode = v == 0 ? MassMode::Conserve : MassMode::Paper;
+      };
+      t.push_back(e);
+    }
+    t.push_back(real("delete_radius_ratio", "1", &P::delete_radius_ratio, 0.1, 4.0,
+                     "deletion neighbourhood radius l2D in units of the 2D support radius"));
+
+    t.push_back(boolean("ghosts", &P::ghosts, "produce ghost particles for meshing (eq. 15)"));
+    t.push_back(real("k_ghost", "1", &P::k_ghost, 0.0, 16.0,
+                     "ghosts cover k_ghost times the step's displacement"));
+    t.push_back(real("gamma_ghost_ratio", "1", &P::gamma_ghost_ratio, 0.0, 100.0,
+                     "displacement threshold gamma_ghost in units of r2D (paper: 0.5)"));
+    t.push_back(real("radius_ratio_2d", "1", &P::radius_ratio_2d, 0.05, 4.0,
+                     "2D particle radius r2D in units of spacing_2d"));
+    t.push_back(integer("max_ghosts", "1", &P::max_ghosts, 0, 1 << 28,
+                        "capacity of the ghost array; ghosts beyond it are dropped and counted"));
+
+    t.push_back(real("ssm_grid_px", "px", &P::ssm_grid_px, 1.0, 64.0,
+                     "screen space mesh depth grid spacing"));
+    t.push_back(real("ssm_radius_ratio", "1", &P::ssm_radius_ratio, 0.1, 10.0,
+                     "splat radius in units of the particle radius"));
+    t.push_back(real("ssm_zmax_ratio", "1", &P::ssm_zmax_ratio, 0.1, 100.0,
+                     "depth jump z_max that makes a silhouette, in units of the splat radius"));
+    t.push_back(integer("ssm_filter_passes", "1", &P::ssm_filter_passes, 0, 32,
+                        "binomial depth smoothing passes"));
+    t.push_back(integer("ssm_silhouette_passes", "1", &P::ssm_silhouette_passes, 0, 32,
+                        "silhouette vertex smoothing passes"));
+    return t;
+  }();
+  return table;
+}
+
+const Entry& find(const std::string& name) {
+  for (const auto& e : entries())
+    if (e.info.name == name) return e;
+  throw Error("unknown parameter '" + name + "' (see `swsph params`)");
+}
+
+std::string range_text(const ParamInfo& i) {
+  std::ostringstream s;
+  s << "[" << i.min << ", " << i.max << "]";
+  return s.str();
+}
+
+}  // namespace
+
+const std::vector<ParamInfo>& params_table() {
+  static const std::vector<ParamInfo> infos = [] {
+    std::vector<ParamInfo> v;
+    for (const auto& e : entries()) v.push_back(e.info);
+    return v;
+  }();
+  return infos;
+}
+
+void set_param(Params& p, const std::string& name, double value) {
+  const Entry& e = find(name);
+  const ParamInfo& i = e.info;
+  if (!std::isfinite(value))
+    throw Error("parameter '" + name + "': value is not a finite number");
+  switch (i.type) {
+    case ParamInfo::Type::Choice: {
+      std::string c;
+      for (const auto& s : i.choices) c += (c.empty() ? "" : ", ") + ("\"" + s + "\"");
+      throw Error("parameter '" + name + "': expected one of " + c + ", got a number");
+    }
+    case ParamInfo::Type::Bool:
+      throw Error("parameter '" + name + "': expected true or false, got a number");
+    case ParamInfo::Type::Int:
+      if (value != std::floor(value))
+        throw Error("parameter '" + name + "': expected an integer, got " + std::to_string(value));
+      [[fallthrough]];
+    case ParamInfo::Type::Real:
+      if (value < i.min || value > i.max) {
+        std::ostringstream s;
+        s << "parameter '" << name << "': " << value << " is out of range " << range_text(i);
+        throw Error(s.str());
+      }
+      if (e.f) p.*(e.f) = float(value);
+      if (e.i) p.*(e.i) = int(value);
+      return;
+  }
+}
+
+void set_param_bool(Params& p, const std::string& name, bool value) {
+  const Entry& e = find(name);
+  if (!e.b) throw Error("parameter '" + name + "': expected a number, got true/false");
+  p.*(e.b) = value;
+}
+
+void set_param_choice(Params& p, const std::string& name, const std::string& value) {
+  const Entry& e = find(name);
+  if (e.info.type == ParamInfo::Type::Bool) {
+    if (value == "true" || value == "false") return set_param_bool(p, name, value == "true");
+  }
+  if (e.info.type != ParamInfo::Type::Choice)
+    throw Error("parameter '" + name + "': expected a number, got the string \"" + value + "\"");
+  for (size_t k = 0; k < e.info.choices.size(); ++k)
+    if (e.info.choices[k] == value) return e.set_choice(p, int(k));
+  std::string c;
+  for (const auto& s : e.info.choices) c += (c.empty() ? "" : ", ") + ("\"" + s + "\"");
+  throw Error("parameter '" + name + "': \"" + value + "\" is not one of " + c);
+}
+
+double get_param(const Params& p, const std::string& name) {
+  const Entry& e = find(name);
+  if (e.f) return p.*(e.f);
+  if (e.i) return p.*(e.i);
+  if (e.b) return p.*(e.b) ? 1.0 : 0.0;
+  return e.get_choice(p);
+}
+
+std::string get_param_string(const Params& p, const std::string& name) {
+  const Entry& e = find(name);
+  if (e.info.type == ParamInfo::Type::Choice) return e.info.choices[size_t(e.get_choice(p))];
+  if (e.b) return p.*(e.b) ? "true" : "false";
+  std::ostringstream s;
+  s << get_param(p, name);
+  return s.str();
+}
+
+void validate(const Params& p) {
+  // Per-key ranges (values may have been set directly in code, not through set_param).
+  for (const auto& e : entries()) {
+    const ParamInfo& i = e.info;
+    if (i.type != ParamInfo::Type::Real && i.type != ParamInfo::Type::Int) continue;
+    const double v = get_param(p, i.name);
+    if (!std::isfinite(v)) throw Error("parameter '" + i.name + "': value is not a finite number");
+    if (v < i.min || v > i.max) {
+      std::ostringstream s;
+      s << "parameter '" << i.name << "': " << v << " is out of range " << range_text(i);
+      throw Error(s.str());
+    }
+  }
+  if (p.gamma_top > p.gamma_steep)
+    throw Error("parameters 'gamma_top' and 'gamma_steep': gamma_top must not exceed gamma_steep");
+}
+
+std::string params_help() {
+  std::ostringstream s;
+  s << "Parameters (scene file key \"params\"; name, unit, default, range, description):\n\n";
+  for (const auto& i : params_table()) {
+    s << "  " << i.name;
+    if (!i.unit.empty() && i.unit != "1") s << " [" << i.unit << "]";
+    s << "\n      default ";
+    if (i.type == ParamInfo::Type::Choice) {
+      s << "\"" << i.choices[size_t(i.def)] << "\", one of";
+      for (const auto& c : i.choices) s << " \"" << c << "\"";
+    } else if (i.type == ParamInfo::Type::Bool) {
+      s << (i.def != 0 ? "true" : "false");
+    } else {
+      s << i.def << ", range " << range_text(i);
+    }
+    s << "\n      " << i.description << "\n";
+  }
+  return s.str();
+}
+
+}  // namespace swsph

@@ -1,0 +1,240 @@
+#include "setup.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "kernels.h"
+#include "swsph/error.hpp"
+
+namespace swsph {
+
+float lattice_factor_2d(float s, float R) {
+  const int k = int(std::ceil(R / s)) + 1;
+  double sum = 0.0;
+  for (int i = -k; i <= k; ++i)
+    for (int j = -k; j <= k; ++j) sum += cubic_W<2>(s * std::sqrt(float(i * i + j * j)), R);
+  return float(sum * double(s) * double(s));
+}
+
+float lattice_density_3d(float s, float R, float mass) {
+  const int k = int(std::ceil(R / s)) + 1;
+  double sum = 0.0;
+  for (int i = -k; i <= k; ++i)
+    for (int j = -k; j <= k; ++j)
+      for (int l = -k; l <= k; ++l) sum += poly6_W<3>(s * s * float(i * i + j * j + l * l), R);
+  return float(sum * double(mass));
+}
+
+namespace {
+
+int boundary_layers(const SimConst& c) { return int(std::ceil(c.R2d / c.spacing_2d)); }
+
+TerrainView make_terrain_view(const TerrainDesc& t) {
+  TerrainView v{};
+  if (t.type == TerrainDesc::Type::HeightMap) {
+    v.type = TerrainView::HeightMap;
+    v.nx = t.nx;
+    v.nz = t.nz;
+    v.x0 = t.map_min_x;
+    v.z0 = t.map_min_z;
+    v.dx = (t.map_max_x - t.map_min_x) / float(t.nx - 1);
+    v.dz = (t.map_max_z - t.map_min_z) / float(t.nz - 1);
+    v.map = t.heights.data();  // the backend re-points this at its own copy
+    return v;
+  }
+  v.type = TerrainView::Analytic;
+  v.base = t.height;
+  v.slope = {t.slope_x, t.slope_z};
+  if (t.bumps.size() > size_t(kMaxBumps))
+    throw Error("terrain: at most " + std::to_string(kMaxBumps) + " bumps are supported");
+  v.num_bumps = int(t.bumps.size());
+  for (int k = 0; k < v.num_bumps; ++k) {
+    v.bump_center[k] = {t.bumps[size_t(k)].cx, t.bumps[size_t(k)].cz};
+    v.bump_radius[k] = t.bumps[size_t(k)].radius;
+    v.bump_height[k] = t.bumps[size_t(k)].height;
+  }
+  return v;
+}
+
+ObstacleSet make_obstacles(const std::vector<Obstacle>& obs) {
+  ObstacleSet o{};
+  if (obs.size() > size_t(kMaxObstacles))
+    throw Error("obstacles: at most " + std::to_string(kMaxObstacles) + " are supported");
+  o.count = int(obs.size());
+  for (int k = 0; k < o.count; ++k) {
+    const Obstacle& b = obs[size_t(k)];
+    if (b.type == Obstacle::Type::Box) {
+      o.type[k] = ObstacleSet::Box;
+      o.a[k] = {b.min_x, b.min_z};
+      o.b[k] = {b.max_x, b.max_z};
+    } else {
+      o.type[k] = ObstacleSet::Cylinder;
+      o.a[k] = {b.cx, b.cz};
+      o.b[k] = {b.radius, 0.0f};
+    }
+    o.top[k] = b.top;
+  }
+  return o;
+}
+
+}  // namespace
+
+SimConst make_sim_const(const Scene& s) {
+  const Params& p = s.params;
+  validate(p);
+  SimConst c{};
+  c.dt = p.dt;
+  c.g = p.gravity;
+  c.rho0 = p.rest_density;
+  c.ext_accel = {p.ext_accel_x, p.ext_accel_z};
+  c.domain_min = {s.domain_min[0], s.domain_min[1], s.domain_min[2]};
+  c.domain_max = {s.domain_max[0], s.domain_max[1], s.domain_max[2]};
+
+  c.spacing_2d = p.spacing_2d;
+  c.R2d = p.support_2d();
+  c.nu = p.viscosity_2d;
+  c.speed_limit = p.speed_limit_2d;
+  c.wall_slip = p.wall_contact == WallContact::Slip ? 1 : 0;
+  c.r2d = p.radius_2d();
+  c.boundary_area = p.spacing_2d * p.spacing_2d / lattice_factor_2d(p.spacing_2d, c.R2d);
+
+  c.spacing_3d = p.spacing_3d;
+  c.R3d = p.support_3d();
+  c.mass_3d = p.mass_3d();
+  c.pbf_rho0 = lattice_density_3d(p.spacing_3d, c.R3d, c.mass_3d);
+  c.pbf_eps = p.pbf_relaxation;
+  c.scorr_k = p.scorr_k;
+  c.scorr_n = p.scorr_n;
+  const float dq = p.scorr_dq * c.R3d;
+  c.scorr_w_dq = poly6_W<3>(dq * dq, c.R3d);
+  c.xsph_c = p.xsph_c;
+  c.vort_eps = p.vorticity_eps;
+  c.restitution = p.collision_restitution;
+  c.r3d = 0.5f * p.spacing_3d;
+  c.max_particles_3d = p.max_particles_3d;
+
+  c.alpha_height = p.alpha_height;
+  c.gamma_3d = p.gamma_3d;
+  c.gamma_top = p.gamma_top;
+  c.gamma_steep = p.gamma_steep;
+  c.k_top = p.k_top;
+  c.k_steep = p.k_steep;
+  c.conserve_mass = p.mass_mode == MassMode::Conserve ? 1 : 0;
+  c.delete_radius = p.delete_radius();
+
+  c.k_ghost = p.k_ghost;
+  c.gamma_ghost = p.gamma_ghost_ratio * p.radius_2d();
+  c.ghost_spacing = p.radius_2d();
+  c.max_ghosts = p.max_ghosts;
+
+  c.terrain = make_terrain_view(s.terrain);
+  c.obstacles = make_obstacles(s.obstacles);
+
+  // 2D grid: the domain plus the boundary layers, cells of the support radius.
+  const float margin = float(boundary_layers(c) + 1) * c.spacing_2d;
+  const float cell2 = c.R2d;
+  c.grid2d.origin = {c.domain_min.x - margin, c.domain_min.z - margin};
+  c.grid2d.cell = cell2;
+  c.grid2d.nx = int(std::ceil((c.domain_max.x - c.domain_min.x + 2 * margin) / cell2));
+  c.grid2d.nz = int(std::ceil((c.domain_max.z - c.domain_min.z + 2 * margin) / cell2));
+  // 3D grid: the domain box; 3D particles are kept inside it.
+  const float cell3 = c.R3d;
+  c.grid3d.origin = c.domain_min;
+  c.grid3d.cell = cell3;
+  c.grid3d.nx = std::max(1, int(std::ceil((c.domain_max.x - c.domain_min.x) / cell3)));
+  c.grid3d.ny = std::max(1, int(std::ceil((c.domain_max.y - c.domain_min.y) / cell3)));
+  c.grid3d.nz = std::max(1, int(std::ceil((c.domain_max.z - c.domain_min.z) / cell3)));
+  const double cells2 = double(c.grid2d.nx) * c.grid2d.nz;
+  const double cells3 = double(c.grid3d.nx) * c.grid3d.ny * c.grid3d.nz;
+  if (cells2 > 1e8)
+    throw Error("domain: the 2D grid would have " + std::to_string(long(cells2)) +
+                " cells; raise spacing_2d or shrink the domain");
+  if (cells3 > 2e8)
+    throw Error("domain: the 3D grid would have " + std::to_string(long(cells3)) +
+                " cells; raise spacing_3d or shrink the domain");
+  return c;
+}
+
+InitialState make_initial_state(const Scene& scene, const SimConst& c) {
+  InitialState st;
+  if (scene.terrain.type == TerrainDesc::Type::HeightMap) st.height_map = scene.terrain.heights;
+  TerrainView terrain = c.terrain;
+  if (!st.height_map.empty()) terrain.map = st.height_map.data();
+
+  const float s = c.spacing_2d;
+  const int L = boundary_layers(c);
+  const float ex = c.domain_max.x - c.domain_min.x, ez = c.domain_max.z - c.domain_min.z;
+  const int nx = int(std::floor(ex / s + 1e-3f)), nz = int(std::floor(ez / s + 1e-3f));
+  // lattice coordinate k along an axis: inside for 0 <= k < n, wall layers outside
+  auto coord = [&](int k, int n, float lo, float hi) {
+    if (k < 0) return lo + (float(k) + 0.5f) * s;
+    if (k >= n) return hi + (float(k - n) + 0.5f) * s;
+    return lo + (float(k) + 0.5f) * s;
+  };
+  const float mass_per_depth = c.rho0 * c.boundary_area;
+  for (int j = -L; j < nz + L; ++j) {
+    for (int i = -L; i < nx + L; ++i) {
+      const Vec2 p{coord(i, nx, c.domain_min.x, c.domain_max.x),
+                   coord(j, nz, c.domain_min.z, c.domain_max.z)};
+      if (i < 0 || i >= nx || j < 0 || j >= nz) {
+        st.boundary.push_back(p);
+        continue;
+      }
+      bool in_obstacle = false, near_obstacle = false;
+      for (int k = 0; k < c.obstacles.count; ++k) {
+        in_obstacle |= c.obstacles.inside_footprint(k, p, 0.0f);
+        near_obstacle |= c.obstacles.inside_footprint(k, p, c.r2d);
+      }
+      if (in_obstacle) {
+        st.boundary.push_back(p);
+        continue;
+      }
+      if (near_obstacle) continue;
+      for (const Water2D& w : scene.water_2d) {
+        bool inside;
+        if (w.shape == Water2D::Shape::Rectangle)
+          inside = p.x >= w.min_x && p.x <= w.max_x && p.z >= w.min_z && p.z <= w.max_z;
+        else
+          inside = (p.x - w.cx) * (p.x - w.cx) + (p.z - w.cz) * (p.z - w.cz) <= w.radius * w.radius;
+        if (!inside) continue;
+        const float depth = w.has_surface ? w.surface - terrain.height(p) : w.depth;
+        if (depth > 0.0f) {
+          st.x2.push_back(p);
+          st.u2.push_back({w.vx, w.vz});
+          st.m2.push_back(mass_per_depth * depth);
+        }
+        break;  // the first region holding a lattice point fills it
+      }
+    }
+  }
+
+  const float s3 = c.spacing_3d;
+  for (const Water3D& w : scene.water_3d) {
+    Vec3 lo, hi;
+    if (w.shape == Water3D::Shape::Block) {
+      lo = {w.min[0], w.min[1], w.min[2]};
+      hi = {w.max[0], w.max[1], w.max[2]};
+    } else {
+      lo = {w.center[0] - w.radius, w.center[1] - w.radius, w.center[2] - w.radius};
+      hi = {w.center[0] + w.radius, w.center[1] + w.radius, w.center[2] + w.radius};
+    }
+    const int mx = int(std::floor((hi.x - lo.x) / s3 + 1e-3f));
+    const int my = int(std::floor((hi.y - lo.y) / s3 + 1e-3f));
+    const int mz = int(std::floor((hi.z - lo.z) / s3 + 1e-3f));
+    for (int k = 0; k < mz; ++k)
+      for (int j = 0; j < my; ++j)
+        for (int i = 0; i < mx; ++i) {
+          const Vec3 p{lo.x + (float(i) + 0.5f) * s3, lo.y + (float(j) + 0.5f) * s3,
+                       lo.z + (float(k) + 0.5f) * s3};
+          if (w.shape == Water3D::Shape::Sphere) {
+            const Vec3 d = p - Vec3{w.center[0], w.center[1], w.center[2]};
+            if (length2(d) > w.radius * w.radius) continue;
+          }
+          st.x3.push_back(p);
+          st.v3.push_back({w.velocity[0], w.velocity[1], w.velocity[2]});
+        }
+  }
+  return st;
+}
+
+}  // namespace swsph

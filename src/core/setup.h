@@ -1,0 +1,19 @@
+// Turning a scene into the solver's constants and initial particles (written once, used by every
+// backend).
+#pragma once
+#include "backend.h"
+#include "swsph/scene.hpp"
+
+namespace swsph {
+
+// Lattice factor: the cubic-spline density sum over an infinite square lattice of spacing s with
+// unit masses, times s^2 (close to 1). A 2D particle of depth d gets mass rho0 d s^2 / factor, so
+// that eq. 3 returns d on the lattice.
+float lattice_factor_2d(float spacing, float R);
+// poly6 density of a cubic lattice of spacing s with particle mass m (PBF rest density).
+float lattice_density_3d(float spacing, float R, float mass);
+
+SimConst make_sim_const(const Scene& scene);
+InitialState make_initial_state(const Scene& scene, const SimConst& c);
+
+}  // namespace swsph

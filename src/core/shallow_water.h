@@ -1,0 +1,128 @@
+// The 2D SPH shallow-water layer (SPEC.md section 1), one function per particle and stage,
+// shared by the CPU and CUDA backends. Kernel: the 2D cubic spline of support R (REFERENCES.md 5).
+#pragma once
+#include "kernels.h"
+#include "sim_const.h"
+
+namespace swsph {
+
+// Arrays of the 2D fluid particles (structure of arrays, reordered by cell each step).
+struct Fluid2D {
+  Vec2* x;        // position in the xz plane
+  Vec2* u;        // horizontal velocity
+  Vec2* a;        // acceleration of the last force evaluation (used by eq. 11)
+  float* m;       // mass (kg)
+  float* rho;     // 2D density, mass per area (kg/m^2)
+  float* h;       // depth (eq. 3)
+  float* h_prev;  // depth one step before (eq. 6)
+  Vec3* s;        // surface point (x, h + H(x), z)
+  Vec3* s_prev;   // surface point one step before (eq. 15)
+  int* id;        // persistent particle id
+  int n;
+};
+
+// Boundary particles on the domain walls and inside obstacles (static positions, sorted by cell
+// once). Their mass follows the depth of the water next to them, so that the density near a wall
+// does not drop (SPEC 1, paper 3.1.2), and is zero where no water is near.
+struct Boundary2D {
+  const Vec2* x;
+  float* m;
+  int n;
+};
+
+// Boundary mass: Shepard average of the neighbouring fluid depth, h_b = sum V_j h_j W / sum V_j W
+// with V_j = m_j / rho_j, then m_b = rho0 h_b A_b.
+SWSPH_HD float boundary_mass(const SimConst& c, const GridView2D& fluid_grid, const Fluid2D& f,
+                             Vec2 xb) {
+  float num = 0.0f, den = 0.0f;
+  for_each_neighbor(fluid_grid, f.x, xb, c.R2d, [&](int j, Vec2, float r2) {
+    const float w = cubic_W<2>(sqrtf(r2), c.R2d) * f.m[j] / f.rho[j];
+    num += w * f.h[j];
+    den += w;
+  });
+  return den > 0.0f ? c.rho0 * (num / den) * c.boundary_area : 0.0f;
+}
+
+// 2D density rho_i = sum_j m_j W2D(x_i - x_j) over fluid and boundary particles (SPEC 1).
+SWSPH_HD float density_2d(const SimConst& c, const GridView2D& fluid_grid, const Fluid2D& f,
+                          const GridView2D& bnd_grid, const Boundary2D& b, Vec2 xi) {
+  float rho = 0.0f;
+  for_each_neighbor(fluid_grid, f.x, xi, c.R2d,
+                    [&](int j, Vec2, float r2) { rho += f.m[j] * cubic_W<2>(sqrtf(r2), c.R2d); });
+  for_each_neighbor(bnd_grid, b.x, xi, c.R2d,
+                    [&](int j, Vec2, float r2) { rho += b.m[j] * cubic_W<2>(sqrtf(r2), c.R2d); });
+  return rho;
+}
+
+// Depth (eq. 3) and surface point y = h + H(x).
+SWSPH_HD float depth_from_density(const SimConst& c, float rho) { return rho / c.rho0; }
+SWSPH_HD Vec3 surface_point(const SimConst& c, Vec2 x, float h) {
+  return {x.x, h + c.terrain.height(x), x.z};
+}
+
+// Acceleration, eq. 5 with rho0 in the denominator:
+//   a_i = -(g/rho0) grad rho_i - g grad H(x_i) + nu lap u_i + a_ext,
+//   grad rho_i = sum_j m_j grad W_ij (fluid and boundary particles). Multiplied by m_i this is
+//   antisymmetric in i, j: it is the symmetric SPH pressure force of the equivalent 2D gas with
+//   p = g rho^2 / (2 rho0), so the fluid-fluid part conserves momentum exactly.
+//   lap u_i = sum_j 2 V_ij (u_i - u_j) (x_ij . grad W_ij) / (r_ij^2 + 0.01 R^2) (Brookshaw),
+//   V_ij = 2 m_j / (rho_i + rho_j), over fluid neighbours (free slip along walls).
+SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const GridView2D& fluid_grid, const Fluid2D& f,
+                              const GridView2D& bnd_grid, const Boundary2D& b, int i) {
+  const Vec2 xi = f.x[i], ui = f.u[i];
+  const float rhoi = f.rho[i];
+  Vec2 grad_rho{0.0f, 0.0f}, lap_u{0.0f, 0.0f};
+  const float eta2 = 0.01f * c.R2d * c.R2d;
+  for_each_neighbor(fluid_grid, f.x, xi, c.R2d, [&](int j, Vec2 d, float r2) {
+    const float gw = cubic_gradf<2>(sqrtf(r2), c.R2d);
+    grad_rho += (f.m[j] * gw) * d;
+    const float vij = 2.0f * f.m[j] / (rhoi + f.rho[j]);
+    lap_u += (2.0f * vij * gw * r2 / (r2 + eta2)) * (ui - f.u[j]);
+  });
+  for_each_neighbor(bnd_grid, b.x, xi, c.R2d, [&](int j, Vec2 d, float r2) {
+    grad_rho += (b.m[j] * cubic_gradf<2>(sqrtf(r2), c.R2d)) * d;
+  });
+  const Vec2 gH = c.terrain.gradient(xi);
+  return (-c.g / c.rho0) * grad_rho - c.g * gH + c.nu * lap_u + c.ext_accel;
+}
+
+// Long-wave speed clamp |u| <= k sqrt(g h) (paper 3.1.2).
+SWSPH_HD Vec2 clamp_speed(const SimConst& c, Vec2 u, float h) {
+  if (c.speed_limit <= 0.0f) return u;
+  const float umax = c.speed_limit * sqrtf(c.g * fmaxf(h, 0.0f));
+  const float s = length(u);
+  return s > umax ? (umax / s) * u : u;
+}
+
+// Contact with walls and obstacles: a particle closer than r2D to a wall or inside an obstacle's
+// footprint grown by r2D is put back on that border; its velocity becomes 0 ("stop", paper) or
+// loses its component into the wall ("slip").
+SWSPH_HD void wall_contact_2d(const SimConst& c, Vec2& x, Vec2& u) {
+  const float r = c.r2d;
+  const float lo_x = c.domain_min.x + r, hi_x = c.domain_max.x - r;
+  const float lo_z = c.domain_min.z + r, hi_z = c.domain_max.z - r;
+  bool hit = false;
+  if (x.x < lo_x) { x.x = lo_x; hit = true; if (u.x < 0.0f) u.x = 0.0f; }
+  if (x.x > hi_x) { x.x = hi_x; hit = true; if (u.x > 0.0f) u.x = 0.0f; }
+  if (x.z < lo_z) { x.z = lo_z; hit = true; if (u.z < 0.0f) u.z = 0.0f; }
+  if (x.z > hi_z) { x.z = hi_z; hit = true; if (u.z > 0.0f) u.z = 0.0f; }
+  for (int k = 0; k < c.obstacles.count; ++k) {
+    Vec2 o, n;
+    if (c.obstacles.footprint_contact(k, x, r, &o, &n)) {
+      x = o;
+      hit = true;
+      const float un = dot(u, n);
+      if (un < 0.0f) u -= un * n;
+    }
+  }
+  if (hit && !c.wall_slip) u = {0.0f, 0.0f};
+}
+
+// Symplectic Euler: u += dt a, clamp, x += dt u, then the contact rule.
+SWSPH_HD void integrate_2d(const SimConst& c, Vec2& x, Vec2& u, Vec2 a, float h) {
+  u = clamp_speed(c, u + c.dt * a, h);
+  x = x + c.dt * u;
+  wall_contact_2d(c, x, u);
+}
+
+}  // namespace swsph

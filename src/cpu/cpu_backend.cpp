@@ -1,0 +1,202 @@
+#include "cpu_backend.h"
+
+#include <fstream>
+
+#include "swsph/error.hpp"
+#include <thread>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace swsph {
+
+std::string cpu_model_name() {
+  std::ifstream f("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      const auto p = line.find(':');
+      if (p != std::string::npos) return line.substr(p + 2);
+    }
+  }
+  return "unknown CPU";
+}
+
+std::string CpuBackend::device_name() const {
+  int threads = 1;
+#ifdef _OPENMP
+  threads = omp_get_max_threads();
+#endif
+  return cpu_model_name() + " (" + std::to_string(threads) + " threads)";
+}
+
+template <class T>
+void CpuBackend::permute(std::vector<T>& a, const std::vector<int>& order, size_t n) {
+  static thread_local std::vector<T> scratch;
+  scratch.resize(a.size());
+  for (size_t k = 0; k < n; ++k) scratch[k] = a[size_t(order[k])];
+  for (size_t k = n; k < a.size(); ++k) scratch[k] = a[k];
+  a.swap(scratch);
+}
+
+void CpuBackend::upload(const InitialState& s, const SimConst& c) {
+  c_ = c;
+  height_map_ = s.height_map;
+  c_.terrain.map = height_map_.empty() ? nullptr : height_map_.data();
+
+  const size_t n2 = s.x2.size();
+  x2_ = s.x2;
+  u2_ = s.u2;
+  m2_ = s.m2;
+  a2_.assign(n2, Vec2{0, 0});
+  rho2_.assign(n2, 0.0f);
+  h2_.assign(n2, 0.0f);
+  hprev2_.assign(n2, 0.0f);
+  s2_.assign(n2, Vec3{0, 0, 0});
+  sprev2_.assign(n2, Vec3{0, 0, 0});
+  id2_.resize(n2);
+  for (size_t i = 0; i < n2; ++i) id2_[i] = int(i);
+
+  // Boundary particles never move: sort them by cell once.
+  gridb_.build(c_.grid2d, s.boundary.data(), int(s.boundary.size()));
+  xb_.resize(s.boundary.size());
+  for (size_t k = 0; k < xb_.size(); ++k) xb_[k] = s.boundary[size_t(gridb_.order[k])];
+  mb_.assign(xb_.size(), 0.0f);
+
+  const size_t cap = size_t(c_.max_particles_3d);
+  if (s.x3.size() > cap)
+    throw Error("scene holds " + std::to_string(s.x3.size()) +
+                " 3D particles, more than max_particles_3d = " + std::to_string(cap));
+  x3_.assign(cap, Vec3{0, 0, 0});
+  v3_ = p3_ = dp3_ = omega3_ = x3_;
+  lambda3_.assign(cap, 0.0f);
+  rho3_.assign(cap, 0.0f);
+  id3_.assign(cap, -1);
+  n3_ = int(s.x3.size());
+  for (int i = 0; i < n3_; ++i) {
+    x3_[size_t(i)] = s.x3[size_t(i)];
+    v3_[size_t(i)] = s.v3[size_t(i)];
+    p3_[size_t(i)] = s.x3[size_t(i)];
+    id3_[size_t(i)] = i;
+  }
+  next_id3_ = n3_;
+  spawn_flag_.assign(n2, 0);
+  spawn_slot_.assign(n2, 0);
+  delete_flag_.assign(cap, 0);
+  ghosts_.assign(size_t(c_.max_ghosts), Vec3{0, 0, 0});
+  n_ghosts_ = 0;
+  counters_ = Counters{};
+}
+
+Fluid2D CpuBackend::fluid2d() {
+  return {x2_.data(), u2_.data(), a2_.data(), m2_.data(), rho2_.data(), h2_.data(),
+          hprev2_.data(), s2_.data(), sprev2_.data(), id2_.data(), int(x2_.size())};
+}
+Boundary2D CpuBackend::boundary2d() { return {xb_.data(), mb_.data(), int(xb_.size())}; }
+Fluid3D CpuBackend::fluid3d() {
+  return {x3_.data(), v3_.data(), p3_.data(), dp3_.data(), lambda3_.data(), rho3_.data(),
+          omega3_.data(), id3_.data(), n3_, int(x3_.size())};
+}
+GridView2D CpuBackend::grid2d_view() const {
+  return {c_.grid2d, grid2_.cell_start.data(), grid2_.cell_end.data()};
+}
+GridView2D CpuBackend::boundary_grid_view() const {
+  return {c_.grid2d, gridb_.cell_start.data(), gridb_.cell_end.data()};
+}
+GridView3D CpuBackend::grid3d_view() const {
+  return {c_.grid3d, grid3_.cell_start.data(), grid3_.cell_end.data()};
+}
+
+void CpuBackend::download(Snapshot& o) const {
+  const size_t n2 = x2_.size();
+  o.x2.resize(n2); o.y2.resize(n2); o.z2.resize(n2); o.vx2.resize(n2); o.vz2.resize(n2);
+  o.depth2.resize(n2); o.mass2.resize(n2); o.id2.resize(n2);
+  for (size_t i = 0; i < n2; ++i) {
+    o.x2[i] = x2_[i].x; o.z2[i] = x2_[i].z; o.y2[i] = s2_[i].y;
+    o.vx2[i] = u2_[i].x; o.vz2[i] = u2_[i].z;
+    o.depth2[i] = h2_[i]; o.mass2[i] = m2_[i]; o.id2[i] = id2_[i];
+  }
+  const size_t n3 = size_t(n3_);
+  o.x3.resize(n3); o.y3.resize(n3); o.z3.resize(n3);
+  o.vx3.resize(n3); o.vy3.resize(n3); o.vz3.resize(n3); o.id3.resize(n3);
+  for (size_t i = 0; i < n3; ++i) {
+    o.x3[i] = x3_[i].x; o.y3[i] = x3_[i].y; o.z3[i] = x3_[i].z;
+    o.vx3[i] = v3_[i].x; o.vy3[i] = v3_[i].y; o.vz3[i] = v3_[i].z; o.id3[i] = id3_[i];
+  }
+  const size_t ng = size_t(n_ghosts_);
+  o.xg.resize(ng); o.yg.resize(ng); o.zg.resize(ng);
+  for (size_t i = 0; i < ng; ++i) {
+    o.xg[i] = ghosts_[i].x; o.yg[i] = ghosts_[i].y; o.zg[i] = ghosts_[i].z;
+  }
+}
+
+Counters CpuBackend::counters() const {
+  Counters k = counters_;
+  k.n2d = long(x2_.size());
+  k.n3d = n3_;
+  k.n_ghosts = n_ghosts_;
+  k.n_boundary = long(xb_.size());
+  return k;
+}
+
+// ---- 2D shallow-water stages (SPEC 1) ----
+
+void CpuBackend::build_grid_2d() {
+  const int n = int(x2_.size());
+  grid2_.build(c_.grid2d, x2_.data(), n);
+  const auto& o = grid2_.order;
+  const size_t nn = size_t(n);
+  permute(x2_, o, nn); permute(u2_, o, nn); permute(a2_, o, nn); permute(m2_, o, nn);
+  permute(rho2_, o, nn); permute(h2_, o, nn); permute(hprev2_, o, nn);
+  permute(s2_, o, nn); permute(sprev2_, o, nn); permute(id2_, o, nn);
+}
+
+void CpuBackend::boundary_mass_2d() {
+  const Fluid2D f = fluid2d();
+  const GridView2D g = grid2d_view();
+  const int nb = int(xb_.size());
+#pragma omp parallel for schedule(static)
+  for (int b = 0; b < nb; ++b) mb_[size_t(b)] = boundary_mass(c_, g, f, xb_[size_t(b)]);
+}
+
+void CpuBackend::density_2d() {
+  const Fluid2D f = fluid2d();
+  const Boundary2D b = boundary2d();
+  const GridView2D g = grid2d_view(), gb = boundary_grid_view();
+  const int n = f.n;
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) {
+    f.h_prev[i] = f.h[i];
+    f.s_prev[i] = f.s[i];
+    f.rho[i] = ::swsph::density_2d(c_, g, f, gb, b, f.x[i]);
+    f.h[i] = depth_from_density(c_, f.rho[i]);
+    f.s[i] = surface_point(c_, f.x[i], f.h[i]);
+  }
+}
+
+void CpuBackend::forces_2d() {
+  const Fluid2D f = fluid2d();
+  const Boundary2D b = boundary2d();
+  const GridView2D g = grid2d_view(), gb = boundary_grid_view();
+  const int n = f.n;
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) f.a[i] = acceleration_2d(c_, g, f, gb, b, i);
+}
+
+void CpuBackend::integrate_2d() {
+  const Fluid2D f = fluid2d();
+  const int n = f.n;
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) ::swsph::integrate_2d(c_, f.x[i], f.u[i], f.a[i], f.h[i]);
+}
+
+// ---- timers ----
+
+void CpuBackend::timer_begin(int stage) { t0_[stage] = std::chrono::steady_clock::now(); }
+void CpuBackend::timer_end(int stage) {
+  seconds_[size_t(stage)] +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_[stage]).count();
+}
+
+}  // namespace swsph
