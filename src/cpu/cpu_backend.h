@@ -61,14 +61,14 @@ class CpuBackend final : public Backend {
   std::vector<Vec2> xb_;
   std::vector<float> mb_;
   HostGrid gridb_;
-  // 3D fluid, sized to capacity at upload
+  // 3D fluid, sized to capacity at upload (PBF stages: cpu_pbf.cpp)
   std::vector<Vec3> x3_, v3_, p3_, dp3_, omega3_;
   std::vector<float> lambda3_, rho3_;
   std::vector<int> id3_;
   int n3_ = 0;
   int next_id3_ = 0;
   HostGrid grid3_;
-  // spawning / deletion scratch
+  // spawning / deletion scratch (coupling stages: cpu_coupling.cpp)
   std::vector<int> spawn_flag_, spawn_slot_;
   std::vector<int> delete_flag_;
   // ghosts
