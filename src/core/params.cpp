@@ -119,7 +119,7 @@ const std::vector<Entry>& entries() {
       };
       t.push_back(e);
     }
-    t.push_back(real("delete_radius_ratio", "1", &P::delete_radius_ratio, 0.1, 4.0,
+    t.push_back(real("delete_radius_ratio", "1", &P::delete_radius_ratio, 0.1, 1.0,
                      "deletion neighbourhood radius l2D in units of the 2D support radius"));
 
     t.push_back(boolean("ghosts", &P::ghosts, "produce ghost particles for meshing (eq. 15)"));
