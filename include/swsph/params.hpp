@@ -21,7 +21,7 @@ struct Params {
 
   // --- 2D shallow-water layer (SPEC 1) ---
   float spacing_2d = 0.05f;          // m, lattice spacing the 2D water is filled at
-  float kernel_ratio_2d = 2.5f;      // support radius / spacing_2d
+  float kernel_ratio_2d = 4.0f;      // support radius / spacing_2d (Wendland C2)
   float viscosity_2d = 0.01f;        // m^2/s, kinematic viscosity nu of eq. 5
   float speed_limit_2d = 1.0f;       // multiple of sqrt(g h) the speed is clamped to; 0 = off
   WallContact wall_contact = WallContact::Stop;

@@ -4,6 +4,8 @@
 //   spiky        W = C (R - r)^3,            C = 10/(pi R^5) in 2D, 15/(pi R^6) in 3D
 //   cubic spline W = C f(q), q = r/R,        C = 40/(7 pi R^2) in 2D, 8/(pi R^3) in 3D,
 //                f = 6q^3 - 6q^2 + 1 (q <= 1/2), 2(1-q)^3 (q <= 1)
+//   Wendland C2  W = C (1-q)^4 (1+4q),       C = 7/(pi R^2) in 2D, 21/(2 pi R^3) in 3D
+//                (Wendland 1995; free of the pairing instability at large support/spacing)
 // Gradients are returned as the scalar g such that grad W(x) = g * x (x the offset vector),
 // so one function serves Vec2 and Vec3.
 #pragma once
@@ -97,6 +99,33 @@ SWSPH_HD float cubic_gradf(float r, float R) {
     dWdq = -6.0f * c * a * a;
   }
   return dWdq / (R * r);  // dW/dr * x/r, dq/dr = 1/R
+}
+
+template <int D>
+struct WendlandC2;
+template <>
+struct WendlandC2<2> {
+  SWSPH_HD static float norm(float R) { return 7.0f / (kPi * R * R); }
+};
+template <>
+struct WendlandC2<3> {
+  SWSPH_HD static float norm(float R) { return 21.0f / (2.0f * kPi * R * R * R); }
+};
+
+template <int D>
+SWSPH_HD float wendland_W(float r, float R) {
+  const float q = r / R;
+  if (q >= 1.0f) return 0.0f;
+  const float a = 1.0f - q;
+  return WendlandC2<D>::norm(R) * a * a * a * a * (1.0f + 4.0f * q);
+}
+// Wendland C2 gradient factor: dW/dq = -20 C q (1-q)^3, so grad W = -20 C (1-q)^3 / R^2 * x.
+template <int D>
+SWSPH_HD float wendland_gradf(float r, float R) {
+  const float q = r / R;
+  if (q >= 1.0f) return 0.0f;
+  const float a = 1.0f - q;
+  return -20.0f * WendlandC2<D>::norm(R) * a * a * a / (R * R);
 }
 
 }  // namespace swsph

@@ -57,7 +57,7 @@ const std::vector<Entry>& entries() {
 
     t.push_back(real("spacing_2d", "m", &P::spacing_2d, 1e-4, 100.0,
                      "lattice spacing at which 2D water regions are filled"));
-    t.push_back(real("kernel_ratio_2d", "1", &P::kernel_ratio_2d, 1.5, 5.0,
+    t.push_back(real("kernel_ratio_2d", "1", &P::kernel_ratio_2d, 1.5, 6.0,
                      "2D kernel support radius in units of spacing_2d"));
     t.push_back(real("viscosity_2d", "m^2/s", &P::viscosity_2d, 0.0, 10.0,
                      "kinematic viscosity nu of the 2D layer (eq. 5)"));

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "kernels.h"
+#include "shallow_water.h"
 #include "swsph/error.hpp"
 
 namespace swsph {
@@ -12,7 +13,7 @@ float lattice_factor_2d(float s, float R) {
   const int k = int(std::ceil(R / s)) + 1;
   double sum = 0.0;
   for (int i = -k; i <= k; ++i)
-    for (int j = -k; j <= k; ++j) sum += cubic_W<2>(s * std::sqrt(float(i * i + j * j)), R);
+    for (int j = -k; j <= k; ++j) sum += sw_W(s * std::sqrt(float(i * i + j * j)), R);
   return float(sum * double(s) * double(s));
 }
 

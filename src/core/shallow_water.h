@@ -1,10 +1,15 @@
 // The 2D SPH shallow-water layer (SPEC.md section 1), one function per particle and stage,
-// shared by the CPU and CUDA backends. Kernel: the 2D cubic spline of support R (REFERENCES.md 5).
+// shared by the CPU and CUDA backends. Kernel: the 2D Wendland C2 of support R (kernels.h); see
+// docs/equations.md for why (the cubic spline clumps at the support radius the dry front needs).
 #pragma once
 #include "kernels.h"
 #include "sim_const.h"
 
 namespace swsph {
+
+// The kernel of the 2D layer, used for density, gradient and viscosity alike.
+SWSPH_HD float sw_W(float r, float R) { return wendland_W<2>(r, R); }
+SWSPH_HD float sw_gradf(float r, float R) { return wendland_gradf<2>(r, R); }
 
 // Arrays of the 2D fluid particles (structure of arrays, reordered by cell each step).
 struct Fluid2D {
@@ -36,7 +41,7 @@ SWSPH_HD float boundary_mass(const SimConst& c, const GridView2D& fluid_grid, co
                              Vec2 xb) {
   float num = 0.0f, den = 0.0f;
   for_each_neighbor(fluid_grid, f.x, xb, c.R2d, [&](int j, Vec2, float r2) {
-    const float w = cubic_W<2>(sqrtf(r2), c.R2d) * f.m[j] / f.rho[j];
+    const float w = sw_W(sqrtf(r2), c.R2d) * f.m[j] / f.rho[j];
     num += w * f.h[j];
     den += w;
   });
@@ -48,9 +53,9 @@ SWSPH_HD float density_2d(const SimConst& c, const GridView2D& fluid_grid, const
                           const GridView2D& bnd_grid, const Boundary2D& b, Vec2 xi) {
   float rho = 0.0f;
   for_each_neighbor(fluid_grid, f.x, xi, c.R2d,
-                    [&](int j, Vec2, float r2) { rho += f.m[j] * cubic_W<2>(sqrtf(r2), c.R2d); });
+                    [&](int j, Vec2, float r2) { rho += f.m[j] * sw_W(sqrtf(r2), c.R2d); });
   for_each_neighbor(bnd_grid, b.x, xi, c.R2d,
-                    [&](int j, Vec2, float r2) { rho += b.m[j] * cubic_W<2>(sqrtf(r2), c.R2d); });
+                    [&](int j, Vec2, float r2) { rho += b.m[j] * sw_W(sqrtf(r2), c.R2d); });
   return rho;
 }
 
@@ -74,13 +79,13 @@ SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const GridView2D& fluid_grid, c
   Vec2 grad_rho{0.0f, 0.0f}, lap_u{0.0f, 0.0f};
   const float eta2 = 0.01f * c.R2d * c.R2d;
   for_each_neighbor(fluid_grid, f.x, xi, c.R2d, [&](int j, Vec2 d, float r2) {
-    const float gw = cubic_gradf<2>(sqrtf(r2), c.R2d);
+    const float gw = sw_gradf(sqrtf(r2), c.R2d);
     grad_rho += (f.m[j] * gw) * d;
     const float vij = 2.0f * f.m[j] / (rhoi + f.rho[j]);
     lap_u += (2.0f * vij * gw * r2 / (r2 + eta2)) * (ui - f.u[j]);
   });
   for_each_neighbor(bnd_grid, b.x, xi, c.R2d, [&](int j, Vec2 d, float r2) {
-    grad_rho += (b.m[j] * cubic_gradf<2>(sqrtf(r2), c.R2d)) * d;
+    grad_rho += (b.m[j] * sw_gradf(sqrtf(r2), c.R2d)) * d;
   });
   const Vec2 gH = c.terrain.gradient(xi);
   return (-c.g / c.rho0) * grad_rho - c.g * gH + c.nu * lap_u + c.ext_accel;
