@@ -62,6 +62,27 @@ SWSPH_HD void for_each_neighbor(const GridView2D& grid, const Vec2* pos, Vec2 p,
   }
 }
 
+// The same over 3D points of the 2D layer (the surface points s = (x, h + H, z) of the 2D
+// particles, which stay in the grid's order until the next rebuild): distances in the xz plane.
+template <class F>
+SWSPH_HD void for_each_neighbor(const GridView2D& grid, const Vec3* pos, Vec2 p, float R, F&& f) {
+  const int cx = grid.g.cx(p.x), cz = grid.g.cz(p.z);
+  const float R2 = R * R;
+  for (int z = cz - 1; z <= cz + 1; ++z) {
+    if (z < 0 || z >= grid.g.nz) continue;
+    for (int x = cx - 1; x <= cx + 1; ++x) {
+      if (x < 0 || x >= grid.g.nx) continue;
+      const int c = z * grid.g.nx + x;
+      const int end = grid.cell_end[c];
+      for (int j = grid.cell_start[c]; j < end; ++j) {
+        const Vec2 d{p.x - pos[j].x, p.z - pos[j].z};
+        const float r2 = length2(d);
+        if (r2 < R2) f(j, d, r2);
+      }
+    }
+  }
+}
+
 template <class F>
 SWSPH_HD void for_each_neighbor(const GridView3D& grid, const Vec3* pos, Vec3 p, float R, F&& f) {
   const int cx = grid.g.cx(p.x), cy = grid.g.cy(p.y), cz = grid.g.cz(p.z);

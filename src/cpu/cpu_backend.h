@@ -71,6 +71,10 @@ class CpuBackend final : public Backend {
   // spawning / deletion scratch (coupling stages: cpu_coupling.cpp)
   std::vector<int> spawn_flag_, spawn_slot_;
   std::vector<int> delete_flag_;
+  std::vector<Vec3> spawn_x_, spawn_v_;  // candidate of each 2D particle (valid where flagged)
+  std::vector<Vec2> gain_p_;             // eq. 14 momentum gathered by each 2D particle
+  std::vector<float> gain_m_;            // mass gathered (conserving mode)
+  std::vector<int> ghost_count_, ghost_offset_;
   // ghosts
   std::vector<Vec3> ghosts_;
   int n_ghosts_ = 0;

@@ -1,0 +1,190 @@
+// The coupling of the 2D shallow-water layer and the 3D PBF particles (SPEC.md sections 3, 4, 5):
+// spawning (eq. 6 to 13), deletion with momentum transfer (eq. 14) and ghost particles (eq. 15).
+// Every per-particle formula is written here once, over plain values and the POD views, and
+// called by both backends. docs/hybrid.md gives the discrete equations and the interpretations.
+//
+// Heights: the 2D particle's surface point is s = (x, h + H(x), z). Eq. 8 and hdiff use the
+// surface height y = h + H (SPEC 3, Interpretation); the rise rate of eq. 6 uses the depth h.
+// Neighbour queries of the 2D layer use the surface points s, which match the 2D grid of the
+// step (the 2D positions x move in integrate_2d after the grid was built).
+#pragma once
+#include "particles3d.h"
+#include "shallow_water.h"
+
+namespace swsph {
+
+// ---------------------------------------------------------------------------------------------
+// Spawning (SPEC 3)
+
+enum SpawnKind : int { kSpawnTop = 0, kSpawnSplash = 1, kSpawnSteep = 2 };
+
+// Eq. 6: the depth's rise rate (h_i - hprev_i) / dt, and the spawn test rate > gamma_3d.
+SWSPH_HD float rise_rate(const SimConst& c, float h, float h_prev) { return (h - h_prev) / c.dt; }
+SWSPH_HD bool rises_fast(const SimConst& c, float rate) { return rate > c.gamma_3d; }
+
+// Classification by hdiff = max_j y_j - min_j y_j: Top for hdiff <= gamma_top, Steep for
+// hdiff >= gamma_steep, Splash strictly between. Where gamma_top = gamma_steep = hdiff both
+// rules hold; Top is tested first and wins.
+SWSPH_HD int classify_spawn(const SimConst& c, float hdiff) {
+  if (hdiff <= c.gamma_top) return kSpawnTop;
+  if (hdiff >= c.gamma_steep) return kSpawnSteep;
+  return kSpawnSplash;
+}
+
+// Eq. 13's interpolation weight alpha_splash = (hdiff - gamma_top) / (gamma_steep - gamma_top),
+// clamped to [0, 1] (it lies inside for a Splash particle, where gamma_top < gamma_steep).
+SWSPH_HD float splash_weight(const SimConst& c, float hdiff) {
+  const float w = c.gamma_steep - c.gamma_top;
+  return w > 0.0f ? clampf((hdiff - c.gamma_top) / w, 0.0f, 1.0f) : 1.0f;
+}
+
+// Eq. 9 and 10: Top particles rise vertically, u = (0, k_top rate, 0).
+SWSPH_HD Vec3 velocity_top(const SimConst& c, float rate) { return {0.0f, c.k_top * rate, 0.0f}; }
+
+// Eq. 11 and 12: Steep particles leave along the 2D acceleration at the long-wave speed,
+// u_xz = a_xz / |a_xz| sqrt(g h_i), u_y = k_steep rate. Where a_xz = 0 the direction is undefined
+// and u_xz = 0.
+SWSPH_HD Vec3 velocity_steep(const SimConst& c, float rate, Vec2 a_xz, float h) {
+  const float la = length(a_xz);
+  const float speed = sqrtf(c.g * fmaxf(h, 0.0f));
+  const Vec2 u = la > 0.0f ? (speed / la) * a_xz : Vec2{0.0f, 0.0f};
+  return {u.x, c.k_steep * rate, u.z};
+}
+
+// Initial velocity of each kind; Splash is eq. 13, u = a u_steep + (1 - a) u_top.
+SWSPH_HD Vec3 spawn_velocity(const SimConst& c, int kind, float hdiff, float rate, Vec2 a_xz,
+                             float h) {
+  if (kind == kSpawnTop) return velocity_top(c, rate);
+  const Vec3 us = velocity_steep(c, rate, a_xz, h);
+  if (kind == kSpawnSteep) return us;
+  const float w = splash_weight(c, hdiff);
+  return w * us + (1.0f - w) * velocity_top(c, rate);
+}
+
+// Eq. 7 and 8: x_xz = x2D_xz, y = (1 - alpha_height) y_i + alpha_height max_j y_j.
+SWSPH_HD Vec3 spawn_position(const SimConst& c, Vec3 s_i, float max_y) {
+  return {s_i.x, (1.0f - c.alpha_height) * s_i.y + c.alpha_height * max_y, s_i.z};
+}
+
+// Lowest and highest surface height over the 2D neighbours j of point p within the 2D support
+// radius (the particle itself included: it is its own neighbour at distance 0).
+struct HeightRange {
+  float min_y, max_y;
+  int count;
+};
+SWSPH_HD HeightRange neighbour_heights(const SimConst& c, const GridView2D& grid, const Vec3* s,
+                                       Vec2 p) {
+  HeightRange r{3.0e38f, -3.0e38f, 0};
+  for_each_neighbor(grid, s, p, c.R2d, [&](int j, Vec2, float) {
+    r.min_y = fminf(r.min_y, s[j].y);
+    r.max_y = fmaxf(r.max_y, s[j].y);
+    ++r.count;
+  });
+  return r;
+}
+
+// Conserving mode: a 2D particle only spawns while it holds at least two 3D particles' worth of
+// mass, so that after giving m3D it keeps at least m3D (its mass stays positive and its depth
+// meaningful). A particle with less water does not spawn at all (this is no capacity refusal).
+SWSPH_HD bool has_mass_to_spawn(const SimConst& c, float m2) {
+  return !c.conserve_mass || m2 >= 2.0f * c.mass_3d;
+}
+
+struct SpawnCandidate {
+  int kind;
+  Vec3 x, v;
+};
+
+// The whole spawn decision of 2D particle i (eq. 6 to 13): true with the new particle's kind,
+// position and velocity when it spawns.
+SWSPH_HD bool spawn_candidate(const SimConst& c, const GridView2D& grid, const Fluid2D& f, int i,
+                              SpawnCandidate* out) {
+  const float rate = rise_rate(c, f.h[i], f.h_prev[i]);
+  if (!rises_fast(c, rate) || !has_mass_to_spawn(c, f.m[i])) return false;
+  const Vec3 si = f.s[i];
+  const HeightRange r = neighbour_heights(c, grid, f.s, Vec2{si.x, si.z});
+  const float hdiff = r.count > 0 ? r.max_y - r.min_y : 0.0f;
+  const float max_y = r.count > 0 ? r.max_y : si.y;
+  out->kind = classify_spawn(c, hdiff);
+  out->x = spawn_position(c, si, max_y);
+  out->v = spawn_velocity(c, out->kind, hdiff, rate, f.a[i], f.h[i]);
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Deletion and momentum transfer (SPEC 4, Fig. 4)
+
+// Number of 2D neighbours j with |s_j,xz - x_xz| < l2D when the 3D particle at x lies below the
+// surface of every one of them (y < y_j); 0 when it does not, or when it has no neighbour (a
+// splash over dry land stays a 3D particle).
+SWSPH_HD int deletion_neighbours(const SimConst& c, const GridView2D& grid, const Vec3* s, Vec3 x) {
+  int n = 0;
+  bool below_all = true;
+  for_each_neighbor(grid, s, Vec2{x.x, x.z}, c.delete_radius, [&](int j, Vec2, float) {
+    ++n;
+    below_all = below_all && x.y < s[j].y;
+  });
+  return below_all ? n : 0;
+}
+
+// Eq. 14's share for one neighbour: momentum (m3D / N) (u3D_xz + |u3D_y| r_xz / |r_xz|), with
+// r_xz = s_j,xz - x_xz the xz vector from the 3D particle to the neighbour (no radial part for a
+// neighbour straight below, |r_xz| = 0).
+SWSPH_HD Vec2 deletion_momentum_share(float m3, int n_neigh, Vec3 v3, Vec2 r_xz) {
+  const float l = length(r_xz);
+  const Vec2 radial = l > 0.0f ? (fabsf(v3.y) / l) * r_xz : Vec2{0.0f, 0.0f};
+  return (m3 / float(n_neigh)) * (Vec2{v3.x, v3.z} + radial);
+}
+
+// Mass each neighbour absorbs: m3D / N in the conserving mode, 0 in the paper's mode.
+SWSPH_HD float deletion_mass_share(const SimConst& c, int n_neigh) {
+  return c.conserve_mass ? c.mass_3d / float(n_neigh) : 0.0f;
+}
+
+// Calls f(j, dp, dm) for each 2D neighbour j of a deleted 3D particle (x, v) with N neighbours:
+// dp its momentum share, dm its mass share.
+template <class F>
+SWSPH_HD void for_each_deletion_share(const SimConst& c, const GridView2D& grid, const Vec3* s,
+                                      Vec3 x, Vec3 v, int n_neigh, F&& f) {
+  const float dm = deletion_mass_share(c, n_neigh);
+  for_each_neighbor(grid, s, Vec2{x.x, x.z}, c.delete_radius, [&](int j, Vec2 d, float) {
+    f(j, deletion_momentum_share(c.mass_3d, n_neigh, v, -d), dm);
+  });
+}
+
+// Eq. 14 applied with the shares P, M a 2D particle gathered from every 3D particle deleted this
+// step: u = (m u + P) / (m + M), m += M. With M = 0 (paper mode) the denominator is m2D_j, with
+// M = m3D / N (conserving mode) it is m2D_j + m3D / N (SPEC 4, Interpretation).
+SWSPH_HD void absorb_deletion(float& m, Vec2& u, Vec2 P, float M) {
+  const float m_new = m + M;
+  u = (1.0f / m_new) * (m * u + P);
+  m = m_new;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Ghost particles (SPEC 5, eq. 15)
+
+// Number of ghosts of a 2D particle whose surface point moved from s_prev to s: none unless
+// |s - s_prev| > gamma_ghost, else floor(k_ghost |s - s_prev| / spacing).
+SWSPH_HD int ghost_count(const SimConst& c, Vec3 s, Vec3 s_prev) {
+  const float d = length(s - s_prev);
+  if (!(d > c.gamma_ghost) || !(c.ghost_spacing > 0.0f)) return 0;
+  return int(floorf(c.k_ghost * d / c.ghost_spacing));
+}
+
+// Ghost m (1 <= m <= ghost_count) on the segment of eq. 15. The paper orders the two points:
+// when x_prev < x the segment runs from x to x + k (x_prev - x), else from x_prev to
+// x_prev + k (x - x_prev). "<" of points is read on the height y (docs/hybrid.md): the segment
+// starts at the higher of the two points and runs k_ghost times the displacement downwards
+// through the other, so ghosts fill the water below a fast-moving surface, never above it.
+// Ghosts sit at distances m * spacing from the start.
+SWSPH_HD Vec3 ghost_position(const SimConst& c, Vec3 s, Vec3 s_prev, int m) {
+  const Vec3 d = s - s_prev;
+  const float l = length(d);
+  const bool rising = s_prev.y <= s.y;  // the paper's x_prev < x
+  const Vec3 start = rising ? s : s_prev;
+  const Vec3 dir = (rising ? -1.0f : 1.0f) / l * d;
+  return start + (float(m) * c.ghost_spacing) * dir;
+}
+
+}  // namespace swsph
