@@ -1,7 +1,6 @@
 // Scenes built in code for the 2D shallow-water tests.
 #pragma once
 #include <cmath>
-#include <cstdlib>
 #include <vector>
 
 #include "swsph/swsph.hpp"
@@ -23,9 +22,6 @@ inline swsph::Scene ritter_channel(float h0, float spacing, float half_length, f
   s.params.max_particles_3d = 0;
   s.params.ghosts = false;
   s.params.speed_limit_2d = speed_limit;
-  if (std::getenv("SLIP")) s.params.wall_contact = swsph::WallContact::Slip;
-  if (std::getenv("KR")) s.params.kernel_ratio_2d = std::atof(std::getenv("KR"));
-  if (std::getenv("NU")) s.params.viscosity_2d = std::atof(std::getenv("NU"));
   return s;
 }
 
