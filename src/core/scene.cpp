@@ -276,6 +276,10 @@ Scene parse_scene(const std::string& text, const std::string& origin) {
     const auto p = msg.find("parse error");
     throw Error(origin + ":" + std::to_string(line) + ":" + std::to_string(col) +
                 ": JSON syntax error: " + (p != std::string::npos ? msg.substr(p) : msg));
+  } catch (const json::exception& e) {  // e.g. a number too large for a double
+    std::string msg = e.what();
+    const auto p = msg.find(']');
+    throw Error(origin + ": JSON error: " + (p != std::string::npos ? msg.substr(p + 2) : msg));
   }
   r.keys(j, "", {"name", "description", "domain", "terrain", "obstacles", "water_2d", "water_3d",
                  "camera", "params", "steps"});

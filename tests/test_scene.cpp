@@ -1,0 +1,202 @@
+// Scene files: good scenes load; every kind of bad scene is refused with a message that names
+// the key and the problem. Also the parameter table and height maps.
+#include <gtest/gtest.h>
+#include <png.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "swsph/swsph.hpp"
+#include "test_util.h"
+
+using namespace swsph;
+
+namespace {
+const char* kGood = R"({
+  "name": "good",
+  "domain": {"min": [0, -1, 0], "max": [2, 2, 1]},
+  "terrain": {"type": "flat", "height": 0},
+  "obstacles": [{"type": "box", "min": [1.5, 0.4], "max": [1.7, 0.6], "top": 0.5}],
+  "water_2d": [{"shape": "rectangle", "min": [0, 0], "max": [1, 1], "depth": 0.2}],
+  "water_3d": [{"shape": "sphere", "center": [1.2, 0.8, 0.5], "radius": 0.1, "velocity": [0, -1, 0]}],
+  "params": {"spacing_2d": 0.05, "mass_mode": "paper", "ghosts": false}
+})";
+
+// Replaces the first occurrence of `from` in the good scene.
+std::string edit(const std::string& from, const std::string& to) {
+  std::string s = kGood;
+  const auto p = s.find(from);
+  EXPECT_NE(p, std::string::npos) << from;
+  return s.replace(p, from.size(), to);
+}
+
+// Expects parse_scene to throw an Error whose message holds every one of `parts`.
+void expect_refused(const std::string& text, std::initializer_list<std::string> parts) {
+  try {
+    parse_scene(text, "test.json");
+    FAIL() << "scene was accepted";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    for (const auto& p : parts) EXPECT_NE(m.find(p), std::string::npos) << "message: " << m;
+    EXPECT_EQ(m.rfind("test.json", 0), 0u) << "message names the file: " << m;
+  }
+}
+}  // namespace
+
+TEST(Scene, GoodSceneLoads) {
+  const Scene s = parse_scene(kGood, "test.json");
+  EXPECT_EQ(s.name, "good");
+  EXPECT_EQ(s.water_2d.size(), 1u);
+  EXPECT_EQ(s.water_3d.size(), 1u);
+  EXPECT_FLOAT_EQ(s.params.spacing_2d, 0.05f);
+  EXPECT_EQ(s.params.mass_mode, MassMode::Paper);
+  EXPECT_FALSE(s.params.ghosts);
+}
+
+TEST(Scene, SyntaxErrorNamesLineAndColumn) {
+  expect_refused("{\n  \"name\": \"x\",\n  \"domain\": {\"min\": [0, 0, 0] \"max\": [1, 1, 1]}\n}",
+                 {"test.json:3:", "JSON syntax error"});
+}
+TEST(Scene, UnknownKey) {
+  expect_refused(edit("\"name\": \"good\"", "\"nmae\": \"good\""), {"nmae", "unknown key"});
+  expect_refused(edit("\"depth\": 0.2", "\"depht\": 0.2"), {"water_2d[0].depht", "unknown key"});
+  expect_refused(edit("\"ghosts\": false", "\"ghost\": false"), {"params.ghost", "unknown parameter"});
+}
+TEST(Scene, WrongType) {
+  expect_refused(edit("\"depth\": 0.2", "\"depth\": \"deep\""), {"water_2d[0].depth", "expected a number"});
+  expect_refused(edit("\"spacing_2d\": 0.05", "\"spacing_2d\": [0.05]"), {"params.spacing_2d", "expected"});
+  expect_refused(edit("\"min\": [0, -1, 0]", "\"min\": [0, -1]"), {"domain.min", "array of 3"});
+  expect_refused(edit("\"mass_mode\": \"paper\"", "\"mass_mode\": 1"), {"params.mass_mode", "one of"});
+}
+TEST(Scene, ValueOutOfRange) {
+  expect_refused(edit("\"spacing_2d\": 0.05", "\"spacing_2d\": -1"), {"params.spacing_2d", "out of range"});
+  expect_refused(edit("\"ghosts\": false", "\"pbf_iterations\": 0"), {"params.pbf_iterations", "out of range"});
+  expect_refused(edit("\"ghosts\": false", "\"gamma_top\": 0.5, \"gamma_steep\": 0.1"), {"gamma_top", "gamma_steep"});
+  expect_refused(edit("\"radius\": 0.1", "\"radius\": 0"), {"water_3d[0].radius", "positive"});
+  expect_refused(edit("\"mass_mode\": \"paper\"", "\"mass_mode\": \"lossy\""), {"params.mass_mode", "\"lossy\""});
+}
+TEST(Scene, NaNAndInfinity) {
+  expect_refused(edit("\"depth\": 0.2", "\"depth\": NaN"), {"JSON syntax error"});
+  expect_refused(edit("\"depth\": 0.2", "\"depth\": 1e999"), {"number overflow", "1e999"});
+}
+TEST(Scene, NoWater) {
+  expect_refused(R"({"domain": {"min": [0, -1, 0], "max": [2, 2, 1]}, "water_2d": []})", {"no water"});
+  // a surface level below the terrain everywhere fills nothing
+  expect_refused(edit("\"depth\": 0.2", "\"surface\": -0.5"), {"water_2d[0].surface", "below the terrain"});
+}
+TEST(Scene, WaterOutsideTheDomain) {
+  expect_refused(edit("\"max\": [1, 1], \"depth\"", "\"max\": [3, 1], \"depth\""), {"water_2d[0]", "outside the domain"});
+  expect_refused(edit("\"center\": [1.2, 0.8, 0.5]", "\"center\": [1.2, 1.95, 0.5]"), {"water_3d[0]", "outside the domain"});
+}
+TEST(Scene, WaterInsideAnObstacle) {
+  expect_refused(edit("\"min\": [0, 0], \"max\": [1, 1], \"depth\"", "\"min\": [1.55, 0.45], \"max\": [1.65, 0.55], \"depth\""),
+                 {"water_2d[0]", "inside an obstacle"});
+  expect_refused(edit("\"center\": [1.2, 0.8, 0.5]", "\"center\": [1.6, 0.3, 0.5]"), {"water_3d[0]", "obstacles[0]"});
+}
+TEST(Scene, MissingHeightMapFile) {
+  expect_refused(edit("\"type\": \"flat\", \"height\": 0",
+                      "\"type\": \"heightmap\", \"file\": \"no_such_map.png\", \"min\": [0, 0], \"max\": [2, 1]"),
+                 {"terrain.file", "no_such_map.png"});
+}
+TEST(Scene, MissingKeyAndBadShape) {
+  expect_refused(edit("\"domain\": {\"min\": [0, -1, 0], \"max\": [2, 2, 1]},", ""), {"domain", "missing"});
+  expect_refused(edit("\"shape\": \"rectangle\"", "\"shape\": \"triangle\""), {"water_2d[0].shape", "triangle"});
+}
+TEST(Scene, MissingFile) {
+  EXPECT_THROW(load_scene("/no/such/scene.json"), Error);
+}
+
+TEST(Scene, CsvHeightMapIsBilinear) {
+  const std::string dir = testing::TempDir();
+  {
+    std::ofstream f(dir + "/map.csv");
+    f << "0, 1, 2\n0, 1, 2\n";  // H = x over [0, 2]
+  }
+  const std::string text = edit("\"type\": \"flat\", \"height\": 0",
+                                "\"type\": \"heightmap\", \"file\": \"map.csv\", \"min\": [0, 0], \"max\": [2, 1], \"height_scale\": 0.1");
+  const Scene s = parse_scene(text, dir + "/scene.json");
+  EXPECT_NEAR(terrain_height(s.terrain, 0.5f, 0.3f), 0.05f, 1e-6);
+  EXPECT_NEAR(terrain_height(s.terrain, 1.5f, 0.9f), 0.15f, 1e-6);
+  {
+    std::ofstream f(dir + "/bad.csv");
+    f << "0, 1, 2\n0, x, 2\n";
+  }
+  std::string bad = text;
+  bad.replace(bad.find("map.csv"), 7, "bad.csv");
+  try {
+    parse_scene(bad, dir + "/scene.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("row 2, column 2"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Scene, SixteenBitPngHeightMap) {
+  const std::string path = testing::TempDir() + "/map16.png";
+  {
+    FILE* fp = std::fopen(path.c_str(), "wb");
+    ASSERT_TRUE(fp);
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+    png_infop info = png_create_info_struct(png);
+    png_init_io(png, fp);
+    png_set_IHDR(png, info, 2, 2, 16, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_write_info(png, info);
+    unsigned char row0[4] = {0, 0, 0xff, 0xff};  // 0, 65535
+    unsigned char row1[4] = {0, 0, 0xff, 0xff};
+    png_write_row(png, row0);
+    png_write_row(png, row1);
+    png_write_end(png, nullptr);
+    png_destroy_write_struct(&png, &info);
+    std::fclose(fp);
+  }
+  const std::string text = edit("\"type\": \"flat\", \"height\": 0",
+                                "\"type\": \"heightmap\", \"file\": \"" + path +
+                                    "\", \"min\": [0, 0], \"max\": [2, 1], \"height_scale\": 0.5, \"height\": -0.1");
+  const Scene s = parse_scene(text, "test.json");
+  EXPECT_NEAR(terrain_height(s.terrain, 0.0f, 0.5f), -0.1f, 1e-6);
+  EXPECT_NEAR(terrain_height(s.terrain, 1.0f, 0.5f), 0.15f, 1e-6);
+  EXPECT_NEAR(terrain_height(s.terrain, 2.0f, 0.5f), 0.4f, 1e-6);
+}
+
+TEST(Params, TableDrivesHelpAndValidation) {
+  Params p;
+  for (const ParamInfo& i : params_table()) {
+    EXPECT_FALSE(i.description.empty()) << i.name;
+    if (i.type == ParamInfo::Type::Real || i.type == ParamInfo::Type::Int) {
+      EXPECT_GE(i.def, i.min) << i.name;
+      EXPECT_LE(i.def, i.max) << i.name;
+      EXPECT_DOUBLE_EQ(get_param(p, i.name), i.def) << i.name;
+      EXPECT_THROW(set_param(p, i.name, i.max + 1.0 + std::abs(i.max)), Error) << i.name;
+    }
+    EXPECT_NE(params_help().find(i.name), std::string::npos) << i.name;
+  }
+  EXPECT_NO_THROW(validate(p));
+  set_param(p, "dt", 0.002);
+  EXPECT_FLOAT_EQ(p.dt, 0.002f);
+  EXPECT_THROW(set_param(p, "pbf_iterations", 2.5), Error);
+  EXPECT_THROW(set_param(p, "no_such_param", 1.0), Error);
+}
+
+TEST(Scene, BundledScenesLoad) {
+  for (const char* name : {"dam_break_2d.json"}) {
+    EXPECT_NO_THROW(load_scene(swsph_test::scene_path(name))) << name;
+  }
+}
+
+TEST(Solver, CudaBackendRefusedWithAReasonWhereUnavailable) {
+  const Scene s = parse_scene(kGood, "test.json");
+  const std::string why = cuda_unavailable_reason();
+  if (!why.empty()) {
+    try {
+      Solver solver(s, "cuda");
+      FAIL() << "cuda accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("cuda"), std::string::npos);
+    }
+    Solver automatic(s, "auto");
+    EXPECT_EQ(automatic.backend_name(), "cpu");
+  }
+  EXPECT_THROW(Solver(s, "opencl"), Error);
+}
