@@ -1,0 +1,45 @@
+/* swsph C API: an opaque handle for embedding the solver in engines (C ABI, no exceptions
+ * across it). Every call returns SWSPH_OK or an error code; swsph_last_error() gives the message
+ * of the calling thread's last failure. */
+#ifndef SWSPH_C_H
+#define SWSPH_C_H
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define SWSPH_C_API_VERSION 1
+
+typedef struct swsph_solver swsph_solver; /* opaque */
+
+typedef enum {
+  SWSPH_OK = 0,
+  SWSPH_ERROR_INVALID_ARGUMENT = 1, /* null pointer, bad backend name, bad parameter */
+  SWSPH_ERROR_SCENE = 2,            /* the scene file was refused */
+  SWSPH_ERROR_BACKEND = 3,          /* the backend is not available or failed */
+  SWSPH_ERROR_CAPACITY = 4          /* a buffer given is too small */
+} swsph_status;
+
+typedef struct {
+  long n2d, n3d, n_ghosts, n_boundary;
+  long spawned, refused_spawns, deleted, ghosts_dropped;
+} swsph_counts;
+
+int swsph_api_version(void);
+/* Creates a solver from a scene file; backend is "cpu", "cuda" or "auto". */
+swsph_status swsph_create(const char* scene_path, const char* backend, swsph_solver** out);
+void swsph_destroy(swsph_solver* s);
+swsph_status swsph_step(swsph_solver* s, int steps);
+swsph_status swsph_get_counts(const swsph_solver* s, swsph_counts* out);
+/* Copies positions (x, y, z interleaved) of 2D surface points (kind 0), 3D particles (kind 1) or
+ * ghosts (kind 2) into xyz, which holds capacity points; *count receives the number written. */
+swsph_status swsph_copy_positions(const swsph_solver* s, int kind, float* xyz, size_t capacity,
+                                  size_t* count);
+const char* swsph_backend_name(const swsph_solver* s);
+const char* swsph_last_error(void);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,103 @@
+// The C ABI over swsph::Solver (include/swsph/swsph_c.h).
+#include "swsph/swsph_c.h"
+
+#include <exception>
+#include <memory>
+#include <string>
+
+#include "swsph/swsph.hpp"
+
+struct swsph_solver {
+  std::unique_ptr<swsph::Solver> solver;
+  std::string backend;
+};
+
+namespace {
+thread_local std::string g_last_error;
+
+swsph_status fail(swsph_status code, const std::string& msg) {
+  g_last_error = msg;
+  return code;
+}
+
+template <class F>
+swsph_status guarded(swsph_status code, F&& f) {
+  try {
+    return f();
+  } catch (const std::exception& e) {
+    return fail(code, e.what());
+  } catch (...) {
+    return fail(code, "unknown error");
+  }
+}
+}  // namespace
+
+extern "C" {
+
+int swsph_api_version(void) { return SWSPH_C_API_VERSION; }
+
+swsph_status swsph_create(const char* scene_path, const char* backend, swsph_solver** out) {
+  if (!scene_path || !backend || !out)
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_create: null argument");
+  *out = nullptr;
+  swsph::Scene scene;
+  const swsph_status st = guarded(SWSPH_ERROR_SCENE, [&] {
+    scene = swsph::load_scene(scene_path);
+    return SWSPH_OK;
+  });
+  if (st != SWSPH_OK) return st;
+  return guarded(SWSPH_ERROR_BACKEND, [&] {
+    auto h = std::make_unique<swsph_solver>();
+    h->solver = std::make_unique<swsph::Solver>(scene, backend);
+    h->backend = h->solver->backend_name();
+    *out = h.release();
+    return SWSPH_OK;
+  });
+}
+
+void swsph_destroy(swsph_solver* s) { delete s; }
+
+swsph_status swsph_step(swsph_solver* s, int steps) {
+  if (!s || steps < 0) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_step: bad argument");
+  return guarded(SWSPH_ERROR_BACKEND, [&] {
+    s->solver->run(steps);
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_get_counts(const swsph_solver* s, swsph_counts* out) {
+  if (!s || !out) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_get_counts: null argument");
+  return guarded(SWSPH_ERROR_BACKEND, [&] {
+    const swsph::Counters c = s->solver->counters();
+    *out = {c.n2d, c.n3d, c.n_ghosts, c.n_boundary, c.spawned, c.refused_spawns, c.deleted,
+            c.ghosts_dropped};
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_copy_positions(const swsph_solver* s, int kind, float* xyz, size_t capacity,
+                                  size_t* count) {
+  if (!s || !count || (!xyz && capacity > 0) || kind < 0 || kind > 2)
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_copy_positions: bad argument");
+  return guarded(SWSPH_ERROR_BACKEND, [&] {
+    const swsph::Snapshot snap = s->solver->snapshot();
+    const std::vector<float>* x[3][3] = {{&snap.x2, &snap.y2, &snap.z2},
+                                         {&snap.x3, &snap.y3, &snap.z3},
+                                         {&snap.xg, &snap.yg, &snap.zg}};
+    const size_t n = x[kind][0]->size();
+    *count = 0;
+    if (n > capacity)
+      return fail(SWSPH_ERROR_CAPACITY, "swsph_copy_positions: " + std::to_string(n) +
+                                            " points, buffer holds " + std::to_string(capacity));
+    for (size_t i = 0; i < n; ++i)
+      for (int a = 0; a < 3; ++a) xyz[3 * i + size_t(a)] = (*x[kind][a])[i];
+    *count = n;
+    return SWSPH_OK;
+  });
+}
+
+const char* swsph_backend_name(const swsph_solver* s) { return s ? s->backend.c_str() : ""; }
+
+const char* swsph_last_error(void) { return g_last_error.c_str(); }
+
+}  // extern "C"
