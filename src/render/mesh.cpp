@@ -1,0 +1,334 @@
+// Camera helpers, mesher factory, splat points of a step, hole counting and mesh files.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <limits>
+
+#include "ssm_internal.h"
+#include "swsph/error.hpp"
+#include "swsph/mesh.hpp"
+
+namespace swsph {
+
+namespace {
+Vec3 v3(const std::array<float, 3>& a) { return {a[0], a[1], a[2]}; }
+std::array<float, 3> arr(Vec3 v) { return {v.x, v.y, v.z}; }
+Vec3 normalized(Vec3 v) {
+  const float l = length(v);
+  return l > 0 ? (1.0f / l) * v : v;
+}
+}  // namespace
+
+CameraFrame camera_frame(const Camera& cam) {
+  const Vec3 eye = v3(cam.position);
+  Vec3 fwd = normalized(v3(cam.target) - eye);
+  if (length(fwd) == 0) fwd = {0, 0, -1};
+  Vec3 right = cross(fwd, Vec3{0, 1, 0});
+  if (length(right) < 1e-6f) right = cross(fwd, Vec3{0, 0, -1});  // looking straight up/down
+  right = normalized(right);
+  const Vec3 up = cross(right, fwd);
+  CameraFrame f;
+  f.eye = arr(eye);
+  f.right = arr(right);
+  f.up = arr(up);
+  f.forward = arr(fwd);
+  const float half = 0.5f * cam.fov_deg * 3.14159265358979f / 180.0f;
+  f.focal_px = 0.5f * float(cam.height) / std::tan(half);
+  f.cx = 0.5f * float(cam.width);
+  f.cy = 0.5f * float(cam.height);
+  f.width = cam.width;
+  f.height = cam.height;
+  return f;
+}
+
+namespace ssm {
+View make_view(const Camera& cam, const MeshParams& mp) {
+  const CameraFrame f = camera_frame(cam);
+  View v;
+  v.eye = v3(f.eye);
+  v.right = v3(f.right);
+  v.up = v3(f.up);
+  v.fwd = v3(f.forward);
+  v.f = f.focal_px;
+  v.cx = f.cx;
+  v.cy = f.cy;
+  v.near_z = mp.near_depth;
+  return v;
+}
+
+Grid make_grid(const Camera& cam, const MeshParams& mp) {
+  Grid g;
+  g.h = mp.grid_px;
+  g.nx = int(std::ceil(float(cam.width) / mp.grid_px)) + 1;
+  g.ny = int(std::ceil(float(cam.height) / mp.grid_px)) + 1;
+  return g;
+}
+
+float zmax_of(const MeshPoints& pts, const MeshParams& mp) {
+  float r = 0;
+  for (float x : pts.radius) r = std::max(r, x);
+  return mp.zmax_ratio * r;
+}
+
+void check_inputs(const MeshPoints& pts, const Camera& cam, const MeshParams& mp) {
+  if (pts.xyz.size() != 3 * pts.radius.size())
+    throw Error("mesh: points: " + std::to_string(pts.xyz.size()) + " coordinates for " +
+                std::to_string(pts.radius.size()) + " radii (need 3 per point)");
+  if (cam.width < 2 || cam.height < 2) throw Error("mesh: camera image smaller than 2 x 2 px");
+  if (!(mp.grid_px >= 0.5f && mp.grid_px <= 64.0f))
+    throw Error("mesh: grid_px " + std::to_string(mp.grid_px) + " outside [0.5, 64]");
+  if (mp.filter_radius < 0 || mp.filter_radius > kMaxFilterRadius)
+    throw Error("mesh: filter_radius outside [0, " + std::to_string(kMaxFilterRadius) + "]");
+  if (mp.filter_passes < 0 || mp.silhouette_passes < 0 || !(mp.zmax_ratio > 0))
+    throw Error("mesh: filter_passes, silhouette_passes must be >= 0 and zmax_ratio > 0");
+}
+
+const CellCase* cell_case_table() {
+  static const std::vector<CellCase> table = [] {
+    std::vector<CellCase> t(kNumCellCases);
+    for (int c = 0; c < kNumCellCases; ++c) build_cell_case(c, &t[size_t(c)]);
+    return t;
+  }();
+  return table.data();
+}
+}  // namespace ssm
+
+bool project_point(const Camera& cam, const std::array<float, 3>& p, float* u, float* v,
+                   float* depth) {
+  MeshParams mp;
+  mp.near_depth = 0.0f;
+  return ssm::to_screen(ssm::make_view(cam, mp), v3(p), u, v, depth);
+}
+
+std::array<float, 3> unproject_pixel(const Camera& cam, float u, float v, float depth) {
+  return arr(ssm::back_project(ssm::make_view(cam, MeshParams{}), u, v, depth));
+}
+
+Camera default_camera(const Scene& s) {
+  // The box to frame: the domain's xz extent, from the lowest terrain to the highest of terrain,
+  // obstacle tops and initial water (plus a margin for splashes, within the domain's y range).
+  const float x0 = s.domain_min[0], x1 = s.domain_max[0];
+  const float z0 = s.domain_min[2], z1 = s.domain_max[2];
+  float ylo = std::numeric_limits<float>::max(), yhi = -ylo;
+  for (int j = 0; j <= 16; ++j)
+    for (int i = 0; i <= 16; ++i) {
+      const float h = terrain_height(s.terrain, x0 + (x1 - x0) * float(i) / 16,
+                                     z0 + (z1 - z0) * float(j) / 16);
+      ylo = std::min(ylo, h);
+      yhi = std::max(yhi, h);
+    }
+  for (const auto& o : s.obstacles) yhi = std::max(yhi, o.top);
+  for (const auto& w : s.water_2d) yhi = std::max(yhi, w.has_surface ? w.surface : ylo + w.depth);
+  for (const auto& w : s.water_3d)
+    yhi = std::max(yhi, w.shape == Water3D::Shape::Block ? w.max[1] : w.center[1] + w.radius);
+  const float extent = std::max(x1 - x0, z1 - z0);
+  yhi = std::min(std::max(yhi + 0.1f * extent, ylo + 0.05f * extent), std::max(s.domain_max[1], ylo));
+
+  Camera cam;
+  cam.width = s.camera.width;
+  cam.height = s.camera.height;
+  cam.fov_deg = s.camera.fov_deg;
+  cam.given = false;
+  const Vec3 target{0.5f * (x0 + x1), ylo + 0.3f * (yhi - ylo), 0.5f * (z0 + z1)};
+  cam.target = arr(target);
+  // Elevated three-quarter view: 30 degrees round from +z towards -x, 35 degrees up.
+  const float az = 30.0f * 3.14159265f / 180.0f, el = 35.0f * 3.14159265f / 180.0f;
+  const Vec3 dir{-std::sin(az) * std::cos(el), std::sin(el), std::cos(az) * std::cos(el)};
+  const Vec3 corners[8] = {{x0, ylo, z0}, {x1, ylo, z0}, {x0, ylo, z1}, {x1, ylo, z1},
+                           {x0, yhi, z0}, {x1, yhi, z0}, {x0, yhi, z1}, {x1, yhi, z1}};
+  auto fits = [&](float dist) {
+    cam.position = arr(target + dist * dir);
+    for (const Vec3& c : corners) {
+      float u, v, z;
+      if (!project_point(cam, arr(c), &u, &v, &z)) return false;
+      const float mx = 0.04f * float(cam.width), my = 0.04f * float(cam.height);
+      if (u < mx || u > float(cam.width) - mx || v < my || v > float(cam.height) - my) return false;
+    }
+    return true;
+  };
+  float lo = 0.01f * extent, hi = 0.5f * extent;
+  while (!fits(hi) && hi < 1e4f * extent) hi *= 2;
+  for (int it = 0; it < 40; ++it) {
+    const float mid = 0.5f * (lo + hi);
+    (fits(mid) ? hi : lo) = mid;
+  }
+  cam.position = arr(target + hi * dir);
+  return cam;
+}
+
+Camera scene_camera(const Scene& s) { return s.camera.given ? s.camera : default_camera(s); }
+
+MeshParams MeshParams::from_params(const Params& p) {
+  MeshParams m;
+  m.grid_px = p.ssm_grid_px;
+  m.zmax_ratio = p.ssm_zmax_ratio;
+  m.filter_passes = p.ssm_filter_passes;
+  m.silhouette_passes = p.ssm_silhouette_passes;
+  return m;
+}
+
+void MeshPoints::add(float x, float y, float z, float r) {
+  xyz.push_back(x);
+  xyz.push_back(y);
+  xyz.push_back(z);
+  radius.push_back(r);
+}
+
+void MeshPoints::add_group(const float* x, const float* y, const float* z, size_t n, float r,
+                           float y_offset) {
+  xyz.reserve(xyz.size() + 3 * n);
+  radius.reserve(radius.size() + n);
+  for (size_t i = 0; i < n; ++i) add(x[i], y[i] + y_offset, z[i], r);
+}
+
+float splat_radius_2d(const Params& p) {
+  return p.ssm_radius_ratio * std::max(p.radius_2d(), p.spacing_2d);
+}
+float splat_radius_3d(const Params& p) { return p.ssm_radius_ratio * 0.5f * p.spacing_3d; }
+
+MeshPoints snapshot_points(const Snapshot& s, const Params& p, bool with_ghosts) {
+  MeshPoints m;
+  const float r2 = splat_radius_2d(p), r3 = splat_radius_3d(p);
+  m.add_group(s.x2.data(), s.y2.data(), s.z2.data(), s.x2.size(), r2, -r2);
+  m.add_group(s.x3.data(), s.y3.data(), s.z3.data(), s.x3.size(), r3);
+  if (with_ghosts) m.add_group(s.xg.data(), s.yg.data(), s.zg.data(), s.xg.size(), r2, -r2);
+  return m;
+}
+
+bool DepthGrid::covered(int i, int j) const {
+  return std::isfinite(depth[size_t(j) * size_t(nx) + size_t(i)]);
+}
+
+HoleStats count_holes(const DepthGrid& g) {
+  HoleStats h;
+  const int nx = g.nx, ny = g.ny;
+  if (nx <= 0 || ny <= 0) return h;
+  // 0 uncovered, 1 covered, 2 uncovered reached from the border, 3 uncovered hole (counted)
+  std::vector<uint8_t> st(size_t(nx) * size_t(ny));
+  for (size_t k = 0; k < st.size(); ++k) {
+    st[k] = std::isfinite(g.depth[k]) ? 1 : 0;
+    h.covered_nodes += st[k];
+  }
+  std::deque<size_t> q;
+  auto flood = [&](size_t start, uint8_t mark) {
+    long n = 0;
+    st[start] = mark;
+    q.push_back(start);
+    while (!q.empty()) {
+      const size_t k = q.front();
+      q.pop_front();
+      ++n;
+      const int j = int(k / size_t(nx)), i = int(k % size_t(nx));
+      const int di[4] = {1, -1, 0, 0}, dj[4] = {0, 0, 1, -1};
+      for (int d = 0; d < 4; ++d) {
+        const int a = i + di[d], b = j + dj[d];
+        if (a < 0 || b < 0 || a >= nx || b >= ny) continue;
+        const size_t kk = size_t(b) * size_t(nx) + size_t(a);
+        if (st[kk] == 0) {
+          st[kk] = mark;
+          q.push_back(kk);
+        }
+      }
+    }
+    return n;
+  };
+  for (int i = 0; i < nx; ++i) {
+    for (int j : {0, ny - 1}) {
+      const size_t k = size_t(j) * size_t(nx) + size_t(i);
+      if (st[k] == 0) flood(k, 2);
+    }
+  }
+  for (int j = 0; j < ny; ++j) {
+    for (int i : {0, nx - 1}) {
+      const size_t k = size_t(j) * size_t(nx) + size_t(i);
+      if (st[k] == 0) flood(k, 2);
+    }
+  }
+  for (size_t k = 0; k < st.size(); ++k)
+    if (st[k] == 0) {
+      h.hole_nodes += flood(k, 3);
+      ++h.regions;
+    }
+  return h;
+}
+
+std::unique_ptr<Mesher> create_mesher(const std::string& backend) {
+  if (backend == "cpu") return ssm::make_cpu_mesher();
+  if (backend == "cuda") {
+#if defined(SWSPH_WITH_CUDA)
+    return ssm::make_cuda_mesher();
+#else
+    throw Error("mesher 'cuda' is not available: this build has no CUDA");
+#endif
+  }
+  if (backend == "auto") {
+    if (cuda_mesher_unavailable_reason().empty()) return create_mesher("cuda");
+    return ssm::make_cpu_mesher();
+  }
+  throw Error("mesher: '" + backend + "' is not one of cpu, cuda, auto");
+}
+
+std::string cuda_mesher_unavailable_reason() {
+#if defined(SWSPH_WITH_CUDA)
+  return ssm::cuda_mesher_reason();
+#else
+  return "this build has no CUDA";
+#endif
+}
+
+void write_mesh_obj(const std::string& path, const Mesh& m) {
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw Error(path + ": cannot open for writing");
+  std::fprintf(f, "# swsph screen space mesh: %zu vertices, %zu triangles\n", m.vertex_count(),
+               m.triangle_count());
+  for (size_t i = 0; i < m.vertex_count(); ++i)
+    std::fprintf(f, "v %.6g %.6g %.6g\n", m.positions[3 * i], m.positions[3 * i + 1],
+                 m.positions[3 * i + 2]);
+  const bool has_n = m.normals.size() == m.positions.size();
+  if (has_n)
+    for (size_t i = 0; i < m.vertex_count(); ++i)
+      std::fprintf(f, "vn %.4f %.4f %.4f\n", m.normals[3 * i], m.normals[3 * i + 1],
+                   m.normals[3 * i + 2]);
+  for (size_t t = 0; t < m.triangle_count(); ++t) {
+    const uint32_t a = m.indices[3 * t] + 1, b = m.indices[3 * t + 1] + 1,
+                   c = m.indices[3 * t + 2] + 1;
+    if (has_n)
+      std::fprintf(f, "f %u//%u %u//%u %u//%u\n", a, a, b, b, c, c);
+    else
+      std::fprintf(f, "f %u %u %u\n", a, b, c);
+  }
+  if (std::ferror(f) || std::fclose(f) != 0) throw Error(path + ": write failed (disk full?)");
+}
+
+void write_mesh_ply(const std::string& path, const Mesh& m) {
+  FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw Error(path + ": cannot open for writing");
+  const bool has_n = m.normals.size() == m.positions.size();
+  std::fprintf(f,
+               "ply\nformat binary_little_endian 1.0\ncomment swsph screen space mesh\n"
+               "element vertex %zu\nproperty float x\nproperty float y\nproperty float z\n%s"
+               "element face %zu\nproperty list uchar uint vertex_indices\nend_header\n",
+               m.vertex_count(),
+               has_n ? "property float nx\nproperty float ny\nproperty float nz\n" : "",
+               m.triangle_count());
+  std::vector<float> rec;
+  rec.reserve(m.vertex_count() * 6);
+  for (size_t i = 0; i < m.vertex_count(); ++i) {
+    for (int k = 0; k < 3; ++k) rec.push_back(m.positions[3 * i + size_t(k)]);
+    if (has_n)
+      for (int k = 0; k < 3; ++k) rec.push_back(m.normals[3 * i + size_t(k)]);
+  }
+  bool ok = rec.empty() || std::fwrite(rec.data(), sizeof(float), rec.size(), f) == rec.size();
+  std::vector<uint8_t> faces(m.triangle_count() * 13);
+  for (size_t t = 0; t < m.triangle_count(); ++t) {
+    faces[13 * t] = 3;
+    std::memcpy(&faces[13 * t + 1], &m.indices[3 * t], 12);
+  }
+  ok = ok && (faces.empty() || std::fwrite(faces.data(), 1, faces.size(), f) == faces.size());
+  ok = std::fclose(f) == 0 && ok;
+  if (!ok) throw Error(path + ": write failed (disk full?)");
+}
+
+}  // namespace swsph
