@@ -7,6 +7,7 @@ project(swsph VERSION 0.1.0 LANGUAGES CXX)
 option(SWSPH_ENABLE_CUDA "Build the CUDA backend (on where nvcc is found)" ON)
 option(SWSPH_BUILD_TESTS "Build the tests" ON)
 option(SWSPH_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(SWSPH_CUDA_FMAD "Let nvcc contract a*b+c into FMA (faster; OFF keeps CPU/GPU parity near bitwise)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -57,6 +58,9 @@ if(SWSPH_HAVE_CUDA)
   target_compile_options(swsph PRIVATE
     $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr --extended-lambda -Xcudafe --diag_suppress=20012>)
   set_target_properties(swsph PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
+  if(NOT SWSPH_CUDA_FMAD)
+    target_compile_options(swsph PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false>)
+  endif()
 endif()
 
 file(GLOB SWSPH_APP_SOURCES CONFIGURE_DEPENDS apps/*.cpp)

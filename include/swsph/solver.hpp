@@ -45,10 +45,44 @@ std::string cuda_unavailable_reason();
 
 class Backend;
 
+// How a solver is built (for embedding; Solver(scene, backend) is the short form).
+struct SolverOptions {
+  std::string backend = "auto";  // "cpu", "cuda" or "auto"
+  void* cuda_stream = nullptr;   // a cudaStream_t for the CUDA backend's work (null: its own
+                                 // non-blocking stream); must not be the legacy default stream
+  bool cuda_graph = true;        // replay each step as one captured CUDA graph (also turned off
+                                 // by the environment variable SWSPH_CUDA_GRAPH=0)
+};
+
+// Raw CUDA device pointers to the particle arrays of the CUDA backend, for rendering without a
+// copy (all null on the CPU backend). Work on them in stream order on `cuda_stream`. The arrays
+// are double-buffered and reordered each step: the pointers are valid until the next step().
+// Live counts of the 3D particles and ghosts change on the device; read them from the device
+// ints n3 and n_ghosts (each an int*), in stream order.
+struct DeviceArrays {
+  void* cuda_stream = nullptr;
+  long n2 = 0;                     // 2D particles (fixed)
+  const float* x2 = nullptr;       // n2 x (x, z) float pairs
+  const float* u2 = nullptr;       // n2 x (ux, uz)
+  const float* surface2 = nullptr; // n2 x (x, h + H, z): the rendered surface points
+  const float* depth2 = nullptr;   // n2 depths h
+  const float* mass2 = nullptr;    // n2 masses
+  const int* id2 = nullptr;
+  long capacity3 = 0;              // 3D arrays hold capacity3 entries, the first *n3 live
+  const int* n3 = nullptr;         // device int
+  const float* x3 = nullptr;       // (x, y, z) triples
+  const float* v3 = nullptr;
+  const int* id3 = nullptr;
+  long capacity_ghosts = 0;
+  const int* n_ghosts = nullptr;   // device int
+  const float* ghosts = nullptr;   // (x, y, z) triples
+};
+
 class Solver {
  public:
   // backend: "cpu", "cuda" or "auto" (cuda where usable, else cpu). Throws swsph::Error.
   Solver(const Scene& scene, const std::string& backend = "auto");
+  Solver(const Scene& scene, const SolverOptions& options);
   ~Solver();
   Solver(const Solver&) = delete;
   Solver& operator=(const Solver&) = delete;
@@ -68,6 +102,9 @@ class Solver {
 
   // Totals over 2D and 3D particles (host copies; for tests and diagnostics).
   double total_mass() const;
+
+  // The CUDA backend's device arrays (DeviceArrays above; all null on the CPU backend).
+  DeviceArrays device_arrays() const;
 
  private:
   Scene scene_;

@@ -11,6 +11,8 @@ namespace swsph {
 // Defined in src/cuda: a usable device exists (reason says why not), and the backend factory.
 bool cuda_device_usable(std::string* reason);
 std::unique_ptr<Backend> make_cuda_backend();
+std::unique_ptr<Backend> make_cuda_backend(void* stream, bool graph);
+bool cuda_device_arrays(const Backend& b, DeviceArrays* out);
 #endif
 
 std::string cuda_unavailable_reason() {
@@ -30,13 +32,14 @@ std::vector<std::string> available_backends() {
 }
 
 namespace {
-std::unique_ptr<Backend> make_backend(const std::string& which) {
+std::unique_ptr<Backend> make_backend(const SolverOptions& o) {
+  const std::string& which = o.backend;
   if (which == "cpu") return std::make_unique<CpuBackend>();
   if (which == "cuda" || which == "auto") {
     const std::string why = cuda_unavailable_reason();
     if (why.empty()) {
 #ifdef SWSPH_WITH_CUDA
-      return make_cuda_backend();
+      return make_cuda_backend(o.cuda_stream, o.cuda_graph);
 #endif
     }
     if (which == "cuda") throw Error("backend 'cuda' is not available: " + why);
@@ -55,14 +58,17 @@ StepPlan plan_for(const Scene& s, bool has_2d) {
 }
 }  // namespace
 
-Solver::Solver(const Scene& scene, const std::string& backend) : scene_(scene) {
+Solver::Solver(const Scene& scene, const std::string& backend)
+    : Solver(scene, SolverOptions{backend, nullptr, true}) {}
+
+Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene) {
   validate_scene(scene_);
   const SimConst c = make_sim_const(scene_);
   const InitialState init = make_initial_state(scene_, c);
   if (init.x2.empty() && init.x3.empty())
     throw Error("scene '" + scene_.name + "': no water (no 2D or 3D particle was filled)");
   has_coupling_ = !init.x2.empty();
-  backend_ = make_backend(backend);
+  backend_ = make_backend(options);
   backend_->upload(init, c);
   prime(*backend_);
   backend_->reset_timers();
@@ -108,6 +114,14 @@ double Solver::total_mass() const {
   for (float v : s.mass2) m += v;
   m += double(s.x3.size()) * double(scene_.params.mass_3d());
   return m;
+}
+
+DeviceArrays Solver::device_arrays() const {
+  DeviceArrays d;
+#ifdef SWSPH_WITH_CUDA
+  cuda_device_arrays(*backend_, &d);
+#endif
+  return d;
 }
 
 }  // namespace swsph

@@ -1,0 +1,231 @@
+// The CUDA backend: device buffers for every particle array, thin kernels over the shared
+// per-particle functions of src/core, neighbour search by a CUB radix sort on the cell index,
+// particle counts in device memory (kernels run over capacity and read them), so that a step
+// needs no host synchronisation and is captured once as a CUDA graph and replayed (docs/cuda.md).
+//
+// This header is internal (src/); it includes cuda_runtime.h but no CUB or device code, so plain
+// C++ files (the tests) can include it.
+#pragma once
+#include <cuda_runtime.h>
+
+#include <string>
+#include <vector>
+
+#include "../core/backend.h"
+#include "../core/particles3d.h"
+#include "../core/shallow_water.h"
+
+namespace swsph {
+
+// Every CUDA call goes through this: a failure throws swsph::Error naming the call and place.
+[[noreturn]] void cuda_fail(cudaError_t e, const char* call, const char* file, int line);
+inline void cuda_check(cudaError_t e, const char* call, const char* file, int line) {
+  if (e != cudaSuccess) cuda_fail(e, call, file, line);
+}
+#define SWSPH_CUDA(call) ::swsph::cuda_check((call), #call, __FILE__, __LINE__)
+
+// Owning device allocation (cudaMalloc), sized once; never resized inside a step.
+template <class T>
+class DeviceArray {
+ public:
+  DeviceArray() = default;
+  DeviceArray(const DeviceArray&) = delete;
+  DeviceArray& operator=(const DeviceArray&) = delete;
+  ~DeviceArray() { release(); }
+  void allocate(size_t n) {
+    release();
+    n_ = n;
+    if (n) SWSPH_CUDA(cudaMalloc(reinterpret_cast<void**>(&p_), n * sizeof(T)));
+  }
+  void release() {
+    if (p_) cudaFree(p_);  // no throw from destructors
+    p_ = nullptr;
+    n_ = 0;
+  }
+  T* get() const { return p_; }
+  size_t size() const { return n_; }
+
+ private:
+  T* p_ = nullptr;
+  size_t n_ = 0;
+};
+
+// Cumulative counters and live counts, in device memory (read by counters()).
+struct DeviceCounters {
+  int n3;          // live 3D particles
+  int n_ghosts;    // ghosts written by the last ghost stage
+  int next_id3;    // next persistent 3D id
+  int spawn_new;   // spawns of the current step (scratch)
+  unsigned long long spawned, refused_spawns, deleted, ghosts_dropped;
+};
+
+struct CudaOptions {
+  cudaStream_t stream = nullptr;  // the caller's stream; null: the backend creates its own
+  bool graph = true;              // capture the step once, replay it (SWSPH_CUDA_GRAPH=0: off)
+};
+
+class CudaBackend final : public Backend {
+ public:
+  explicit CudaBackend(const CudaOptions& opt = CudaOptions{});
+  ~CudaBackend() override;
+
+  std::string name() const override { return "cuda"; }
+  std::string device_name() const override;
+
+  void upload(const InitialState& s, const SimConst& c) override;
+  void download(Snapshot& out) const override;
+  Counters counters() const override;
+
+  void build_grid_2d() override;
+  void boundary_mass_2d() override;
+  void density_2d() override;
+  void forces_2d() override;
+  void integrate_2d() override;
+
+  void spawn_3d() override;
+  void delete_and_couple() override;
+
+  void pbf_predict() override;
+  void build_grid_3d() override;
+  void pbf_iterate() override;
+  void pbf_finalize() override;
+
+  void ghosts() override;
+
+  void run_step(const std::function<void()>& sequence) override;
+  void timer_begin(int stage) override;
+  void timer_end(int stage) override;
+  std::vector<double> stage_seconds() const override;
+  void reset_timers() override;
+
+  // ---- embedding ----
+  cudaStream_t stream() const { return stream_; }
+  bool graph_enabled() const { return graph_on_; }
+  // Nodes of the captured step graph (0 before the first captured step or with graphs off).
+  size_t graph_nodes() const { return graph_nodes_; }
+  // Views of the current device arrays (valid until the next stage that reorders them: the
+  // 2D and 3D grid builds and the deletion swap buffers). Counts: `n` of the 3D view is only a
+  // capacity bound; the live count is *device_counters()->n3 on the device.
+  Fluid2D fluid2d_device() const { return f2_[cur2_]; }
+  Fluid3D fluid3d_device() const { return f3_[cur3_]; }
+  Vec3* ghosts_device() const { return ghost_x_.get(); }
+  const DeviceCounters* device_counters() const { return counters_d_.get(); }
+  int capacity_3d() const { return cap3_; }
+  int capacity_ghosts() const { return capg_; }
+
+  // ---- tests: synchronising host copies of internal arrays, in the current order ----
+  std::vector<Vec2> debug_accel_2d() const;
+  std::vector<float> debug_rho_2d() const;
+  std::vector<float> debug_hprev_2d() const;
+  std::vector<float> debug_boundary_mass() const;
+  std::vector<Vec3> debug_ghosts() const;
+  std::vector<Vec3> debug_p_3d() const;  // predicted / corrected positions, live count
+  std::vector<Vec3> debug_omega_3d() const;
+  std::vector<float> debug_lambda_3d() const;
+
+ private:
+  struct GraphEntry {
+    int pre_state, post_state;
+    cudaGraphExec_t exec;
+  };
+  // Host-side buffer choices a captured step depends on: the current 2D and 3D sets and, per 3D
+  // set, whether its p and dp views are swapped (an iteration writes the corrected positions
+  // into the dp buffer, then the two trade places).
+  int buffer_state() const { return cur2_ | (cur3_ << 1) | (pswap_[0] << 2) | (pswap_[1] << 3); }
+  void set_buffer_state(int s);
+  void swap_p_dp(int set);
+  void poll_timers(bool wait);
+  void check_launch(const char* kernel) const;
+  void alloc_fluid2d(int set, size_t n);
+  void alloc_fluid3d(int set, size_t cap);
+  GridView2D grid2d_view() const;
+  GridView2D boundary_grid_view() const;
+  GridView3D grid3d_view() const;
+  Boundary2D boundary_view() const;
+  template <class T>
+  std::vector<T> copy_to_host(const T* d, size_t n) const {
+    std::vector<T> h(n);
+    if (n) {
+      SWSPH_CUDA(cudaMemcpyAsync(h.data(), d, n * sizeof(T), cudaMemcpyDeviceToHost, stream_));
+      SWSPH_CUDA(cudaStreamSynchronize(stream_));
+    }
+    return h;
+  }
+
+  cudaStream_t stream_ = nullptr;
+  bool own_stream_ = false;
+  bool graph_on_ = true;
+  bool capturing_ = false;
+  int device_ = 0;
+
+  SimConst c_{};                // host copy (terrain.map points at the device height map)
+  DeviceArray<SimConst> c_d_;   // the same on the device, passed to every kernel by pointer
+  DeviceArray<float> height_map_;
+
+  // 2D fluid, double-buffered: the grid build gathers set cur2_ into the other one
+  int n2_ = 0, cur2_ = 0;
+  Fluid2D f2_[2]{};
+  DeviceArray<Vec2> x2_[2], u2_[2], a2_[2];
+  DeviceArray<float> m2_[2], rho2_[2], h2_[2], hprev2_[2];
+  DeviceArray<Vec3> s2_[2], sprev2_[2];
+  DeviceArray<int> id2_[2];
+  DeviceArray<unsigned> keys2_[2];
+  DeviceArray<int> order2_[2];
+  DeviceArray<int> cs2_, ce2_;  // cell ranges of the 2D fluid
+  int bits2_ = 1;                // radix-sort bits covering the 2D cell count
+
+  // boundary particles (sorted by cell once, at upload)
+  int nb_ = 0;
+  DeviceArray<Vec2> xb_;
+  DeviceArray<float> mb_;
+  DeviceArray<int> csb_, ceb_;
+
+  // 3D fluid, double-buffered, sized to capacity
+  int cap3_ = 0, cur3_ = 0, n3_host_init_ = 0;
+  Fluid3D f3_[2]{};
+  DeviceArray<Vec3> x3_[2], v3_[2], p3_[2], dp3_[2], omega3_[2];
+  DeviceArray<float> lambda3_[2], rho3_[2];
+  DeviceArray<int> id3_[2];
+  DeviceArray<unsigned> keys3_[2];
+  DeviceArray<int> order3_[2];
+  DeviceArray<int> cs3_, ce3_;
+  DeviceArray<Vec3> p0_3_;  // predicted positions at the grid build (the neighbour search's)
+  int pswap_[2] = {0, 0};
+  int bits3_ = 1;
+
+  // coupling scratch
+  DeviceArray<int> spawn_flag_, spawn_slot_;
+  DeviceArray<Vec3> spawn_x_, spawn_v_;
+  DeviceArray<int> keep3_, keep_slot3_;
+  DeviceArray<Vec2> gain_p_;
+  DeviceArray<float> gain_m_;
+  DeviceArray<int> ghost_count_, ghost_offset_;
+  int capg_ = 0;
+  DeviceArray<Vec3> ghost_x_;
+
+  // counters and CUB temporary storage (sized once for every CUB call of the step)
+  DeviceArray<DeviceCounters> counters_d_;
+  DeviceArray<unsigned char> cub_temp_;
+  size_t cub_temp_bytes_ = 0;
+
+  // pinned staging for download() and counters(), allocated on first use
+  mutable void* pinned_ = nullptr;
+  mutable size_t pinned_bytes_ = 0;
+  mutable DeviceCounters* pinned_counters_ = nullptr;
+
+  // stage timers: pairs of events, resolved without blocking when they complete
+  struct TimerPair {
+    cudaEvent_t begin, end;
+    int stage;
+  };
+  std::vector<TimerPair> timer_free_, timer_pending_;
+  TimerPair timer_open_[kNumStages]{};
+  bool timer_is_open_[kNumStages]{};
+  mutable std::vector<double> seconds_ = std::vector<double>(kNumStages, 0.0);
+
+  // captured steps, keyed by the buffer state at the start of the step
+  std::vector<GraphEntry> graphs_;
+  size_t graph_nodes_ = 0;
+};
+
+}  // namespace swsph

@@ -1,0 +1,188 @@
+// CUDA PBF stages (SPEC 2) over the shared functions of src/core/pbf.h.
+//
+// Neighbours: the CPU builds a CSR list from the predicted positions at the grid build. A list of
+// fixed size could overflow, and sizing it needs the count on the host, so the GPU walks the
+// sorted grid instead (PbfGridNeighbors) over a copy p0 of those same positions: the candidate
+// set and its order (cells in z, y, x order, ascending index within a cell, |p0_i - p0_j| < R)
+// are exactly the CPU list's, and every pbf.h function re-tests the distance on the current p.
+//
+// Kernels run over the capacity and read the live count from device memory.
+#include <cub/device/device_radix_sort.cuh>
+
+#include <utility>
+
+#include "../core/pbf.h"
+#include "cuda_backend.h"
+#include "cuda_backend_kernels.cuh"
+
+namespace swsph {
+
+#define SWSPH_LAUNCH(kernel, n, ...)                                                       \
+  do {                                                                                     \
+    kernel<<<cuda::blocks_for(n), cuda::kBlock, 0, stream_>>>(__VA_ARGS__);                \
+    check_launch("launch of " #kernel);                                                    \
+  } while (0)
+
+namespace {
+
+__device__ __forceinline__ int live3(const DeviceCounters* kc) { return kc->n3; }
+
+__global__ void k_pbf_predict(const SimConst* __restrict__ cp, Fluid3D f,
+                              const DeviceCounters* __restrict__ kc) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= f.capacity || i >= live3(kc)) return;
+  const SimConst& c = *cp;
+  const Vec3 a = pbf_external_accel(c);
+  const Vec3 x = f.x[i];
+  const Vec3 v = f.v[i] + c.dt * a;
+  f.v[i] = v;
+  f.p[i] = pbf_collide(c, x + c.dt * v, x);
+}
+
+// Cell keys of the live particles' predicted positions; free slots get key nc (sorted last).
+__global__ void k_keys_3d(const SimConst* __restrict__ cp, const Vec3* __restrict__ p, int cap,
+                          const DeviceCounters* __restrict__ kc, unsigned* keys, int* idx, int* cs,
+                          int* ce, int nc) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i < cap) {
+    keys[i] = i < live3(kc) ? unsigned(cp->grid3d.cell_of(p[i])) : unsigned(nc);
+    idx[i] = i;
+  }
+  if (i < nc) {
+    cs[i] = 0;
+    ce[i] = 0;
+  }
+}
+
+// The CPU permutes x, v, p and id (the other arrays are recomputed before they are read).
+__global__ void k_gather_3d(Fluid3D s, Fluid3D d, Vec3* p0, const int* __restrict__ order,
+                            const unsigned* __restrict__ keys, const DeviceCounters* __restrict__ kc,
+                            int* cs, int* ce) {
+  const int k = blockIdx.x * blockDim.x + threadIdx.x;
+  const int n = live3(kc);
+  if (k >= s.capacity || k >= n) return;
+  const int o = order[k];
+  d.x[k] = s.x[o];
+  d.v[k] = s.v[o];
+  const Vec3 p = s.p[o];
+  d.p[k] = p;
+  p0[k] = p;
+  d.id[k] = s.id[o];
+  // keys beyond n hold the free-slot key, which differs from every cell's
+  cuda::mark_cell_range(keys, k, s.capacity, cs, ce);
+}
+
+__global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f,
+                                     PbfGridNeighbors nbv, const DeviceCounters* __restrict__ kc) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= f.capacity || i >= live3(kc)) return;
+  const PbfGridNeighbors nb = nbv;
+  const PbfDensityLambda r = pbf_density_lambda(*cp, f.p, i, nb);
+  f.rho[i] = r.rho;
+  f.lambda[i] = r.lambda;
+}
+
+// Correction and collision in one pass: the corrected position goes to the dp buffer (the CPU's
+// dp_i then p_i = collide(p_i + dp_i)), and the host swaps the p and dp views afterwards.
+__global__ void k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f, PbfGridNeighbors nbv,
+                              const DeviceCounters* __restrict__ kc) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= f.capacity || i >= live3(kc)) return;
+  const SimConst& c = *cp;
+  const PbfGridNeighbors nb = nbv;
+  const Vec3 dp = pbf_correction(c, f.p, f.lambda, i, nb);
+  f.dp[i] = pbf_collide(c, f.p[i] + dp, f.x[i]);
+}
+
+__global__ void k_pbf_velocity(const SimConst* __restrict__ cp, Fluid3D f,
+                               const DeviceCounters* __restrict__ kc) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= f.capacity || i >= live3(kc)) return;
+  f.v[i] = pbf_velocity(*cp, f.x[i], f.p[i], f.v[i]);
+}
+
+__global__ void k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f, PbfGridNeighbors nbv,
+                                const DeviceCounters* __restrict__ kc) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= f.capacity || i >= live3(kc)) return;
+  const SimConst& c = *cp;
+  const PbfGridNeighbors nb = nbv;
+  const PbfVortXsph r = pbf_vorticity_xsph(c, f.p, f.v, i, nb);
+  f.omega[i] = r.omega;
+  f.dp[i] = c.xsph_c * r.xsph;  // dv, as on the CPU
+}
+
+__global__ void k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f, PbfGridNeighbors nbv,
+                            const DeviceCounters* __restrict__ kc) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= f.capacity || i >= live3(kc)) return;
+  const SimConst& c = *cp;
+  const PbfGridNeighbors nb = nbv;
+  Vec3 d = f.dp[i];
+  if (c.vort_eps > 0.0f) d += c.dt * pbf_vorticity_accel(c, f.p, f.omega, i, nb);
+  f.v[i] += d;
+  f.x[i] = f.p[i];
+}
+
+}  // namespace
+
+void CudaBackend::swap_p_dp(int set) {
+  std::swap(f3_[set].p, f3_[set].dp);
+  pswap_[set] ^= 1;
+}
+
+void CudaBackend::set_buffer_state(int s) {
+  cur2_ = s & 1;
+  cur3_ = (s >> 1) & 1;
+  for (int k = 0; k < 2; ++k)
+    if (pswap_[k] != ((s >> (2 + k)) & 1)) swap_p_dp(k);
+}
+
+void CudaBackend::pbf_predict() {
+  if (cap3_ == 0) return;
+  SWSPH_LAUNCH(k_pbf_predict, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
+}
+
+void CudaBackend::build_grid_3d() {
+  if (cap3_ == 0) return;
+  const int nc = c_.grid3d.num_cells();
+  const Fluid3D& src = f3_[cur3_];
+  SWSPH_LAUNCH(k_keys_3d, std::max(cap3_, nc), c_d_.get(), src.p, cap3_, counters_d_.get(),
+               keys3_[0].get(), order3_[0].get(), cs3_.get(), ce3_.get(), nc);
+  size_t bytes = cub_temp_bytes_;
+  SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(cub_temp_.get(), bytes, keys3_[0].get(),
+                                             keys3_[1].get(), order3_[0].get(), order3_[1].get(),
+                                             cap3_, 0, bits3_, stream_));
+  const Fluid3D& dst = f3_[cur3_ ^ 1];
+  SWSPH_LAUNCH(k_gather_3d, cap3_, src, dst, p0_3_.get(), order3_[1].get(), keys3_[1].get(),
+               counters_d_.get(), cs3_.get(), ce3_.get());
+  cur3_ ^= 1;
+}
+
+void CudaBackend::pbf_iterate() {
+  if (cap3_ == 0) return;
+  const PbfGridNeighbors nb{grid3d_view(), p0_3_.get(), c_.R3d};
+  SWSPH_LAUNCH(k_pbf_density_lambda, cap3_, c_d_.get(), f3_[cur3_], nb, counters_d_.get());
+  SWSPH_LAUNCH(k_pbf_correct, cap3_, c_d_.get(), f3_[cur3_], nb, counters_d_.get());
+  swap_p_dp(cur3_);
+}
+
+void CudaBackend::pbf_finalize() {
+  if (cap3_ == 0) return;
+  const PbfGridNeighbors nb{grid3d_view(), p0_3_.get(), c_.R3d};
+  SWSPH_LAUNCH(k_pbf_velocity, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
+  SWSPH_LAUNCH(k_pbf_vort_xsph, cap3_, c_d_.get(), f3_[cur3_], nb, counters_d_.get());
+  SWSPH_LAUNCH(k_pbf_apply, cap3_, c_d_.get(), f3_[cur3_], nb, counters_d_.get());
+}
+
+std::vector<Vec3> CudaBackend::debug_p_3d() const {
+  return copy_to_host(f3_[cur3_].p, size_t(counters().n3d));
+}
+std::vector<Vec3> CudaBackend::debug_omega_3d() const {
+  return copy_to_host(f3_[cur3_].omega, size_t(counters().n3d));
+}
+std::vector<float> CudaBackend::debug_lambda_3d() const {
+  return copy_to_host(f3_[cur3_].lambda, size_t(counters().n3d));
+}
+
+}  // namespace swsph

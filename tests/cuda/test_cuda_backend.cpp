@@ -1,0 +1,442 @@
+// CUDA backend against the CPU reference. Without a usable device every GPU test skips (CI);
+// the tests of the run-time switch and of the error reporting run everywhere.
+//
+// Tolerances: each stage from identical inputs, float32 on both sides, compared per array as
+// max_i |gpu_i - cpu_i| / max_i |cpu_i| <= 1e-5 (kStageTol), with orders and counts exact.
+// 200-step runs of a scene: 2D count exact, 3D count within 2% (at least 2 particles), total mass
+// within 1e-4 relative, total momentum within 1e-4 of sum_i m_i |v_i| (the momentum's own scale;
+// the total itself can be near zero by symmetry).
+#include <cuda_runtime.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "../test_util.h"
+#include "core/setup.h"
+#include "core/step_sequence.h"
+#include "cpu/cpu_backend.h"
+#include "cuda/cuda_backend.h"
+#include "swsph/swsph.hpp"
+
+namespace {
+
+using namespace swsph;
+
+constexpr double kStageTol = 1e-5;
+
+std::string no_gpu_reason() {
+  int n = 0;
+  const cudaError_t e = cudaGetDeviceCount(&n);
+  if (e != cudaSuccess) {
+    cudaGetLastError();
+    return std::string("no usable CUDA device: ") + cudaGetErrorString(e);
+  }
+  if (n == 0) return "no CUDA device";
+  return "";
+}
+
+#define REQUIRE_GPU()                                       \
+  do {                                                      \
+    const std::string why_ = no_gpu_reason();               \
+    if (!why_.empty()) GTEST_SKIP() << why_;                \
+  } while (0)
+
+// A basin with a dam of deeper water and a 3D block falling onto the surface: exercises every
+// stage (spawning where the surface rises, deletion and momentum transfer under the block,
+// ghosts where the surface moves fast, PBF collisions with walls and terrain).
+Scene splash_basin(bool bumps) {
+  Scene s;
+  s.name = "splash_basin";
+  s.domain_min = {0.0f, -0.2f, 0.0f};
+  s.domain_max = {1.6f, 1.5f, 1.0f};
+  Water2D dam;
+  dam.min_x = 0.0f; dam.max_x = 0.4f; dam.min_z = 0.0f; dam.max_z = 1.0f;
+  dam.depth = 0.45f;
+  Water2D pool;
+  pool.min_x = 0.0f; pool.max_x = 1.6f; pool.min_z = 0.0f; pool.max_z = 1.0f;
+  pool.depth = 0.15f;
+  s.water_2d = {dam, pool};
+  Water3D block;
+  block.min = {0.95f, 0.35f, 0.35f};
+  block.max = {1.25f, 0.6f, 0.65f};
+  block.velocity = {-0.5f, -1.0f, 0.2f};
+  s.water_3d = {block};
+  if (bumps) {
+    s.terrain.type = TerrainDesc::Type::Bumps;
+    s.terrain.bumps = {{0.8f, 0.5f, 0.2f, 0.05f}, {1.3f, 0.3f, 0.15f, 0.04f}};
+  }
+  Params& p = s.params;
+  p.spacing_2d = 0.025f;
+  p.spacing_3d = 0.025f;
+  p.max_particles_3d = 30000;
+  p.gamma_3d = 1.5f;
+  p.gamma_top = 0.02f;
+  p.gamma_steep = 0.05f;
+  p.k_top = 0.6f;
+  p.k_steep = 0.2f;
+  p.max_ghosts = 20000;
+  return s;
+}
+
+StepPlan plan_of(const Scene& s) {
+  StepPlan p;
+  p.pbf = s.params.max_particles_3d > 0;
+  p.coupling = p.pbf;
+  p.ghosts = s.params.ghosts;
+  p.timers = false;
+  p.pbf_iterations = s.params.pbf_iterations;
+  return p;
+}
+
+// max |g - c| / max |c| over float arrays (0 when both are all zero)
+double rel_err(const float* c, const float* g, size_t n) {
+  double dmax = 0.0, cmax = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(g[i]) || !std::isfinite(c[i])) return 1e30;
+    dmax = std::max(dmax, std::fabs(double(g[i]) - double(c[i])));
+    cmax = std::max(cmax, std::fabs(double(c[i])));
+  }
+  if (dmax == 0.0) return 0.0;
+  return cmax > 0.0 ? dmax / cmax : 1e30;
+}
+template <class T>
+double rel_err_v(const T* c, const std::vector<T>& g, size_t n) {
+  EXPECT_EQ(g.size(), n);
+  const size_t k = sizeof(T) / sizeof(float);
+  return rel_err(reinterpret_cast<const float*>(c), reinterpret_cast<const float*>(g.data()),
+                 std::min(n, g.size()) * k);
+}
+double rel_err_f(const std::vector<float>& c, const std::vector<float>& g) {
+  EXPECT_EQ(c.size(), g.size());
+  return rel_err(c.data(), g.data(), std::min(c.size(), g.size()));
+}
+
+struct ErrTable {
+  std::map<std::string, double> worst;
+  void add(const std::string& what, double e) {
+    double& w = worst[what];
+    w = std::max(w, e);
+    EXPECT_LE(e, kStageTol) << what;
+  }
+  void print(const std::string& title) const {
+    std::printf("[ %s: worst relative error per stage and array ]\n", title.c_str());
+    for (const auto& kv : worst) std::printf("  %-28s %.3e\n", kv.first.c_str(), kv.second);
+  }
+};
+
+void compare_2d(ErrTable& t, const std::string& st, const Snapshot& c, const Snapshot& g) {
+  ASSERT_EQ(c.x2.size(), g.x2.size()) << st;
+  ASSERT_EQ(c.id2, g.id2) << st << ": 2D order differs";
+  t.add(st + ".x2", std::max(rel_err_f(c.x2, g.x2), rel_err_f(c.z2, g.z2)));
+  t.add(st + ".u2", std::max(rel_err_f(c.vx2, g.vx2), rel_err_f(c.vz2, g.vz2)));
+  t.add(st + ".y2", rel_err_f(c.y2, g.y2));
+  t.add(st + ".depth2", rel_err_f(c.depth2, g.depth2));
+  t.add(st + ".mass2", rel_err_f(c.mass2, g.mass2));
+}
+void compare_3d(ErrTable& t, const std::string& st, const Snapshot& c, const Snapshot& g) {
+  ASSERT_EQ(c.x3.size(), g.x3.size()) << st << ": 3D count differs";
+  ASSERT_EQ(c.id3, g.id3) << st << ": 3D order differs";
+  t.add(st + ".x3", std::max({rel_err_f(c.x3, g.x3), rel_err_f(c.y3, g.y3), rel_err_f(c.z3, g.z3)}));
+  t.add(st + ".v3",
+        std::max({rel_err_f(c.vx3, g.vx3), rel_err_f(c.vy3, g.vy3), rel_err_f(c.vz3, g.vz3)}));
+}
+
+// Runs `cpu_steps` steps on the CPU, then hands the same state to a fresh CPU backend and the
+// CUDA backend and compares every stage of `steps` more steps.
+void stage_parity(const Scene& scene, int warm_steps, int steps, const std::string& title) {
+  validate_scene(scene);
+  const SimConst c = make_sim_const(scene);
+  const InitialState init = make_initial_state(scene, c);
+  const StepPlan plan = plan_of(scene);
+
+  // identical inputs: a warmed-up CPU state (moving water, 3D particles in flight)
+  InitialState mid = init;
+  {
+    CpuBackend warm;
+    warm.upload(init, c);
+    prime(warm);
+    for (int k = 0; k < warm_steps; ++k) step_sequence(warm, plan);
+    const Fluid2D f = warm.fluid2d();
+    mid.x2.assign(f.x, f.x + f.n);
+    mid.u2.assign(f.u, f.u + f.n);
+    mid.m2.assign(f.m, f.m + f.n);
+    const Fluid3D g = warm.fluid3d();
+    mid.x3.assign(g.x, g.x + g.n);
+    mid.v3.assign(g.v, g.v + g.n);
+    std::printf("%s: %d 2D, %d 3D particles after %d CPU steps\n", title.c_str(), f.n, g.n,
+                warm_steps);
+  }
+  CpuBackend cpu;
+  CudaBackend gpu;
+  cpu.upload(mid, c);
+  gpu.upload(mid, c);
+  prime(cpu);
+  prime(gpu);
+
+  ErrTable t;
+  Snapshot sc, sg;
+  auto snap = [&] {
+    cpu.download(sc);
+    gpu.download(sg);
+  };
+  auto n3 = [&] { return size_t(cpu.counters().n3d); };
+  snap();
+  compare_2d(t, "prime", sc, sg);
+  t.add("prime.boundary_mass", rel_err_f(std::vector<float>(cpu.boundary2d().m, cpu.boundary2d().m + cpu.boundary2d().n),
+                                         gpu.debug_boundary_mass()));
+  long spawned = 0, deleted = 0, ghosts = 0;
+  for (int s = 0; s < steps; ++s) {
+    cpu.build_grid_2d(); gpu.build_grid_2d();
+    snap(); compare_2d(t, "grid_2d", sc, sg);
+
+    cpu.boundary_mass_2d(); gpu.boundary_mass_2d();
+    {
+      const Boundary2D b = cpu.boundary2d();
+      t.add("boundary_2d.mass", rel_err_f(std::vector<float>(b.m, b.m + b.n), gpu.debug_boundary_mass()));
+    }
+    cpu.density_2d(); gpu.density_2d();
+    snap(); compare_2d(t, "density_2d", sc, sg);
+    {
+      const Fluid2D f = cpu.fluid2d();
+      t.add("density_2d.rho", rel_err_f(std::vector<float>(f.rho, f.rho + f.n), gpu.debug_rho_2d()));
+      t.add("density_2d.h_prev", rel_err_f(std::vector<float>(f.h_prev, f.h_prev + f.n), gpu.debug_hprev_2d()));
+    }
+    cpu.forces_2d(); gpu.forces_2d();
+    t.add("forces_2d.accel", rel_err_v(cpu.fluid2d().a, gpu.debug_accel_2d(), size_t(cpu.fluid2d().n)));
+
+    if (plan.coupling) {
+      const long before = cpu.counters().n3d;
+      cpu.spawn_3d(); gpu.spawn_3d();
+      spawned += cpu.counters().n3d - before;
+      snap(); compare_2d(t, "spawn", sc, sg); compare_3d(t, "spawn", sc, sg);
+    }
+    cpu.integrate_2d(); gpu.integrate_2d();
+    snap(); compare_2d(t, "integrate_2d", sc, sg);
+
+    if (plan.pbf) {
+      cpu.pbf_predict(); gpu.pbf_predict();
+      t.add("predict_3d.p", rel_err_v(cpu.fluid3d().p, gpu.debug_p_3d(), n3()));
+      snap(); compare_3d(t, "predict_3d", sc, sg);
+      cpu.build_grid_3d(); gpu.build_grid_3d();
+      snap(); compare_3d(t, "grid_3d", sc, sg);
+      t.add("grid_3d.p", rel_err_v(cpu.fluid3d().p, gpu.debug_p_3d(), n3()));
+      for (int k = 0; k < plan.pbf_iterations; ++k) {
+        cpu.pbf_iterate(); gpu.pbf_iterate();
+        t.add("iterate_3d.p", rel_err_v(cpu.fluid3d().p, gpu.debug_p_3d(), n3()));
+        t.add("iterate_3d.lambda", rel_err_v(cpu.fluid3d().lambda, gpu.debug_lambda_3d(), n3()));
+      }
+      cpu.pbf_finalize(); gpu.pbf_finalize();
+      snap(); compare_3d(t, "finalize_3d", sc, sg);
+      t.add("finalize_3d.omega", rel_err_v(cpu.fluid3d().omega, gpu.debug_omega_3d(), n3()));
+    }
+    if (plan.coupling) {
+      const long before = cpu.counters().deleted;
+      cpu.delete_and_couple(); gpu.delete_and_couple();
+      deleted += cpu.counters().deleted - before;
+      snap(); compare_2d(t, "delete_couple", sc, sg); compare_3d(t, "delete_couple", sc, sg);
+    }
+    if (plan.ghosts) {
+      cpu.ghosts(); gpu.ghosts();
+      snap();
+      ASSERT_EQ(sc.xg.size(), sg.xg.size()) << "ghost count";
+      ghosts += long(sc.xg.size());
+      t.add("ghosts.x", std::max({rel_err_f(sc.xg, sg.xg), rel_err_f(sc.yg, sg.yg), rel_err_f(sc.zg, sg.zg)}));
+    }
+    const Counters kc = cpu.counters(), kg = gpu.counters();
+    EXPECT_EQ(kc.spawned, kg.spawned);
+    EXPECT_EQ(kc.refused_spawns, kg.refused_spawns);
+    EXPECT_EQ(kc.deleted, kg.deleted);
+    EXPECT_EQ(kc.ghosts_dropped, kg.ghosts_dropped);
+    if (::testing::Test::HasFatalFailure()) break;
+  }
+  t.print(title);
+  std::printf("%s: over %d compared steps: %ld spawned, %ld deleted, %ld ghosts (CPU counts)\n",
+              title.c_str(), steps, spawned, deleted, ghosts);
+}
+
+// ---- run-time switch and errors: everywhere ----
+
+TEST(CudaSwitch, CudaRefusedWithoutDeviceAutoFallsBack) {
+  Scene s = load_scene(swsph_test::scene_path("dam_break_2d.json"));
+  const std::string why = no_gpu_reason();
+  if (!why.empty()) {
+    try {
+      Solver bad(s, "cuda");
+      FAIL() << "backend cuda accepted without a device";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("backend 'cuda' is not available"), std::string::npos)
+          << e.what();
+    }
+    Solver a(s, "auto");
+    EXPECT_EQ(a.backend_name(), "cpu");
+    EXPECT_FALSE(cuda_unavailable_reason().empty());
+  } else {
+    Solver a(s, "auto");
+    EXPECT_EQ(a.backend_name(), "cuda");
+    Solver g(s, "cuda");
+    EXPECT_EQ(g.backend_name(), "cuda");
+    std::printf("device: %s\n", g.device_name().c_str());
+  }
+}
+
+TEST(CudaErrors, FailedCallBecomesErrorNamingTheCall) {
+  try {
+    SWSPH_CUDA(cudaMemcpy(nullptr, reinterpret_cast<void*>(16), 64, cudaMemcpyDeviceToHost));
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("cudaMemcpy(nullptr"), std::string::npos) << m;
+    EXPECT_NE(m.find("CUDA error"), std::string::npos) << m;
+  }
+  cudaGetLastError();
+}
+
+// ---- GPU: stage parity ----
+
+TEST(CudaParity, EveryStageMatchesCpuFlatTerrain) {
+  REQUIRE_GPU();
+  stage_parity(splash_basin(false), 40, 6, "flat splash basin");
+}
+
+TEST(CudaParity, EveryStageMatchesCpuBumpyTerrain) {
+  REQUIRE_GPU();
+  stage_parity(splash_basin(true), 40, 4, "bumpy splash basin");
+}
+
+TEST(CudaParity, DamBreak2DStages) {
+  REQUIRE_GPU();
+  stage_parity(load_scene(swsph_test::scene_path("dam_break_2d.json")), 20, 4, "dam break 2D");
+}
+
+// ---- GPU: graphs, streams, device pointers ----
+
+TEST(CudaGraph, ReplayMatchesStreamLaunchesBitwise) {
+  REQUIRE_GPU();
+  const Scene s = splash_basin(false);
+  SolverOptions on{"cuda", nullptr, true}, off{"cuda", nullptr, false};
+  Solver a(s, on), b(s, off);
+  a.run(30);
+  b.run(30);
+  const Snapshot sa = a.snapshot(), sb = b.snapshot();
+  EXPECT_EQ(sa.id2, sb.id2);
+  EXPECT_EQ(sa.x2, sb.x2);
+  EXPECT_EQ(sa.vx2, sb.vx2);
+  EXPECT_EQ(sa.mass2, sb.mass2);
+  EXPECT_EQ(sa.x3.size(), sb.x3.size());
+  EXPECT_EQ(sa.id3, sb.id3);
+  EXPECT_EQ(sa.x3, sb.x3);
+  EXPECT_EQ(sa.vy3, sb.vy3);
+  EXPECT_EQ(sa.xg.size(), sb.xg.size());
+  EXPECT_EQ(a.counters().spawned, b.counters().spawned);
+  EXPECT_EQ(a.counters().deleted, b.counters().deleted);
+}
+
+TEST(CudaGraph, CallersStreamAndDevicePointers) {
+  REQUIRE_GPU();
+  cudaStream_t st;
+  ASSERT_EQ(cudaStreamCreateWithFlags(&st, cudaStreamNonBlocking), cudaSuccess);
+  {
+    SolverOptions o{"cuda", st, true};
+    Solver g(splash_basin(false), o);
+    g.run(5);
+    const DeviceArrays d = g.device_arrays();
+    EXPECT_EQ(d.cuda_stream, static_cast<void*>(st));
+    ASSERT_NE(d.x2, nullptr);
+    ASSERT_NE(d.x3, nullptr);
+    ASSERT_NE(d.n3, nullptr);
+    int n3 = -1;
+    ASSERT_EQ(cudaMemcpyAsync(&n3, d.n3, sizeof n3, cudaMemcpyDeviceToHost, st), cudaSuccess);
+    ASSERT_EQ(cudaStreamSynchronize(st), cudaSuccess);
+    EXPECT_EQ(long(n3), g.counters().n3d);
+    const Snapshot s = g.snapshot();
+    std::vector<float> x3(size_t(3) * size_t(n3));
+    ASSERT_EQ(cudaMemcpy(x3.data(), d.x3, x3.size() * sizeof(float), cudaMemcpyDeviceToHost),
+              cudaSuccess);
+    for (int i = 0; i < n3; ++i) EXPECT_EQ(x3[size_t(3 * i + 1)], s.y3[size_t(i)]);
+    std::vector<float> surf(size_t(3) * size_t(d.n2));
+    ASSERT_EQ(cudaMemcpy(surf.data(), d.surface2, surf.size() * sizeof(float),
+                         cudaMemcpyDeviceToHost),
+              cudaSuccess);
+    for (long i = 0; i < d.n2; ++i) EXPECT_EQ(surf[size_t(3 * i + 1)], s.y2[size_t(i)]);
+  }
+  cudaStreamDestroy(st);
+}
+
+// ---- GPU: 200-step aggregates on scenes ----
+
+struct Aggregates {
+  long n2 = 0, n3 = 0;
+  double mass = 0, px = 0, py = 0, pz = 0, pscale = 0;
+};
+Aggregates aggregates(const Snapshot& s, float m3) {
+  Aggregates a;
+  a.n2 = long(s.x2.size());
+  a.n3 = long(s.x3.size());
+  for (size_t i = 0; i < s.x2.size(); ++i) {
+    const double m = s.mass2[i];
+    a.mass += m;
+    a.px += m * s.vx2[i];
+    a.pz += m * s.vz2[i];
+    a.pscale += m * std::hypot(double(s.vx2[i]), double(s.vz2[i]));
+  }
+  for (size_t i = 0; i < s.x3.size(); ++i) {
+    a.mass += m3;
+    a.px += m3 * s.vx3[i];
+    a.py += m3 * s.vy3[i];
+    a.pz += m3 * s.vz3[i];
+    a.pscale += m3 * std::sqrt(double(s.vx3[i]) * s.vx3[i] + double(s.vy3[i]) * s.vy3[i] +
+                               double(s.vz3[i]) * s.vz3[i]);
+  }
+  return a;
+}
+
+void aggregate_run(const Scene& scene, int steps) {
+  Solver cpu(scene, "cpu"), gpu(scene, "cuda");
+  cpu.run(steps);
+  gpu.run(steps);
+  const float m3 = scene.params.mass_3d();
+  const Aggregates c = aggregates(cpu.snapshot(), m3), g = aggregates(gpu.snapshot(), m3);
+  const double dp = std::sqrt((c.px - g.px) * (c.px - g.px) + (c.py - g.py) * (c.py - g.py) +
+                              (c.pz - g.pz) * (c.pz - g.pz));
+  const double pscale = std::max(c.pscale, 1e-30);
+  const double dmass = std::fabs(c.mass - g.mass) / c.mass;
+  const long d3 = std::labs(c.n3 - g.n3);
+  std::printf("%s, %d steps: n2 %ld/%ld, n3 cpu %ld gpu %ld (%.2f%%), mass rel %.2e, "
+              "momentum rel %.2e (|P| cpu %.4g, scale %.4g), spawned %ld/%ld deleted %ld/%ld\n",
+              scene.name.c_str(), steps, c.n2, g.n2, c.n3, g.n3,
+              c.n3 ? 100.0 * double(d3) / double(c.n3) : 0.0, dmass, dp / pscale,
+              std::sqrt(c.px * c.px + c.py * c.py + c.pz * c.pz), pscale,
+              cpu.counters().spawned, gpu.counters().spawned, cpu.counters().deleted,
+              gpu.counters().deleted);
+  EXPECT_EQ(c.n2, g.n2);
+  EXPECT_LE(double(d3), std::max(0.02 * double(c.n3), 2.0));
+  EXPECT_LE(dmass, 1e-4);
+  EXPECT_LE(dp / pscale, 1e-4);
+}
+
+TEST(CudaScenes, SplashBasin200Steps) {
+  REQUIRE_GPU();
+  aggregate_run(splash_basin(false), 200);
+}
+
+class CudaPaperScene : public ::testing::TestWithParam<int> {};
+
+TEST_P(CudaPaperScene, Matches200CpuSteps) {
+  REQUIRE_GPU();
+  const std::string path =
+      swsph_test::scene_path("paper_scene" + std::to_string(GetParam()) + ".json");
+  if (!std::ifstream(path)) GTEST_SKIP() << path << " does not exist yet";
+  Scene s = load_scene(path);
+  s.params.mass_mode = MassMode::Conserve;
+  aggregate_run(s, 200);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, CudaPaperScene, ::testing::Values(1, 2, 3, 4, 5));
+
+}  // namespace
