@@ -119,10 +119,12 @@ SWSPH_HD bool spawn_candidate(const SimConst& c, const GridView2D& grid, const F
 // splash over dry land stays a 3D particle).
 SWSPH_HD int deletion_neighbours(const SimConst& c, const GridView2D& grid, const Vec3* s, Vec3 x) {
   int n = 0;
+  // Stops at the first neighbour whose surface is not above x: most 3D particles are in the air.
   bool below_all = true;
   for_each_neighbor(grid, s, Vec2{x.x, x.z}, c.delete_radius, [&](int j, Vec2, float) {
+    below_all = x.y < s[j].y;
     ++n;
-    below_all = below_all && x.y < s[j].y;
+    return below_all;
   });
   return below_all ? n : 0;
 }

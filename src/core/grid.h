@@ -5,6 +5,8 @@
 // a valid cell. The cell size is at least the kernel support radius, so the 3x3 (2D) or 3x3x3 (3D)
 // block of cells around a particle holds all of its neighbours.
 #pragma once
+#include <type_traits>
+
 #include "vec.h"
 
 namespace swsph {
@@ -62,8 +64,22 @@ SWSPH_HD void for_each_neighbor(const GridView2D& grid, const Vec2* pos, Vec2 p,
   }
 }
 
+namespace detail {
+// f's result when it returns bool (false: stop the search), else true.
+template <class F>
+SWSPH_HD bool keep_searching(F& f, int j, Vec2 d, float r2) {
+  if constexpr (std::is_same<decltype(f(j, d, r2)), bool>::value) {
+    return f(j, d, r2);
+  } else {
+    f(j, d, r2);
+    return true;
+  }
+}
+}  // namespace detail
+
 // The same over 3D points of the 2D layer (the surface points s = (x, h + H, z) of the 2D
 // particles, which stay in the grid's order until the next rebuild): distances in the xz plane.
+// f may return bool; false ends the search early.
 template <class F>
 SWSPH_HD void for_each_neighbor(const GridView2D& grid, const Vec3* pos, Vec2 p, float R, F&& f) {
   const int cx = grid.g.cx(p.x), cz = grid.g.cz(p.z);
@@ -77,7 +93,7 @@ SWSPH_HD void for_each_neighbor(const GridView2D& grid, const Vec3* pos, Vec2 p,
       for (int j = grid.cell_start[c]; j < end; ++j) {
         const Vec2 d{p.x - pos[j].x, p.z - pos[j].z};
         const float r2 = length2(d);
-        if (r2 < R2) f(j, d, r2);
+        if (r2 < R2 && !detail::keep_searching(f, j, d, r2)) return;
       }
     }
   }
