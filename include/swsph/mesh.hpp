@@ -109,7 +109,8 @@ struct MeshStats {
   long node_vertices = 0, edge_vertices = 0;
   long silhouette_edges = 0;       // edges between a covered and an uncovered node
   long jump_edges = 0;             // edges between covered nodes with a depth jump > z_max
-  double seconds = 0;              // wall time of the last mesh() call
+  double seconds = 0;              // wall time of the last mesh() call (with transfers)
+  double device_seconds = 0;       // CUDA: device time from upload to the last kernel (events)
 };
 
 class Mesher {

@@ -194,6 +194,9 @@ SWSPH_HD bool splat_on_surface(float splat_z, float node_z, float zmax) {
 }
 
 // Visits the covered nodes of a splat: visit(node index, depth).
+#if defined(__CUDACC__)
+#pragma nv_exec_check_disable
+#endif
 template <class F>
 SWSPH_HD void for_splat_nodes(const Splat& s, const Grid& g, F&& visit) {
   const NodeBox b = splat_box(s, g);
@@ -207,6 +210,9 @@ SWSPH_HD void for_splat_nodes(const Splat& s, const Grid& g, F&& visit) {
 // Visits the edge coverages of a splat that belongs to the surface at the edge's covered node:
 // visit(slot, fraction) with slot 2 e (coverage from the edge's first node) or 2 e + 1 (from its
 // second). `depth` holds the nearest (unfiltered) depth of each node.
+#if defined(__CUDACC__)
+#pragma nv_exec_check_disable
+#endif
 template <class F>
 SWSPH_HD void for_splat_edge_cover(const Splat& s, const Grid& g, const float* depth, float zmax,
                                    F&& visit) {
