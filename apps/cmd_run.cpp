@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <memory>
 #include <stdexcept>
 
 #include "cli.h"
@@ -37,7 +38,7 @@ void progress(long done, long total, double elapsed) {
 int cmd_run(const Args& a) {
   if (a.has("help") || a.positional.size() != 1) {
     std::fputs("usage: swsph run SCENE [--backend cpu|cuda|auto] [--steps N] [--out DIR]\n"
-               "                 [--export-every K] [--ghosts] [--quiet]\n",
+               "                 [--export-every K] [--ghosts] [--render DIR] [--mesh obj|ply] [--quiet]\n",
                a.has("help") ? stdout : stderr);
     return a.has("help") ? 0 : 2;
   }
@@ -49,8 +50,15 @@ int cmd_run(const Args& a) {
   const long every = a.get_long("export-every", 10, 1, 100000000);
   const std::string out = a.get("out");
   const bool quiet = a.has("quiet");
-  if (a.has("render"))
-    throw std::runtime_error("--render: rendering is not part of this build yet");
+  // --render DIR: a shaded PNG per exported frame (and frame 0); --mesh obj|ply: the mesh too.
+  const std::string render_dir = a.get("render");
+  const std::string mesh_format = a.get("mesh");
+  if (a.has("render") && render_dir.empty())
+    throw std::runtime_error("--render: needs a directory");
+  if (!mesh_format.empty() && mesh_format != "obj" && mesh_format != "ply")
+    throw std::runtime_error("--mesh: '" + mesh_format + "' is not one of obj, ply");
+  if (a.has("mesh") && render_dir.empty())
+    throw std::runtime_error("--mesh: needs --render DIR");
 
   swsph::Solver solver(scene, backend);
   if (backend == "auto") {
@@ -72,16 +80,41 @@ int cmd_run(const Args& a) {
     std::snprintf(name, sizeof name, "/frame_%06ld.ply", k);
     swsph::write_ply(out + name, solver.snapshot(), a.has("ghosts"));
   };
+  std::unique_ptr<swsph::Mesher> mesher;
+  swsph::Camera camera;
+  double render_seconds = 0.0, mesh_seconds = 0.0;
+  long rendered = 0;
+  if (!render_dir.empty()) {
+    make_dir(render_dir);
+    mesher = swsph::create_mesher(solver.backend_name() == "cuda" ? "cuda" : "cpu");
+    camera = swsph::scene_camera(scene);
+  }
+  auto render_frame = [&](long k) {
+    const auto r0 = std::chrono::steady_clock::now();
+    const swsph::Mesh mesh =
+        mesher->mesh(swsph::snapshot_points(solver.snapshot(), scene.params), camera,
+                     swsph::MeshParams::from_params(scene.params));
+    mesh_seconds += mesher->stats().seconds;
+    char name[64];
+    std::snprintf(name, sizeof name, "/frame_%06ld", k);
+    swsph::render_png(render_dir + name + ".png", mesh, scene, camera);
+    if (mesh_format == "obj") swsph::write_mesh_obj(render_dir + name + ".obj", mesh);
+    if (mesh_format == "ply") swsph::write_mesh_ply(render_dir + name + ".ply", mesh);
+    render_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
+    ++rendered;
+  };
   const bool bar = !quiet && isatty(2);
   long max3d = c0.n3d;
   double sim_seconds = 0.0;
   const auto t_start = std::chrono::steady_clock::now();
   if (!out.empty()) export_frame(0);
+  if (mesher) render_frame(0);
   for (long k = 1; k <= steps; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     solver.step();
     sim_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!out.empty() && k % every == 0) export_frame(k);
+    if (mesher && k % every == 0) render_frame(k);
     if (k % every == 0 || k == steps) max3d = std::max(max3d, solver.counters().n3d);
     if (bar && (k % 10 == 0 || k == steps)) progress(k, steps, sim_seconds);
   }
@@ -101,6 +134,10 @@ int cmd_run(const Args& a) {
     if (st.seconds > 0)
       std::printf("    %-14s %8.3f\n", st.stage.c_str(), steps > 0 ? 1e3 * st.seconds / double(steps) : 0.0);
   if (!out.empty()) std::printf("  frames written to %s\n", out.c_str());
+  if (rendered > 0)
+    std::printf("  %ld pictures rendered to %s (%s mesher %.1f ms, mesh + picture %.1f ms per frame)\n",
+                rendered, render_dir.c_str(), mesher->name().c_str(), 1e3 * mesh_seconds / double(rendered),
+                1e3 * render_seconds / double(rendered));
   return 0;
 }
 
