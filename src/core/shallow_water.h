@@ -48,15 +48,32 @@ SWSPH_HD float boundary_mass(const SimConst& c, const GridView2D& fluid_grid, co
   return den > 0.0f ? c.rho0 * (num / den) * c.boundary_area : 0.0f;
 }
 
+// Fluid neighbours of a point on the 2D grid: nb(p, f) calls f(j, x_p - x_j, r^2) for every fluid
+// particle j within the support radius. The CPU backend also replays a list it recorded in the
+// density pass (same neighbours, same order, so the same sums to the last bit).
+struct GridFluidNeighbors2D {
+  const GridView2D& grid;
+  const Vec2* x;
+  float R;
+  template <class F>
+  SWSPH_HD void operator()(Vec2 p, F&& f) const {
+    for_each_neighbor(grid, x, p, R, f);
+  }
+};
+
 // 2D density rho_i = sum_j m_j W2D(x_i - x_j) over fluid and boundary particles (SPEC 1).
-SWSPH_HD float density_2d(const SimConst& c, const GridView2D& fluid_grid, const Fluid2D& f,
+template <class FluidNb>
+SWSPH_HD float density_2d(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
                           const GridView2D& bnd_grid, const Boundary2D& b, Vec2 xi) {
   float rho = 0.0f;
-  for_each_neighbor(fluid_grid, f.x, xi, c.R2d,
-                    [&](int j, Vec2, float r2) { rho += f.m[j] * sw_W(sqrtf(r2), c.R2d); });
+  fluid_nb(xi, [&](int j, Vec2, float r2) { rho += f.m[j] * sw_W(sqrtf(r2), c.R2d); });
   for_each_neighbor(bnd_grid, b.x, xi, c.R2d,
                     [&](int j, Vec2, float r2) { rho += b.m[j] * sw_W(sqrtf(r2), c.R2d); });
   return rho;
+}
+SWSPH_HD float density_2d(const SimConst& c, const GridView2D& fluid_grid, const Fluid2D& f,
+                          const GridView2D& bnd_grid, const Boundary2D& b, Vec2 xi) {
+  return density_2d(c, GridFluidNeighbors2D{fluid_grid, f.x, c.R2d}, f, bnd_grid, b, xi);
 }
 
 // Depth (eq. 3) and surface point y = h + H(x).
@@ -72,13 +89,14 @@ SWSPH_HD Vec3 surface_point(const SimConst& c, Vec2 x, float h) {
 //   p = g rho^2 / (2 rho0), so the fluid-fluid part conserves momentum exactly.
 //   lap u_i = sum_j 2 V_ij (u_i - u_j) (x_ij . grad W_ij) / (r_ij^2 + 0.01 R^2) (Brookshaw),
 //   V_ij = 2 m_j / (rho_i + rho_j), over fluid neighbours (free slip along walls).
-SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const GridView2D& fluid_grid, const Fluid2D& f,
+template <class FluidNb>
+SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
                               const GridView2D& bnd_grid, const Boundary2D& b, int i) {
   const Vec2 xi = f.x[i], ui = f.u[i];
   const float rhoi = f.rho[i];
   Vec2 grad_rho{0.0f, 0.0f}, lap_u{0.0f, 0.0f};
   const float eta2 = 0.01f * c.R2d * c.R2d;
-  for_each_neighbor(fluid_grid, f.x, xi, c.R2d, [&](int j, Vec2 d, float r2) {
+  fluid_nb(xi, [&](int j, Vec2 d, float r2) {
     const float gw = sw_gradf(sqrtf(r2), c.R2d);
     grad_rho += (f.m[j] * gw) * d;
     const float vij = 2.0f * f.m[j] / (rhoi + f.rho[j]);
@@ -89,6 +107,10 @@ SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const GridView2D& fluid_grid, c
   });
   const Vec2 gH = c.terrain.gradient(xi);
   return (-c.g / c.rho0) * grad_rho - c.g * gH + c.nu * lap_u + c.ext_accel;
+}
+SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const GridView2D& fluid_grid, const Fluid2D& f,
+                              const GridView2D& bnd_grid, const Boundary2D& b, int i) {
+  return acceleration_2d(c, GridFluidNeighbors2D{fluid_grid, f.x, c.R2d}, f, bnd_grid, b, i);
 }
 
 // Long-wave speed clamp |u| <= k sqrt(g h) (paper 3.1.2).

@@ -160,28 +160,92 @@ void CpuBackend::boundary_mass_2d() {
   for (int b = 0; b < nb; ++b) mb_[size_t(b)] = boundary_mass(c_, g, f, xb_[size_t(b)]);
 }
 
+namespace {
+// Fluid neighbours from the grid, appending each neighbour's index to `out` as it is visited.
+struct RecordingNeighbors2D {
+  GridFluidNeighbors2D grid;
+  std::vector<int>* out;
+  template <class F>
+  void operator()(Vec2 p, F&& f) const {
+    grid(p, [&](int j, Vec2 d, float r2) {
+      out->push_back(j);
+      f(j, d, r2);
+    });
+  }
+};
+// Replays a recorded list: the same neighbours in the same order, with d and r^2 recomputed
+// from the same positions, so the sums equal the grid walk's to the last bit.
+struct ListNeighbors2D {
+  const int* j;
+  int count;
+  const Vec2* x;
+  template <class F>
+  void operator()(Vec2 p, F&& f) const {
+    for (int k = 0; k < count; ++k) {
+      const Vec2 d = p - x[j[k]];
+      f(j[k], d, length2(d));
+    }
+  }
+};
+int thread_index() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+int thread_count() {
+#ifdef _OPENMP
+  return omp_get_max_threads();
+#else
+  return 1;
+#endif
+}
+}  // namespace
+
 void CpuBackend::density_2d() {
   const Fluid2D f = fluid2d();
   const Boundary2D b = boundary2d();
   const GridView2D g = grid2d_view(), gb = boundary_grid_view();
   const int n = f.n;
-#pragma omp parallel for schedule(static)
-  for (int i = 0; i < n; ++i) {
-    f.h_prev[i] = f.h[i];
-    f.s_prev[i] = f.s[i];
-    f.rho[i] = ::swsph::density_2d(c_, g, f, gb, b, f.x[i]);
-    f.h[i] = depth_from_density(c_, f.rho[i]);
-    f.s[i] = surface_point(c_, f.x[i], f.h[i]);
+  // The fluid neighbour lists of this pass are kept for forces_2d (positions do not move in
+  // between): one list buffer per thread, each particle's slice recorded by (thread, begin, count).
+  nb_lists_.resize(size_t(thread_count()));
+  nb_thread_.resize(size_t(n));
+  nb_begin_.resize(size_t(n));
+  nb_count_.resize(size_t(n));
+#pragma omp parallel
+  {
+    const int t = thread_index();
+    std::vector<int>& list = nb_lists_[size_t(t)];
+    list.clear();
+    const RecordingNeighbors2D nb{GridFluidNeighbors2D{g, f.x, c_.R2d}, &list};
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      f.h_prev[i] = f.h[i];
+      f.s_prev[i] = f.s[i];
+      const size_t begin = list.size();
+      f.rho[i] = ::swsph::density_2d(c_, nb, f, gb, b, f.x[i]);
+      f.h[i] = depth_from_density(c_, f.rho[i]);
+      f.s[i] = surface_point(c_, f.x[i], f.h[i]);
+      nb_thread_[size_t(i)] = t;
+      nb_begin_[size_t(i)] = int(begin);
+      nb_count_[size_t(i)] = int(list.size() - begin);
+    }
   }
 }
 
 void CpuBackend::forces_2d() {
   const Fluid2D f = fluid2d();
   const Boundary2D b = boundary2d();
-  const GridView2D g = grid2d_view(), gb = boundary_grid_view();
+  const GridView2D gb = boundary_grid_view();
   const int n = f.n;
 #pragma omp parallel for schedule(static)
-  for (int i = 0; i < n; ++i) f.a[i] = acceleration_2d(c_, g, f, gb, b, i);
+  for (int i = 0; i < n; ++i) {
+    const std::vector<int>& list = nb_lists_[size_t(nb_thread_[size_t(i)])];
+    const ListNeighbors2D nb{list.data() + nb_begin_[size_t(i)], nb_count_[size_t(i)], f.x};
+    f.a[i] = acceleration_2d(c_, nb, f, gb, b, i);
+  }
 }
 
 void CpuBackend::integrate_2d() {

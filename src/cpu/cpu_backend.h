@@ -57,6 +57,9 @@ class CpuBackend final : public Backend {
   std::vector<Vec3> s2_, sprev2_;
   std::vector<int> id2_;
   HostGrid grid2_;
+  // fluid neighbour lists recorded by density_2d, replayed by forces_2d (one buffer per thread)
+  std::vector<std::vector<int>> nb_lists_;
+  std::vector<int> nb_thread_, nb_begin_, nb_count_;
   // boundary (sorted once at upload)
   std::vector<Vec2> xb_;
   std::vector<float> mb_;
