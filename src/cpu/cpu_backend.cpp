@@ -1,5 +1,6 @@
 #include "cpu_backend.h"
 
+#include <algorithm>
 #include <fstream>
 
 #include "swsph/error.hpp"
@@ -33,11 +34,11 @@ std::string CpuBackend::device_name() const {
 
 template <class T>
 void CpuBackend::permute(std::vector<T>& a, const std::vector<int>& order, size_t n) {
+  // O(n), not O(capacity): only the first n entries are live
   static thread_local std::vector<T> scratch;
-  scratch.resize(a.size());
+  scratch.resize(n);
   for (size_t k = 0; k < n; ++k) scratch[k] = a[size_t(order[k])];
-  for (size_t k = n; k < a.size(); ++k) scratch[k] = a[k];
-  a.swap(scratch);
+  std::copy(scratch.begin(), scratch.begin() + std::ptrdiff_t(n), a.begin());
 }
 
 void CpuBackend::upload(const InitialState& s, const SimConst& c) {
