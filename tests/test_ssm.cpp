@@ -13,6 +13,7 @@
 
 #include "core/coupling.h"
 #include "render/ssm_internal.h"
+#include "ssm_test_scenes.h"
 #include "swsph/error.hpp"
 #include "swsph/mesh.hpp"
 
@@ -210,9 +211,13 @@ TEST(Ssm, FlatSheetIsFlatClosedAndFacesUp) {
   const Camera cam = make_camera({0.2f, 2.0f, 2.6f}, {0, 0, 0});
   const MeshParams mp = MeshParams::from_params(prm);
   auto mesher = create_mesher("cpu");
-  const auto t0 = std::chrono::steady_clock::now();
   const Mesh m = mesher->mesh(pts, cam, mp);
-  const double ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  double ms = 1e30;  // a warm mesher's time for the 1280 x 720 view (buffers allocated)
+  Mesh again;
+  for (int rep = 0; rep < 4; ++rep) {
+    mesher->mesh(pts, cam, mp, &again);
+    ms = std::min(ms, 1e3 * mesher->stats().seconds);
+  }
   const MeshStats st = mesher->stats();
   ASSERT_GT(m.vertex_count(), 10000u);
   // Interior node vertices: the splats' tops (between the centres' height y - r and the surface
@@ -295,6 +300,28 @@ TEST(Ssm, GhostsReduceHolesInAFastMovingSheet) {
   EXPECT_GT(a.regions, 200);  // the spread sheet is full of holes
   EXPECT_LT(b.hole_nodes, a.hole_nodes / 4);
   EXPECT_LT(b.regions, a.regions / 4);
+}
+
+// The paper's screen (1280 x 720) with about 40k splats (the CUDA test's timing input): a warm
+// CPU mesher's time, printed for the record.
+TEST(Ssm, CpuTimeFor1280x720) {
+  const MeshPoints pts = ssm_test::splash_scene(true);
+  const Camera cam = ssm_test::splash_camera();
+  auto mesher = create_mesher("cpu");
+  Mesh m = mesher->mesh(pts, cam, MeshParams{});
+  double best = 1e30;
+  for (int rep = 0; rep < 3; ++rep) {
+    mesher->mesh(pts, cam, MeshParams{}, &m);
+    best = std::min(best, mesher->stats().seconds);
+  }
+  const MeshStats st = mesher->stats();
+  std::printf("[cpu timing] %zu splats (%ld in view), 1280x720, grid %dx%d: %zu vertices, %zu "
+              "triangles, %ld silhouette and %ld jump edges; best of 3: %.1f ms\n",
+              pts.size(), st.points, st.nx, st.ny, m.vertex_count(), m.triangle_count(),
+              st.silhouette_edges, st.jump_edges, 1e3 * best);
+  EXPECT_EQ(st.points, long(pts.size()));
+  EXPECT_GT(st.jump_edges, 0);  // the splash hides parts of the sheet
+  EXPECT_LT(best, 5.0);
 }
 
 TEST(Ssm, MeshFiles) {

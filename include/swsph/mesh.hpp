@@ -117,8 +117,15 @@ class Mesher {
  public:
   virtual ~Mesher() = default;
   virtual std::string name() const = 0;  // "cpu" or "cuda"
-  // Meshes the visible surface of the splats as seen by `cam` (cam.width x cam.height px).
-  virtual Mesh mesh(const MeshPoints& points, const Camera& cam, const MeshParams& params) = 0;
+  // Meshes the visible surface of the splats as seen by `cam` (cam.width x cam.height px) into
+  // `out` (its arrays are reused: a caller meshing every step keeps one Mesh).
+  virtual void mesh(const MeshPoints& points, const Camera& cam, const MeshParams& params,
+                    Mesh* out) = 0;
+  Mesh mesh(const MeshPoints& points, const Camera& cam, const MeshParams& params) {
+    Mesh m;
+    mesh(points, cam, params, &m);
+    return m;
+  }
   // The last call's smoothed depth grid (host copy; the CUDA mesher copies it on request).
   virtual DepthGrid depth_grid() const = 0;
   virtual MeshStats stats() const = 0;

@@ -75,17 +75,17 @@ __global__ void k_splat_cover(const float* xyz, const float* rad, int n, View vi
   });
 }
 
-__global__ void k_filter_rows(const float* in, float* out, Grid g, int radius, float zmax) {
+__global__ void k_filter_rows(const float* in, float* out, Grid g, FilterKernel fk, float zmax) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   if (k >= num_nodes(g)) return;
   const int j = k / g.nx, i = k - j * g.nx;
-  out[k] = filter_tap(in + size_t(j) * g.nx, 1, i, g.nx, radius, zmax);
+  out[k] = filter_tap(in + size_t(j) * g.nx, 1, i, g.nx, fk, zmax);
 }
-__global__ void k_filter_cols(const float* in, float* out, Grid g, int radius, float zmax) {
+__global__ void k_filter_cols(const float* in, float* out, Grid g, FilterKernel fk, float zmax) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   if (k >= num_nodes(g)) return;
   const int j = k / g.nx, i = k - j * g.nx;
-  out[k] = filter_tap(in + i, g.nx, j, g.ny, radius, zmax);
+  out[k] = filter_tap(in + i, g.nx, j, g.ny, fk, zmax);
 }
 
 __global__ void k_counts(Grid g, const float* depth, float zmax, int* counts) {
@@ -218,7 +218,8 @@ class CudaMesher final : public Mesher {
     return d;
   }
 
-  Mesh mesh(const MeshPoints& pts, const Camera& cam, const MeshParams& mp) override {
+  using Mesher::mesh;
+  void mesh(const MeshPoints& pts, const Camera& cam, const MeshParams& mp, Mesh* out) override {
     const auto t0 = std::chrono::steady_clock::now();
     check_inputs(pts, cam, mp);
     const View view = make_view(cam, mp);
@@ -268,9 +269,10 @@ class CudaMesher final : public Mesher {
                                                          zmax, cov_.p, count_.p);
     }
     // 2. filter
+    const FilterKernel fk = make_filter_kernel(mp.filter_radius);
     for (int pass = 0; pass < mp.filter_passes && mp.filter_radius > 0; ++pass) {
-      k_filter_rows<<<blocks(nn), kBlock, 0, stream_>>>(depth_.p, tmp_.p, g, mp.filter_radius, zmax);
-      k_filter_cols<<<blocks(nn), kBlock, 0, stream_>>>(tmp_.p, depth_.p, g, mp.filter_radius, zmax);
+      k_filter_rows<<<blocks(nn), kBlock, 0, stream_>>>(depth_.p, tmp_.p, g, fk, zmax);
+      k_filter_cols<<<blocks(nn), kBlock, 0, stream_>>>(tmp_.p, depth_.p, g, fk, zmax);
     }
     // 3. vertices
     k_counts<<<blocks(nel), kBlock, 0, stream_>>>(g, depth_.p, zmax, counts_.p);
@@ -316,7 +318,7 @@ class CudaMesher final : public Mesher {
     SSM_CK(cudaGetLastError());
     SSM_CK(cudaEventRecord(ev1_, stream_));
 
-    Mesh m;
+    Mesh& m = *out;
     m.positions.resize(3 * size_t(nv));
     m.normals.resize(3 * size_t(nv));
     m.indices.resize(3 * size_t(nt));
@@ -339,7 +341,6 @@ class CudaMesher final : public Mesher {
     stats_.node_vertices = tail[4];  // the first edge element's offset
     stats_.edge_vertices = nv - tail[4];
     stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return m;
   }
 
  private:

@@ -138,8 +138,7 @@ Camera default_camera(const Scene& s) {
   const Vec3 dir{-std::sin(az) * std::cos(el), std::sin(el), std::cos(az) * std::cos(el)};
   const Vec3 corners[8] = {{x0, ylo, z0}, {x1, ylo, z0}, {x0, ylo, z1}, {x1, ylo, z1},
                            {x0, yhi, z0}, {x1, yhi, z0}, {x0, yhi, z1}, {x1, yhi, z1}};
-  auto fits = [&](float dist) {
-    cam.position = arr(target + dist * dir);
+  auto inside = [&]() {  // every corner in the image, with a margin
     for (const Vec3& c : corners) {
       float u, v, z;
       if (!project_point(cam, arr(c), &u, &v, &z)) return false;
@@ -148,13 +147,40 @@ Camera default_camera(const Scene& s) {
     }
     return true;
   };
-  float lo = 0.01f * extent, hi = 0.5f * extent;
-  while (!fits(hi) && hi < 1e4f * extent) hi *= 2;
-  for (int it = 0; it < 40; ++it) {
-    const float mid = 0.5f * (lo + hi);
-    (fits(mid) ? hi : lo) = mid;
+  Vec3 tgt = target;
+  float dist = 0.5f * extent;
+  for (int round = 0; round < 4; ++round) {
+    // the nearest distance at which the box fits ...
+    float lo = 0.01f * extent, hi = 0.5f * extent;
+    cam.target = arr(tgt);
+    auto fits_at = [&](float d) {
+      cam.position = arr(tgt + d * dir);
+      return inside();
+    };
+    while (!fits_at(hi) && hi < 1e4f * extent) hi *= 2;
+    for (int it = 0; it < 40; ++it) {
+      const float mid = 0.5f * (lo + hi);
+      (fits_at(mid) ? hi : lo) = mid;
+    }
+    dist = hi;
+    cam.position = arr(tgt + dist * dir);
+    // ... then centre the box's projection in the image and fit again
+    float umin = 1e30f, umax = -1e30f, vmin = 1e30f, vmax = -1e30f;
+    for (const Vec3& c : corners) {
+      float u, v, z;
+      project_point(cam, arr(c), &u, &v, &z);
+      umin = std::min(umin, u);
+      umax = std::max(umax, u);
+      vmin = std::min(vmin, v);
+      vmax = std::max(vmax, v);
+    }
+    const CameraFrame f = camera_frame(cam);
+    const float du = 0.5f * (umin + umax) - f.cx, dv = 0.5f * (vmin + vmax) - f.cy;
+    const float s = dist / f.focal_px;
+    tgt = tgt + (du * s) * v3(f.right) - (dv * s) * v3(f.up);
   }
-  cam.position = arr(target + hi * dir);
+  cam.target = arr(tgt);
+  cam.position = arr(tgt + dist * dir);
   return cam;
 }
 

@@ -17,7 +17,8 @@ class CpuMesher final : public Mesher {
   DepthGrid depth_grid() const override { return last_; }
   MeshStats stats() const override { return stats_; }
 
-  Mesh mesh(const MeshPoints& pts, const Camera& cam, const MeshParams& mp) override {
+  using Mesher::mesh;
+  void mesh(const MeshPoints& pts, const Camera& cam, const MeshParams& mp, Mesh* out) override {
     const auto t0 = std::chrono::steady_clock::now();
     check_inputs(pts, cam, mp);
     const View view = make_view(cam, mp);
@@ -51,33 +52,34 @@ class CpuMesher final : public Mesher {
 
     // 2. separable binomial filter that skips jumps
     tmp_.resize(size_t(nn));
+    const FilterKernel fk = make_filter_kernel(mp.filter_radius);
     for (int pass = 0; pass < mp.filter_passes && mp.filter_radius > 0; ++pass) {
 #pragma omp parallel for schedule(static)
       for (int j = 0; j < g.ny; ++j)
         for (int i = 0; i < g.nx; ++i)
           tmp_[size_t(j * g.nx + i)] =
-              filter_tap(&depth_[size_t(j * g.nx)], 1, i, g.nx, mp.filter_radius, zmax);
+              filter_tap(&depth_[size_t(j * g.nx)], 1, i, g.nx, fk, zmax);
 #pragma omp parallel for schedule(static)
       for (int j = 0; j < g.ny; ++j)
         for (int i = 0; i < g.nx; ++i)
           depth_[size_t(j * g.nx + i)] =
-              filter_tap(&tmp_[size_t(i)], g.nx, j, g.ny, mp.filter_radius, zmax);
+              filter_tap(&tmp_[size_t(i)], g.nx, j, g.ny, fk, zmax);
     }
 
     // 3. vertices: one per covered node, 1 or 2 per silhouette / jump edge (scan in element order)
     vid_.resize(size_t(nn + ne));
+#pragma omp parallel for schedule(static)
+    for (int k = 0; k < nn + ne; ++k) vid_[size_t(k)] = element_vertex_count(g, k, depth_.data(), zmax);
     int nv = 0;
     for (int k = 0; k < nn + ne; ++k) {
-      const int c = element_vertex_count(g, k, depth_.data(), zmax);
+      const int c = vid_[size_t(k)];
       vid_[size_t(k)] = c > 0 ? nv : -1;
       nv += c;
-      if (k < nn) stats_.node_vertices += c;
-      else {
-        stats_.edge_vertices += c;
-        stats_.silhouette_edges += c == 1;
-        stats_.jump_edges += c == 2;
-      }
+      if (k == nn - 1) stats_.node_vertices = nv;
+      stats_.silhouette_edges += k >= nn && c == 1;
+      stats_.jump_edges += k >= nn && c == 2;
     }
+    stats_.edge_vertices = nv - stats_.node_vertices;
     const int* node_vid = vid_.data();
     const int* edge_vid = vid_.data() + nn;
     uv_.assign(2 * size_t(ne), 0.0f);
@@ -94,7 +96,7 @@ class CpuMesher final : public Mesher {
         codes_[size_t(j * (g.nx - 1) + i)] = uint8_t(cell_code_at(g, i, j, depth_.data(), zmax));
     tri_start_[0] = 0;
     for (int c = 0; c < ncell; ++c) tri_start_[size_t(c) + 1] = tri_start_[size_t(c)] + table[codes_[size_t(c)]].ntri;
-    Mesh m;
+    Mesh& m = *out;
     m.indices.resize(3 * size_t(tri_start_[size_t(ncell)]));
 #pragma omp parallel for schedule(static)
     for (int j = 0; j < g.ny - 1; ++j)
@@ -115,6 +117,7 @@ class CpuMesher final : public Mesher {
 
     // 6. back projection and normals
     m.positions.resize(3 * size_t(nv));
+    m.normals.resize(3 * size_t(nv));
     auto put = [&](int v, Vec3 p) {
       m.positions[3 * size_t(v)] = p.x;
       m.positions[3 * size_t(v) + 1] = p.y;
@@ -142,13 +145,12 @@ class CpuMesher final : public Mesher {
       last_.depth[size_t(n)] =
           covered(depth_[size_t(n)]) ? depth_[size_t(n)] : std::numeric_limits<float>::infinity();
     stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return m;
   }
 
  private:
   static void compute_normals(Mesh& m, const View& view) {
     const size_t nv = m.vertex_count();
-    m.normals.assign(3 * nv, 0.0f);
+    std::fill(m.normals.begin(), m.normals.end(), 0.0f);
     auto P = [&](uint32_t v) {
       return Vec3{m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]};
     };

@@ -193,23 +193,44 @@ SWSPH_HD bool splat_on_surface(float splat_z, float node_z, float zmax) {
   return covered(splat_z) && splat_z <= node_z + zmax;
 }
 
-// Visits the covered nodes of a splat: visit(node index, depth).
+// Nodes of grid line k (a row when `row`) that lie inside the splat's chord there, clipped to
+// the grid: [*k0, *k1] (empty when *k0 > *k1), with the chord itself.
+SWSPH_HD void chord_nodes(const Splat& s, const Grid& g, bool row, int k, float* lo, float* hi,
+                          int* k0, int* k1) {
+  *k0 = 1;
+  *k1 = 0;
+  if (!splat_chord(s, row, k, lo, hi)) return;
+  const int n = row ? g.nx : g.ny;
+  const float l = clampf(*lo, -1.0f, float(n)), h = clampf(*hi, -1.0f, float(n));
+  *k0 = int(floorf(l)) + 1;  // the first node > lo
+  *k1 = int(ceilf(h)) - 1;   // the last node < hi
+}
+
+// Visits the covered nodes of a splat: visit(node index, depth), row by row over each row's
+// chord.
 #if defined(__CUDACC__)
 #pragma nv_exec_check_disable
 #endif
 template <class F>
 SWSPH_HD void for_splat_nodes(const Splat& s, const Grid& g, F&& visit) {
   const NodeBox b = splat_box(s, g);
-  for (int j = b.j0; j <= b.j1; ++j)
-    for (int i = b.i0; i <= b.i1; ++i) {
+  for (int j = b.j0; j <= b.j1; ++j) {
+    float lo, hi;
+    int i0, i1;
+    chord_nodes(s, g, true, j, &lo, &hi, &i0, &i1);
+    i0 = i0 < 0 ? 0 : i0;
+    i1 = i1 > g.nx - 1 ? g.nx - 1 : i1;
+    for (int i = i0; i <= i1; ++i) {
       const float d = splat_depth(s, i, j);
       if (covered(d)) visit(j * g.nx + i, d);
     }
+  }
 }
 
-// Visits the edge coverages of a splat that belongs to the surface at the edge's covered node:
-// visit(slot, fraction) with slot 2 e (coverage from the edge's first node) or 2 e + 1 (from its
-// second). `depth` holds the nearest (unfiltered) depth of each node.
+// Visits the coverage of the edges where the splat's chords end, when the splat belongs to the
+// surface at the edge's covered node: visit(slot, fraction) with slot 2 e (coverage from the
+// edge's first node) or 2 e + 1 (from its second). Edges the splat covers end to end are not
+// visited (they hold no silhouette of this splat). `depth`: nearest (unfiltered) node depths.
 #if defined(__CUDACC__)
 #pragma nv_exec_check_disable
 #endif
@@ -218,28 +239,33 @@ SWSPH_HD void for_splat_edge_cover(const Splat& s, const Grid& g, const float* d
                                    F&& visit) {
   const NodeBox b = splat_box(s, g);
   float lo, hi;
+  int k0, k1;
   for (int j = b.j0; j <= b.j1; ++j) {  // horizontal edges of row j
-    if (!splat_chord(s, true, j, &lo, &hi)) continue;
-    const int i0 = int(clampf(floorf(lo), 0.0f, float(g.nx - 2)));
-    const int i1 = int(clampf(floorf(hi), 0.0f, float(g.nx - 2)));
-    for (int i = i0; i <= i1; ++i) {
-      const int e = h_edge(g, i, j), na = j * g.nx + i;
-      const float ca = cover_from_first(i, lo, hi), cb = cover_from_second(i, lo, hi);
-      if (ca > 0.0f && splat_on_surface(splat_depth(s, i, j), depth[na], zmax)) visit(2 * e, ca);
-      if (cb > 0.0f && splat_on_surface(splat_depth(s, i + 1, j), depth[na + 1], zmax))
-        visit(2 * e + 1, cb);
+    chord_nodes(s, g, true, j, &lo, &hi, &k0, &k1);
+    if (k0 > k1) continue;
+    if (k1 >= 0 && k1 <= g.nx - 2) {  // chord ends inside edge (k1, k1 + 1)
+      const int n = j * g.nx + k1;
+      if (splat_on_surface(splat_depth(s, k1, j), depth[n], zmax))
+        visit(2 * h_edge(g, k1, j), cover_from_first(k1, lo, hi));
+    }
+    if (k0 >= 1 && k0 <= g.nx - 1) {  // chord starts inside edge (k0 - 1, k0)
+      const int n = j * g.nx + k0;
+      if (splat_on_surface(splat_depth(s, k0, j), depth[n], zmax))
+        visit(2 * h_edge(g, k0 - 1, j) + 1, cover_from_second(k0 - 1, lo, hi));
     }
   }
   for (int i = b.i0; i <= b.i1; ++i) {  // vertical edges of column i
-    if (!splat_chord(s, false, i, &lo, &hi)) continue;
-    const int j0 = int(clampf(floorf(lo), 0.0f, float(g.ny - 2)));
-    const int j1 = int(clampf(floorf(hi), 0.0f, float(g.ny - 2)));
-    for (int j = j0; j <= j1; ++j) {
-      const int e = v_edge(g, i, j), na = j * g.nx + i;
-      const float ca = cover_from_first(j, lo, hi), cb = cover_from_second(j, lo, hi);
-      if (ca > 0.0f && splat_on_surface(splat_depth(s, i, j), depth[na], zmax)) visit(2 * e, ca);
-      if (cb > 0.0f && splat_on_surface(splat_depth(s, i, j + 1), depth[na + g.nx], zmax))
-        visit(2 * e + 1, cb);
+    chord_nodes(s, g, false, i, &lo, &hi, &k0, &k1);
+    if (k0 > k1) continue;
+    if (k1 >= 0 && k1 <= g.ny - 2) {
+      const int n = k1 * g.nx + i;
+      if (splat_on_surface(splat_depth(s, i, k1), depth[n], zmax))
+        visit(2 * v_edge(g, i, k1), cover_from_first(k1, lo, hi));
+    }
+    if (k0 >= 1 && k0 <= g.ny - 1) {
+      const int n = k0 * g.nx + i;
+      if (splat_on_surface(splat_depth(s, i, k0), depth[n], zmax))
+        visit(2 * v_edge(g, i, k0 - 1) + 1, cover_from_second(k0 - 1, lo, hi));
     }
   }
 }
@@ -256,20 +282,32 @@ SWSPH_HD float binomial_weight(int radius, int k) {  // C(2 radius, radius + k)
   return w;
 }
 
+// The filter's weights, computed once per meshing.
+struct FilterKernel {
+  int radius;
+  float w[2 * kMaxFilterRadius + 1];  // w[radius + k], k = -radius..radius
+};
+SWSPH_HD FilterKernel make_filter_kernel(int radius) {
+  FilterKernel f;
+  f.radius = radius < 0 ? 0 : (radius > kMaxFilterRadius ? kMaxFilterRadius : radius);
+  for (int k = -f.radius; k <= f.radius; ++k) f.w[f.radius + k] = binomial_weight(f.radius, k);
+  return f;
+}
+
 // Filtered depth at position `pos` (0..n-1) of a line of nodes; `line` points at the line's
 // node 0, consecutive nodes `stride` apart.
-SWSPH_HD float filter_tap(const float* line, int stride, int pos, int n, int radius, float zmax) {
+SWSPH_HD float filter_tap(const float* line, int stride, int pos, int n, const FilterKernel& f,
+                          float zmax) {
   const float c = line[pos * stride];
   if (!covered(c)) return c;
   float sw = 0.0f, s = 0.0f;
-  for (int k = -radius; k <= radius; ++k) {
+  for (int k = -f.radius; k <= f.radius; ++k) {
     const int p = pos + k;
     if (p < 0 || p >= n) continue;
     const float v = line[p * stride];
     if (!covered(v) || fabsf(v - c) > zmax) continue;
-    const float w = binomial_weight(radius, k);
-    sw += w;
-    s += w * v;
+    sw += f.w[f.radius + k];
+    s += f.w[f.radius + k] * v;
   }
   return s / sw;
 }

@@ -7,9 +7,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <random>
 #include <unordered_map>
 
+#include "../ssm_test_scenes.h"
 #include "swsph/mesh.hpp"
 
 using namespace swsph;
@@ -23,37 +23,9 @@ namespace {
   } while (0)
 
 Camera make_camera(std::array<float, 3> pos, std::array<float, 3> target) {
-  Camera c;
-  c.position = pos;
-  c.target = target;
-  c.given = true;
-  return c;  // 1280 x 720, 45 degrees
+  return ssm_test::camera(pos, target);
 }
-
-// A sheet of 2D surface points with waves, spread by a displacement field, plus a cloud of
-// splash particles: about 40k splats.
-MeshPoints splash_scene(bool ghosts) {
-  MeshPoints p;
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<float> U(-1.0f, 1.0f);
-  const float s = 0.02f, r2 = 0.02f, r3 = 0.01f;
-  for (int j = 0; j <= 100; ++j)
-    for (int i = 0; i <= 100; ++i) {
-      const float x0 = -1.0f + s * float(i), z0 = -1.0f + s * float(j);
-      const float x = x0 * (1.0f + 0.4f * std::exp(-4 * (x0 * x0 + z0 * z0)));
-      const float z = z0 * (1.0f + 0.4f * std::exp(-4 * (x0 * x0 + z0 * z0)));
-      const float y = 0.05f * std::sin(5 * x) * std::cos(4 * z);
-      p.add(x, y - r2, z, r2);
-      if (ghosts && (x - x0) * (x - x0) + (z - z0) * (z - z0) > 0.01f * 0.01f)
-        for (int m = 1; m <= 4; ++m) {
-          const float t = 0.25f * float(m);
-          p.add(x + t * (x0 - x), y - r2, z + t * (z0 - z), r2);
-        }
-    }
-  for (int k = 0; k < 20000; ++k)
-    p.add(0.3f * U(rng), 0.25f + 0.2f * U(rng), 0.3f * U(rng), r3);
-  return p;
-}
+using ssm_test::splash_scene;
 
 struct Match {
   double within = 0;    // fraction of GPU vertices with a CPU vertex within the tolerance
@@ -142,7 +114,7 @@ TEST(CudaSsm, MatchesCpuOnAFlatSheet) {
 
 TEST(CudaSsm, MatchesCpuOnASplash) {
   SKIP_WITHOUT_GPU();
-  compare("splash", splash_scene(true), make_camera({0.0f, 1.6f, 2.4f}, {0, 0.1f, 0}), 2.8f);
+  compare("splash", splash_scene(true), ssm_test::splash_camera(), 2.8f);
 }
 
 TEST(CudaSsm, ReusesItsBuffersAcrossCallsAndSizes) {
@@ -152,7 +124,7 @@ TEST(CudaSsm, ReusesItsBuffersAcrossCallsAndSizes) {
   const MeshPoints big = splash_scene(false);
   MeshPoints small;
   small.add(0, 0, 0, 0.3f);
-  Camera cam = make_camera({0.0f, 1.6f, 2.4f}, {0, 0.1f, 0});
+  Camera cam = ssm_test::splash_camera();
   for (int round = 0; round < 3; ++round) {
     cam.width = round == 1 ? 640 : 1280;
     cam.height = round == 1 ? 360 : 720;
@@ -169,15 +141,16 @@ TEST(CudaSsm, ReusesItsBuffersAcrossCallsAndSizes) {
 TEST(CudaSsm, Meshes1280x720InAFewMilliseconds) {
   SKIP_WITHOUT_GPU();
   const MeshPoints pts = splash_scene(true);
-  const Camera cam = make_camera({0.0f, 1.6f, 2.4f}, {0, 0.1f, 0});
+  const Camera cam = ssm_test::splash_camera();
   auto gpu = create_mesher("cuda");
   auto cpu = create_mesher("cpu");
   for (int k = 0; k < 3; ++k) gpu->mesh(pts, cam, MeshParams{});  // warm up
   const int reps = 20;
   double wall = 0, dev = 0;
   size_t nv = 0;
+  Mesh m;
   for (int k = 0; k < reps; ++k) {
-    const Mesh m = gpu->mesh(pts, cam, MeshParams{});
+    gpu->mesh(pts, cam, MeshParams{}, &m);
     nv = m.vertex_count();
     wall += gpu->stats().seconds;
     dev += gpu->stats().device_seconds;
