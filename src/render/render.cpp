@@ -22,8 +22,8 @@ Vec3 normalize3(Vec3 v) {
 Vec3 mix3(Vec3 a, Vec3 b, float t) { return a + t * (b - a); }
 Vec3 mul3(Vec3 a, Vec3 b) { return {a.x * b.x, a.y * b.y, a.z * b.z}; }
 
-const Vec3 kSun = normalize3({0.45f, 0.8f, 0.35f});
-const Vec3 kDeepWater{0.02f, 0.13f, 0.22f};
+const Vec3 kSun = normalize3({-0.35f, 0.75f, -0.55f});  // high, behind the usual views
+const Vec3 kDeepWater{0.015f, 0.11f, 0.17f};
 const Vec3 kShallowTint{0.10f, 0.42f, 0.48f};
 
 Vec3 sky(Vec3 dir) {
@@ -159,6 +159,22 @@ void draw_terrain(Target& t, const Scene3D& sc, const Scene& s) {
       draw_opaque(t, sc, b);
     }
     row0.swap(row1);
+  }
+  // A floor round the domain, a little below its lowest terrain.
+  {
+    float hmin = std::numeric_limits<float>::max();
+    for (int j = 0; j <= 8; ++j)
+      for (int i = 0; i <= 8; ++i) hmin = std::min(hmin, H(x0 + (x1 - x0) * i / 8.0f, z0 + (z1 - z0) * j / 8.0f));
+    const float y = hmin - 0.01f * ext, m = 4.0f * ext;
+    const Vec3 fc{0.50f, 0.53f, 0.50f}, up{0, 1, 0};
+    const int n = 40;  // tiles, so those behind the camera drop out one by one
+    const float fx0 = x0 - m, fz0 = z0 - m, tx = (x1 - x0 + 2 * m) / n, tz = (z1 - z0 + 2 * m) / n;
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const float a = fx0 + tx * i, b = a + tx, c = fz0 + tz * j, d = c + tz;
+        if (a >= x0 && b <= x1 && c >= z0 && d <= z1) continue;  // under the domain
+        quad(t, sc, {a, y, c}, {b, y, c}, {b, y, d}, {a, y, d}, up, fc);
+      }
   }
   // Low walls along the domain's border, so the basin reads as a basin.
   const float wall_h = 0.03f * ext, wall_t = 0.01f * ext;
