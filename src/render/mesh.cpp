@@ -85,6 +85,11 @@ void check_inputs(const MeshPoints& pts, const Camera& cam, const MeshParams& mp
     throw Error("mesh: filter_passes, silhouette_passes must be >= 0 and zmax_ratio > 0");
 }
 
+Setup prepare(const MeshPoints& pts, const Camera& cam, const MeshParams& mp) {
+  check_inputs(pts, cam, mp);
+  return Setup{make_view(cam, mp), make_grid(cam, mp), zmax_of(pts, mp)};
+}
+
 const CellCase* cell_case_table() {
   static const std::vector<CellCase> table = [] {
     std::vector<CellCase> t(kNumCellCases);

@@ -20,10 +20,10 @@ class CpuMesher final : public Mesher {
   using Mesher::mesh;
   void mesh(const MeshPoints& pts, const Camera& cam, const MeshParams& mp, Mesh* out) override {
     const auto t0 = std::chrono::steady_clock::now();
-    check_inputs(pts, cam, mp);
-    const View view = make_view(cam, mp);
-    const Grid g = make_grid(cam, mp);
-    const float zmax = zmax_of(pts, mp);
+    const Setup su = prepare(pts, cam, mp);
+    const View& view = su.view;
+    const Grid& g = su.grid;
+    const float zmax = su.zmax;
     const CellCase* table = cell_case_table();
     const int nn = num_nodes(g), ne = num_edges(g), ncell = num_cells(g);
     const long np = long(pts.size());

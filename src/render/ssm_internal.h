@@ -15,6 +15,13 @@ Grid make_grid(const Camera& cam, const MeshParams& mp);
 float zmax_of(const MeshPoints& pts, const MeshParams& mp);
 // Checks the inputs (sizes, image size, parameters); throws swsph::Error.
 void check_inputs(const MeshPoints& pts, const Camera& cam, const MeshParams& mp);
+// What one meshing needs: the checked inputs' view, grid and z_max.
+struct Setup {
+  View view;
+  Grid grid;
+  float zmax;
+};
+Setup prepare(const MeshPoints& pts, const Camera& cam, const MeshParams& mp);
 // The 256-entry marching-squares table, built once from build_cell_case.
 const CellCase* cell_case_table();
 
