@@ -12,6 +12,9 @@ foreach(src ${SWSPH_TEST_SOURCES})
   target_compile_definitions(${name} PRIVATE SWSPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
+# the command-line tests run the built program
+target_compile_definitions(test_cli PRIVATE SWSPH_CLI="$<TARGET_FILE:swsph_cli>")
+add_dependencies(test_cli swsph_cli)
 
 if(SWSPH_HAVE_CUDA)
   file(GLOB SWSPH_CUDA_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cuda/test_*.cu

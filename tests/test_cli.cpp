@@ -1,0 +1,104 @@
+// The command-line program: frames as binary PLY with named properties, the summary, and a
+// non-zero exit with a one-line reason on bad input.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "test_util.h"
+
+namespace {
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+Result run(const std::string& args) {
+  const std::string dir = testing::TempDir();
+  const std::string out = dir + "/cli_out.txt", err = dir + "/cli_err.txt";
+  const std::string cmd = std::string(SWSPH_CLI) + " " + args + " >" + out + " 2>" + err;
+  const int status = std::system(cmd.c_str());
+  auto slurp = [](const std::string& p) {
+    std::ifstream f(p);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+  };
+  return {WEXITSTATUS(status), slurp(out), slurp(err)};
+}
+}  // namespace
+
+TEST(Cli, RunWritesPlyFramesAndASummary) {
+  const std::string dir = testing::TempDir() + "/cli_frames";
+  const Result r = run("run " + swsph_test::scene_path("dam_break_2d.json") +
+                       " --backend cpu --steps 20 --export-every 10 --quiet --out " + dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("steps per second"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("density_2d"), std::string::npos) << "time per stage: " << r.out;
+  for (const char* f : {"/frame_000000.ply", "/frame_000010.ply"}) {
+    std::ifstream ply(dir + f, std::ios::binary);
+    ASSERT_TRUE(ply) << f;
+  }
+  std::ifstream ply(dir + "/frame_000020.ply", std::ios::binary);
+  ASSERT_TRUE(ply);
+  std::string line, header;
+  long n = -1;
+  while (std::getline(ply, line) && line != "end_header") {
+    header += line + "\n";
+    if (line.rfind("element vertex ", 0) == 0) n = std::stol(line.substr(15));
+  }
+  EXPECT_NE(header.find("format binary_little_endian 1.0"), std::string::npos);
+  for (const char* p : {"float x", "float y", "float z", "float vx", "float depth", "uchar kind", "int id"})
+    EXPECT_NE(header.find(std::string("property ") + p), std::string::npos) << p;
+  ASSERT_EQ(n, 2500);
+  // records: 7 floats, 1 byte, 1 int
+  std::vector<char> data(size_t(n) * 33);
+  ply.read(data.data(), std::streamsize(data.size()));
+  ASSERT_EQ(ply.gcount(), std::streamsize(data.size()));
+  for (long i = 0; i < n; ++i) {
+    float v[7];
+    std::memcpy(v, data.data() + i * 33, sizeof v);
+    const unsigned char kind = static_cast<unsigned char>(data[size_t(i * 33 + 28)]);
+    EXPECT_EQ(kind, 0) << "2D surface particle";
+    EXPECT_GE(v[0], -2.0f);
+    EXPECT_LE(v[0], 2.0f);
+    EXPECT_GT(v[6], 0.0f) << "depth";
+    EXPECT_NEAR(v[1], v[6], 1e-5f) << "surface height on flat terrain at 0 equals the depth";
+  }
+}
+
+TEST(Cli, BadSceneFailsWithOneLine) {
+  const std::string path = testing::TempDir() + "/broken.json";
+  {
+    std::ofstream f(path);
+    f << "{\"domain\": {\"min\": [0, 0, 0], \"max\": [1, 1, 1]}, \"water_2d\": [{\"shape\": \"disc\", "
+         "\"center\": [0.5, 0.5], \"radius\": 0.2, \"depth\": -1}]}";
+  }
+  const Result r = run("run " + path + " --steps 1");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("water_2d[0].depth"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "one line: " << r.err;
+}
+
+TEST(Cli, UsageErrorsAndHelp) {
+  EXPECT_EQ(run("--help").code, 0);
+  EXPECT_NE(run("--help").out.find("swsph run SCENE"), std::string::npos);
+  EXPECT_NE(run("run " + swsph_test::scene_path("dam_break_2d.json") + " --steps x").code, 0);
+  EXPECT_NE(run("run " + swsph_test::scene_path("dam_break_2d.json") + " --backend metal").code, 0);
+  EXPECT_NE(run("frobnicate").code, 0);
+  const Result p = run("params");
+  EXPECT_EQ(p.code, 0);
+  EXPECT_NE(p.out.find("spacing_2d"), std::string::npos);
+}
+
+TEST(Cli, AutoSaysWhichBackendItChose) {
+  const Result r = run("run " + swsph_test::scene_path("dam_break_2d.json") + " --steps 1 --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("backend: "), std::string::npos);
+  EXPECT_NE(r.out.find("(auto"), std::string::npos) << r.out;
+}
