@@ -18,7 +18,8 @@ inline swsph::Camera camera(std::array<float, 3> pos, std::array<float, 3> targe
 
 // A splash: a wavy 101 x 101 sheet of 2D surface points (spacing 0.02 m, splat radius 0.02 m)
 // spread up to 40 % near the centre by a displacement field, with 4 ghosts per moved point
-// along its displacement when asked, plus 20000 splash particles (radius 0.01 m) above it.
+// along its displacement when asked, plus 20000 splash particles (radius 0.01 m, tag 1) above
+// it.
 inline swsph::MeshPoints splash_scene(bool ghosts) {
   swsph::MeshPoints p;
   std::mt19937 rng(7);
@@ -37,7 +38,8 @@ inline swsph::MeshPoints splash_scene(bool ghosts) {
           p.add(x + t * (x0 - x), y - r2, z + t * (z0 - z), r2);
         }
     }
-  for (int k = 0; k < 20000; ++k) p.add(0.3f * U(rng), 0.25f + 0.2f * U(rng), 0.3f * U(rng), r3);
+  for (int k = 0; k < 20000; ++k)  // tagged 1, as snapshot_points tags 3D particles
+    p.add(0.3f * U(rng), 0.25f + 0.2f * U(rng), 0.3f * U(rng), r3, 1.0f);
   return p;
 }
 

@@ -324,6 +324,30 @@ TEST(Ssm, CpuTimeFor1280x720) {
   EXPECT_LT(best, 5.0);
 }
 
+// Each vertex carries the tag of the splat seen there: a tagged ball above an untagged sheet.
+TEST(Ssm, VertexTagsFollowTheVisibleSplat) {
+  MeshPoints pts = lattice_sheet(1.0f, 0.05f, 0.0f, 0.05f, -0.05f);
+  for (float x = -0.2f; x <= 0.2f; x += 0.04f)
+    for (float y = 0.3f; y <= 0.6f; y += 0.04f)
+      for (float z = -0.2f; z <= 0.2f; z += 0.04f) pts.add(x, y, z, 0.03f, 1.0f);
+  ASSERT_EQ(pts.tag.size(), pts.size());
+  const Mesh m = create_mesher("cpu")->mesh(pts, make_camera({0.0f, 2.5f, 1.5f}, {0, 0, 0}), MeshParams{});
+  ASSERT_EQ(m.tags.size(), m.vertex_count());
+  long ball = 0, sheet = 0, wrong = 0;
+  for (size_t v = 0; v < m.vertex_count(); ++v) {
+    const float y = m.positions[3 * v + 1];
+    if (y > 0.2f) { ++ball; wrong += m.tags[v] != 1.0f; }
+    if (y < 0.01f) { ++sheet; wrong += m.tags[v] != 0.0f; }
+  }
+  std::printf("[tags] %ld ball vertices, %ld sheet vertices, %ld with the wrong tag\n", ball, sheet, wrong);
+  EXPECT_GT(ball, 1000);
+  EXPECT_GT(sheet, 10000);
+  EXPECT_EQ(wrong, 0);
+  MeshPoints bad = pts;
+  bad.tag.pop_back();
+  EXPECT_THROW(create_mesher("cpu")->mesh(bad, make_camera({0.0f, 2.5f, 1.5f}, {0, 0, 0}), MeshParams{}), Error);
+}
+
 TEST(Ssm, MeshFiles) {
   MeshPoints pts;
   pts.add(0, 0, 0, 0.5f);

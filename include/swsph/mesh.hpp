@@ -53,14 +53,18 @@ struct MeshParams {
 
 // Splat spheres: xyz (3 floats per point) with one radius per point (world units). The radius
 // is the splat radius, already scaled by ssm_radius_ratio where the points come from a step.
+// An optional tag per point (empty: all 0) comes out per vertex as the tag of the splat seen
+// there (Mesh::tags); snapshot_points tags 3D particles 1 and 2D points and ghosts 0, so the
+// renderer can whiten splashes.
 struct MeshPoints {
   std::vector<float> xyz;
   std::vector<float> radius;
+  std::vector<float> tag;
   size_t size() const { return radius.size(); }
-  void add(float x, float y, float z, float r);
-  // A group of n points, one radius for all.
+  void add(float x, float y, float z, float r, float t = 0.0f);
+  // A group of n points, one radius and one tag for all.
   void add_group(const float* x, const float* y, const float* z, size_t n, float r,
-                 float y_offset = 0.0f);
+                 float y_offset = 0.0f, float t = 0.0f);
 };
 
 // Splat radii of a step's particles:
@@ -81,6 +85,7 @@ struct Mesh {
   std::vector<float> positions;   // 3 per vertex
   std::vector<float> normals;     // 3 per vertex
   std::vector<uint32_t> indices;  // 3 per triangle
+  std::vector<float> tags;        // 1 per vertex: the tag of the splat visible there (max of ties)
   size_t vertex_count() const { return positions.size() / 3; }
   size_t triangle_count() const { return indices.size() / 3; }
 };
@@ -147,8 +152,9 @@ void write_mesh_ply(const std::string& path, const Mesh& m);
 // colour over the terrain behind it, plus a specular highlight.
 
 struct RenderOptions {
-  int supersample = 2;  // samples per pixel along each axis (box-filtered down)
+  int supersample = 2;     // samples per pixel along each axis (box-filtered down)
   bool draw_water = true;
+  float splash_white = 0.45f;  // how far water of tag 1 (3D particles) is blended to foam white
 };
 
 struct Image {

@@ -75,6 +75,20 @@ __global__ void k_splat_cover(const float* xyz, const float* rad, int n, View vi
   });
 }
 
+// The tag of the splat seen at each node (max over ties; tags >= 0).
+__global__ void k_splat_tag(const float* xyz, const float* rad, const float* tag, int n, View view,
+                            Grid g, const float* depth, float* node_tag) {
+  const int p = blockIdx.x * blockDim.x + threadIdx.x;
+  if (p >= n || !(tag[p] > 0.0f)) return;
+  Splat s;
+  if (!make_splat(view, g, Vec3{xyz[3 * p], xyz[3 * p + 1], xyz[3 * p + 2]}, rad[p], &s)) return;
+  const float t = tag[p];
+  for_splat_nodes(s, g, [&](int node, float d) {
+    if (splat_seen(d, depth[node]))
+      atomicMax(reinterpret_cast<int*>(node_tag) + node, __float_as_int(t));  // t > 0
+  });
+}
+
 __global__ void k_filter_rows(const float* in, float* out, Grid g, FilterKernel fk, float zmax) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   if (k >= num_nodes(g)) return;
@@ -134,7 +148,7 @@ __global__ void k_smooth(Grid g, const int* edge_vid, const uint8_t* codes, cons
 }
 
 __global__ void k_positions(View view, Grid g, const int* vid, const float* depth, const float* uv,
-                            float zmax, float* pos) {
+                            float zmax, const float* node_tag, float* pos, float* tags) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   const int nn = num_nodes(g);
   if (k >= nn + num_edges(g) || vid[k] < 0) return;
@@ -145,13 +159,17 @@ __global__ void k_positions(View view, Grid g, const int* vid, const float* dept
   };
   if (k < nn) {
     put(vid[k], node_vertex_position(view, g, k, depth));
+    tags[vid[k]] = node_tag[k];
     return;
   }
   const int e = k - nn;
   int a, b;
   edge_nodes(g, e, &a, &b);
   const int cnt = edge_vertex_count(depth[a], depth[b], zmax);
-  for (int q = 0; q < cnt; ++q) put(vid[k] + q, edge_vertex_position(view, g, e, q, uv, depth));
+  for (int q = 0; q < cnt; ++q) {
+    put(vid[k] + q, edge_vertex_position(view, g, e, q, uv, depth));
+    tags[vid[k] + q] = edge_vertex_tag(g, e, q, depth, node_tag);
+  }
 }
 
 __global__ void k_face_normals(const float* pos, const uint32_t* idx, int nt, float* nrm) {
@@ -233,9 +251,12 @@ class CudaMesher final : public Mesher {
     stats_.ny = g.ny;
 
     // buffers: once per resolution / point capacity
+    const bool tagged = std::any_of(pts.tag.begin(), pts.tag.end(), [](float t) { return t != 0; });
     xyz_.ensure(3 * size_t(np));
     rad_.ensure(size_t(np));
+    if (tagged) tag_.ensure(size_t(np));
     depth_.ensure(size_t(nn));
+    node_tag_.ensure(size_t(nn));
     tmp_.ensure(size_t(nn));
     cov_.ensure(2 * size_t(ne));
     counts_.ensure(size_t(nel));
@@ -258,6 +279,9 @@ class CudaMesher final : public Mesher {
                              cudaMemcpyHostToDevice, stream_));
       SSM_CK(cudaMemcpyAsync(rad_.p, pts.radius.data(), size_t(np) * sizeof(float),
                              cudaMemcpyHostToDevice, stream_));
+      if (tagged)
+        SSM_CK(cudaMemcpyAsync(tag_.p, pts.tag.data(), size_t(np) * sizeof(float),
+                               cudaMemcpyHostToDevice, stream_));
     }
     // 1. splats
     k_fill<<<blocks(nn), kBlock, 0, stream_>>>(depth_.p, nn, kEmpty);
@@ -268,6 +292,10 @@ class CudaMesher final : public Mesher {
       k_splat_cover<<<blocks(np), kBlock, 0, stream_>>>(xyz_.p, rad_.p, np, view, g, depth_.p,
                                                          zmax, cov_.p, count_.p);
     }
+    SSM_CK(cudaMemsetAsync(node_tag_.p, 0, size_t(nn) * sizeof(float), stream_));
+    if (np > 0 && tagged)
+      k_splat_tag<<<blocks(np), kBlock, 0, stream_>>>(xyz_.p, rad_.p, tag_.p, np, view, g, depth_.p,
+                                                       node_tag_.p);
     // 2. filter
     const FilterKernel fk = make_filter_kernel(mp.filter_radius);
     for (int pass = 0; pass < mp.filter_passes && mp.filter_radius > 0; ++pass) {
@@ -294,6 +322,7 @@ class CudaMesher final : public Mesher {
     const int nv = tail[0] + tail[1], nt = tail[2] + tail[3];
     pos_.ensure(3 * size_t(nv));
     nrm_.ensure(3 * size_t(nv));
+    vtag_.ensure(size_t(nv));
     idx_.ensure(3 * size_t(nt));
     if (nt > 0)
       k_emit<<<blocks(nc), kBlock, 0, stream_>>>(g, codes_.p, tri_off_.p, table_.p, vid_.p, depth_.p,
@@ -310,7 +339,8 @@ class CudaMesher final : public Mesher {
     }
     // 6. back projection, normals
     if (nv > 0) {
-      k_positions<<<blocks(nel), kBlock, 0, stream_>>>(view, g, vid_.p, depth_.p, uva, zmax, pos_.p);
+      k_positions<<<blocks(nel), kBlock, 0, stream_>>>(view, g, vid_.p, depth_.p, uva, zmax, node_tag_.p,
+                                                       pos_.p, vtag_.p);
       SSM_CK(cudaMemsetAsync(nrm_.p, 0, 3 * size_t(nv) * sizeof(float), stream_));
       if (nt > 0) k_face_normals<<<blocks(nt), kBlock, 0, stream_>>>(pos_.p, idx_.p, nt, nrm_.p);
       k_normalize<<<blocks(nv), kBlock, 0, stream_>>>(nrm_.p, nv, -view.fwd);
@@ -321,11 +351,14 @@ class CudaMesher final : public Mesher {
     Mesh& m = *out;
     m.positions.resize(3 * size_t(nv));
     m.normals.resize(3 * size_t(nv));
+    m.tags.resize(size_t(nv));
     m.indices.resize(3 * size_t(nt));
     if (nv > 0) {
       SSM_CK(cudaMemcpyAsync(m.positions.data(), pos_.p, 3 * size_t(nv) * sizeof(float),
                              cudaMemcpyDeviceToHost, stream_));
       SSM_CK(cudaMemcpyAsync(m.normals.data(), nrm_.p, 3 * size_t(nv) * sizeof(float),
+                             cudaMemcpyDeviceToHost, stream_));
+      SSM_CK(cudaMemcpyAsync(m.tags.data(), vtag_.p, size_t(nv) * sizeof(float),
                              cudaMemcpyDeviceToHost, stream_));
     }
     if (nt > 0)
@@ -347,7 +380,7 @@ class CudaMesher final : public Mesher {
   cudaStream_t stream_ = nullptr;
   cudaEvent_t ev0_ = nullptr, ev1_ = nullptr;
   Grid grid_{0, 0, 1.0f};
-  DevBuf<float> xyz_, rad_, depth_, tmp_, cov_, uv_, uv2_, pos_, nrm_;
+  DevBuf<float> xyz_, rad_, tag_, depth_, node_tag_, tmp_, cov_, uv_, uv2_, pos_, nrm_, vtag_;
   DevBuf<int> counts_, offsets_, vid_, ntri_, tri_off_, count_;
   DevBuf<uint8_t> codes_;
   DevBuf<uint32_t> idx_;

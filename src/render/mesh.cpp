@@ -76,6 +76,9 @@ void check_inputs(const MeshPoints& pts, const Camera& cam, const MeshParams& mp
   if (pts.xyz.size() != 3 * pts.radius.size())
     throw Error("mesh: points: " + std::to_string(pts.xyz.size()) + " coordinates for " +
                 std::to_string(pts.radius.size()) + " radii (need 3 per point)");
+  if (!pts.tag.empty() && pts.tag.size() != pts.radius.size())
+    throw Error("mesh: points: " + std::to_string(pts.tag.size()) + " tags for " +
+                std::to_string(pts.radius.size()) + " points (need none or one per point)");
   if (cam.width < 2 || cam.height < 2) throw Error("mesh: camera image smaller than 2 x 2 px");
   if (!(mp.grid_px >= 0.5f && mp.grid_px <= 64.0f))
     throw Error("mesh: grid_px " + std::to_string(mp.grid_px) + " outside [0.5, 64]");
@@ -200,18 +203,20 @@ MeshParams MeshParams::from_params(const Params& p) {
   return m;
 }
 
-void MeshPoints::add(float x, float y, float z, float r) {
+void MeshPoints::add(float x, float y, float z, float r, float t) {
   xyz.push_back(x);
   xyz.push_back(y);
   xyz.push_back(z);
   radius.push_back(r);
+  if (t != 0.0f && tag.size() < radius.size() - 1) tag.resize(radius.size() - 1, 0.0f);
+  if (!tag.empty() || t != 0.0f) tag.push_back(t);
 }
 
 void MeshPoints::add_group(const float* x, const float* y, const float* z, size_t n, float r,
-                           float y_offset) {
+                           float y_offset, float t) {
   xyz.reserve(xyz.size() + 3 * n);
   radius.reserve(radius.size() + n);
-  for (size_t i = 0; i < n; ++i) add(x[i], y[i] + y_offset, z[i], r);
+  for (size_t i = 0; i < n; ++i) add(x[i], y[i] + y_offset, z[i], r, t);
 }
 
 float splat_radius_2d(const Params& p) {
@@ -223,7 +228,7 @@ MeshPoints snapshot_points(const Snapshot& s, const Params& p, bool with_ghosts)
   MeshPoints m;
   const float r2 = splat_radius_2d(p), r3 = splat_radius_3d(p);
   m.add_group(s.x2.data(), s.y2.data(), s.z2.data(), s.x2.size(), r2, -r2);
-  m.add_group(s.x3.data(), s.y3.data(), s.z3.data(), s.x3.size(), r3);
+  m.add_group(s.x3.data(), s.y3.data(), s.z3.data(), s.x3.size(), r3, 0.0f, 1.0f);
   if (with_ghosts) m.add_group(s.xg.data(), s.yg.data(), s.zg.data(), s.xg.size(), r2, -r2);
   return m;
 }

@@ -48,6 +48,7 @@ struct Target {
   std::vector<uint8_t> kind;
   std::vector<float> wz;     // nearest water depth
   std::vector<Vec3> wn;      // its interpolated normal
+  std::vector<float> wt;     // its interpolated tag (1: a splash, 3D particles)
 };
 
 struct ScreenVertex {
@@ -243,14 +244,17 @@ void draw_obstacles(Target& t, const Scene3D& sc, const Scene& s) {
 void draw_water(Target& t, const Scene3D& sc, const Mesh& m) {
   const size_t nt = m.triangle_count();
   const bool has_n = m.normals.size() == m.positions.size();
+  const bool has_t = m.tags.size() == m.vertex_count();
   for (size_t k = 0; k < nt; ++k) {
     Vec3 p[3], n[3];
+    float tg[3] = {0, 0, 0};
     ScreenVertex s[3] = {};
     bool ok = true;
     for (int c = 0; c < 3; ++c) {
       const uint32_t v = m.indices[3 * k + size_t(c)];
       p[c] = {m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]};
       n[c] = has_n ? Vec3{m.normals[3 * v], m.normals[3 * v + 1], m.normals[3 * v + 2]} : Vec3{0, 1, 0};
+      if (has_t) tg[c] = m.tags[v];
       ok = ok && sc.to_screen(p[c], &s[c]);
     }
     if (!ok) continue;
@@ -259,11 +263,12 @@ void draw_water(Target& t, const Scene3D& sc, const Mesh& m) {
       if (z >= t.wz[idx] || z >= t.zbuf[idx]) return;
       t.wz[idx] = z;
       t.wn[idx] = b0 * n[0] + b1 * n[1] + b2 * n[2];
+      t.wt[idx] = b0 * tg[0] + b1 * tg[1] + b2 * tg[2];
     });
   }
 }
 
-void shade_water(Target& t, const Scene3D& sc, int ss) {
+void shade_water(Target& t, const Scene3D& sc, float splash_white) {
   for (int y = 0; y < t.h; ++y)
     for (int x = 0; x < t.w; ++x) {
       const size_t idx = size_t(y) * size_t(t.w) + size_t(x);
@@ -289,10 +294,13 @@ void shade_water(Target& t, const Scene3D& sc, int ss) {
                              clampf(absorb, 0.25f, 0.92f));
       const Vec3 h = normalize3(kSun + v);
       const float spec = std::pow(std::max(0.0f, dot(n, h)), 120.0f);
-      t.color[idx] = (1.0f - fresnel) * refr + fresnel * sky(r) + 1.2f * spec * Vec3{1, 0.97f, 0.9f};
+      Vec3 c = (1.0f - fresnel) * refr + fresnel * sky(r);
+      // splashes (tag 1) towards a lit foam white
+      const Vec3 foam = (0.55f + 0.45f * std::max(0.0f, dot(n, kSun))) * Vec3{0.86f, 0.91f, 0.94f};
+      c = mix3(c, foam, clampf(splash_white * t.wt[idx], 0.0f, 1.0f));
+      t.color[idx] = c + 1.2f * spec * Vec3{1, 0.97f, 0.9f};
       t.kind[idx] = 2;
     }
-  (void)ss;
 }
 
 }  // namespace
@@ -311,6 +319,7 @@ Image render_image(const Mesh& water, const Scene& scene, const Camera& cam_in,
   t.zbuf.assign(n, std::numeric_limits<float>::max());
   t.wz.assign(n, std::numeric_limits<float>::max());
   t.wn.assign(n, Vec3{0, 1, 0});
+  t.wt.assign(n, 0.0f);
   t.kind.assign(n, 0);
   t.color.resize(n);
   for (int y = 0; y < t.h; ++y)
@@ -320,7 +329,7 @@ Image render_image(const Mesh& water, const Scene& scene, const Camera& cam_in,
   draw_obstacles(t, sc, scene);
   if (opt.draw_water) {
     draw_water(t, sc, water);
-    shade_water(t, sc, ss);
+    shade_water(t, sc, opt.splash_white);
   }
   Image img;
   img.width = cam_in.width;

@@ -34,16 +34,27 @@ class CpuMesher final : public Mesher {
     // 1. splats: nearest front depth per node, then the coverage of edges by surface splats
     depth_.assign(size_t(nn), kEmpty);
     splats_.clear();
+    splat_tag_.clear();
+    const bool tagged = std::any_of(pts.tag.begin(), pts.tag.end(), [](float t) { return t != 0; });
     for (long p = 0; p < np; ++p) {
       Splat s;
       const Vec3 c{pts.xyz[3 * p], pts.xyz[3 * p + 1], pts.xyz[3 * p + 2]};
       if (!make_splat(view, g, c, pts.radius[size_t(p)], &s)) continue;
       splats_.push_back(s);
+      if (tagged) splat_tag_.push_back(pts.tag[size_t(p)]);
       for_splat_nodes(s, g, [&](int n, float d) {
         if (d < depth_[size_t(n)]) depth_[size_t(n)] = d;
       });
     }
     stats_.points = long(splats_.size());
+    node_tag_.assign(size_t(nn), 0.0f);  // the tag of the splat seen at each node
+    for (size_t k = 0; k < splat_tag_.size(); ++k) {
+      const float t = splat_tag_[k];
+      if (t == 0.0f) continue;
+      for_splat_nodes(splats_[k], g, [&](int n, float d) {
+        if (splat_seen(d, depth_[size_t(n)]) && t > node_tag_[size_t(n)]) node_tag_[size_t(n)] = t;
+      });
+    }
     cov_.assign(2 * size_t(ne), 0.0f);
     for (const Splat& s : splats_)
       for_splat_edge_cover(s, g, depth_.data(), zmax, [&](int slot, float c) {
@@ -118,6 +129,7 @@ class CpuMesher final : public Mesher {
     // 6. back projection and normals
     m.positions.resize(3 * size_t(nv));
     m.normals.resize(3 * size_t(nv));
+    m.tags.resize(size_t(nv));
     auto put = [&](int v, Vec3 p) {
       m.positions[3 * size_t(v)] = p.x;
       m.positions[3 * size_t(v) + 1] = p.y;
@@ -125,15 +137,20 @@ class CpuMesher final : public Mesher {
     };
 #pragma omp parallel for schedule(static)
     for (int n = 0; n < nn; ++n)
-      if (node_vid[n] >= 0) put(node_vid[n], node_vertex_position(view, g, n, depth_.data()));
+      if (node_vid[n] >= 0) {
+        put(node_vid[n], node_vertex_position(view, g, n, depth_.data()));
+        m.tags[size_t(node_vid[n])] = node_tag_[size_t(n)];
+      }
 #pragma omp parallel for schedule(static)
     for (int e = 0; e < ne; ++e) {
       if (edge_vid[e] < 0) continue;
       int a, b;
       edge_nodes(g, e, &a, &b);
       const int cnt = edge_vertex_count(depth_[size_t(a)], depth_[size_t(b)], zmax);
-      for (int k = 0; k < cnt; ++k)
+      for (int k = 0; k < cnt; ++k) {
         put(edge_vid[e] + k, edge_vertex_position(view, g, e, k, uv_.data(), depth_.data()));
+        m.tags[size_t(edge_vid[e] + k)] = edge_vertex_tag(g, e, k, depth_.data(), node_tag_.data());
+      }
     }
     compute_normals(m, view);
 
@@ -174,6 +191,7 @@ class CpuMesher final : public Mesher {
   }
 
   std::vector<Splat> splats_;
+  std::vector<float> splat_tag_, node_tag_;
   std::vector<float> depth_, tmp_, cov_, uv_, uv2_;
   std::vector<int> vid_, tri_start_;
   std::vector<uint8_t> codes_;

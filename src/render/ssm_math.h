@@ -187,6 +187,11 @@ SWSPH_HD float cover_from_second(int k, float lo, float hi) {
   const float x = float(k + 1);
   return (lo < x && x < hi) ? fminf(x - lo, 1.0f) : 0.0f;
 }
+// The splat is the one seen at a node (its depth there is the node's nearest depth; a relative
+// slack of 1e-6 absorbs different rounding of the same expression in two passes).
+SWSPH_HD bool splat_seen(float splat_z, float node_z) {
+  return covered(splat_z) && splat_z <= node_z * (1.0f + 1e-6f);
+}
 // A splat belongs to the visible surface at a node when its depth there is within z_max of the
 // node's (nearest) depth: only such splats say where that surface ends along an edge.
 SWSPH_HD bool splat_on_surface(float splat_z, float node_z, float zmax) {
@@ -333,10 +338,13 @@ SWSPH_HD float edge_vertex_t(float da, float db, float cov_a, float cov_b) {
   const bool a_front = covered(da) && (!covered(db) || da < db);
   return a_front ? clampf(cov_a, 0.0f, 1.0f) : clampf(1.0f - cov_b, 0.0f, 1.0f);
 }
-// Depth of vertex k (0 front, 1 back) of an edge.
-SWSPH_HD float edge_vertex_depth(float da, float db, int k) {
+// Which end (0: a, 1: b) gives vertex k (0 front, 1 back) of an edge its depth (and tag).
+SWSPH_HD int edge_vertex_end(float da, float db, int k) {
   const bool a_front = covered(da) && (!covered(db) || da < db);
-  return (k == 0) == a_front ? da : db;
+  return (k == 0) == a_front ? 0 : 1;
+}
+SWSPH_HD float edge_vertex_depth(float da, float db, int k) {
+  return edge_vertex_end(da, db, k) == 0 ? da : db;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -535,6 +543,15 @@ SWSPH_HD Vec3 edge_vertex_position(const View& c, const Grid& g, int e, int k, c
   edge_nodes(g, e, &a, &b);
   return back_project(c, uv[2 * e], uv[2 * e + 1], edge_vertex_depth(depth[a], depth[b], k));
 }
+// Tag of a vertex: a node vertex's is its node's; edge vertex k takes the tag of the end that
+// gives it its depth.
+SWSPH_HD float edge_vertex_tag(const Grid& g, int e, int k, const float* depth,
+                               const float* node_tag) {
+  int a, b;
+  edge_nodes(g, e, &a, &b);
+  return node_tag[edge_vertex_end(depth[a], depth[b], k) == 0 ? a : b];
+}
+
 // Initial screen position of edge e's vertices from the coverage fractions cov (2 per edge).
 SWSPH_HD void init_edge_uv(const Grid& g, int e, const float* depth, const float* cov, float* uv) {
   int a, b;

@@ -90,6 +90,12 @@ void compare(const char* what, const MeshPoints& pts, const Camera& cam, float d
   EXPECT_GE(mt.within, 0.99);
   ASSERT_EQ(b.normals.size(), b.positions.size());
   for (uint32_t i : b.indices) ASSERT_LT(i, b.vertex_count());
+  // the same tags (splash particles tagged 1)
+  ASSERT_EQ(b.tags.size(), b.vertex_count());
+  long ta = 0, tb = 0;
+  for (float t : a.tags) ta += t > 0.5f;
+  for (float t : b.tags) tb += t > 0.5f;
+  EXPECT_NEAR(double(tb), double(ta), 0.01 * double(ta) + 2);
   // same hole structure
   const HoleStats ha = count_holes(cpu->depth_grid()), hb = count_holes(gpu->depth_grid());
   EXPECT_NEAR(double(hb.covered_nodes), double(ha.covered_nodes), 0.01 * double(ha.covered_nodes) + 2);
