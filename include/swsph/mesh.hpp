@@ -155,6 +155,8 @@ struct RenderOptions {
   int supersample = 2;     // samples per pixel along each axis (box-filtered down)
   bool draw_water = true;
   float splash_white = 0.45f;  // how far water of tag 1 (3D particles) is blended to foam white
+  int normal_passes = 3;       // passes averaging each vertex normal with its mesh neighbours'
+                               // (shading only: hides the splats' dimples; never crosses a jump)
 };
 
 struct Image {

@@ -241,9 +241,33 @@ void draw_obstacles(Target& t, const Scene3D& sc, const Scene& s) {
   }
 }
 
-void draw_water(Target& t, const Scene3D& sc, const Mesh& m) {
+// Vertex normals averaged with their neighbours along the mesh's triangles, `passes` times.
+std::vector<float> smoothed_normals(const Mesh& m, int passes) {
+  std::vector<float> n = m.normals, acc(n.size());
+  for (int p = 0; p < passes; ++p) {
+    acc = n;
+    for (size_t t = 0; t < m.triangle_count(); ++t)
+      for (int k = 0; k < 3; ++k) {
+        const size_t a = m.indices[3 * t + size_t(k)], b = m.indices[3 * t + size_t((k + 1) % 3)];
+        for (int c = 0; c < 3; ++c) {  // each triangle edge joins a and b (both ways)
+          acc[3 * a + size_t(c)] += n[3 * b + size_t(c)];
+          acc[3 * b + size_t(c)] += n[3 * a + size_t(c)];
+        }
+      }
+    for (size_t v = 0; v < m.vertex_count(); ++v) {
+      const Vec3 q = normalize3({acc[3 * v], acc[3 * v + 1], acc[3 * v + 2]});
+      n[3 * v] = q.x;
+      n[3 * v + 1] = q.y;
+      n[3 * v + 2] = q.z;
+    }
+  }
+  return n;
+}
+
+void draw_water(Target& t, const Scene3D& sc, const Mesh& m, int normal_passes) {
   const size_t nt = m.triangle_count();
   const bool has_n = m.normals.size() == m.positions.size();
+  const std::vector<float> nrm = has_n ? smoothed_normals(m, normal_passes) : std::vector<float>{};
   const bool has_t = m.tags.size() == m.vertex_count();
   for (size_t k = 0; k < nt; ++k) {
     Vec3 p[3], n[3];
@@ -253,7 +277,7 @@ void draw_water(Target& t, const Scene3D& sc, const Mesh& m) {
     for (int c = 0; c < 3; ++c) {
       const uint32_t v = m.indices[3 * k + size_t(c)];
       p[c] = {m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]};
-      n[c] = has_n ? Vec3{m.normals[3 * v], m.normals[3 * v + 1], m.normals[3 * v + 2]} : Vec3{0, 1, 0};
+      n[c] = has_n ? Vec3{nrm[3 * v], nrm[3 * v + 1], nrm[3 * v + 2]} : Vec3{0, 1, 0};
       if (has_t) tg[c] = m.tags[v];
       ok = ok && sc.to_screen(p[c], &s[c]);
     }
@@ -328,7 +352,7 @@ Image render_image(const Mesh& water, const Scene& scene, const Camera& cam_in,
   draw_terrain(t, sc, scene);
   draw_obstacles(t, sc, scene);
   if (opt.draw_water) {
-    draw_water(t, sc, water);
+    draw_water(t, sc, water, std::max(0, opt.normal_passes));
     shade_water(t, sc, opt.splash_white);
   }
   Image img;
