@@ -2,12 +2,17 @@
 // The per-particle formulas are the shared ones of src/core/coupling.h; this file only runs them
 // over the host arrays: a parallel pass per particle, then a serial scan or gather that keeps the
 // order deterministic (2D-particle order for spawns and ghosts, stable compaction for deletion).
+// Loops that are cheap per particle run on one thread below a size (the `if` clauses): on a
+// loaded machine every parallel region costs a barrier, which can cost more than the loop.
 #include "../core/coupling.h"
 #include "cpu_backend.h"
 
 namespace swsph {
 
 namespace {
+// Below this many particles of cheap per-particle work a loop runs serially.
+constexpr int kSerialBelow = 1 << 15;
+
 // Exclusive prefix sum of cnt into off; returns the total.
 long exclusive_scan(const std::vector<int>& cnt, std::vector<int>& off, size_t n) {
   long sum = 0;
@@ -35,7 +40,8 @@ void CpuBackend::spawn_3d() {
   resize_once(spawn_slot_, nn);
   resize_once(spawn_x_, nn);
   resize_once(spawn_v_, nn);
-#pragma omp parallel for schedule(static)
+  // Most particles fail the rise test at once; only candidates search their neighbours.
+#pragma omp parallel for schedule(static) if (n > kSerialBelow)
   for (int i = 0; i < n; ++i) {
     SpawnCandidate sc;
     const bool yes = spawn_candidate(c_, g, f, i, &sc);
@@ -52,7 +58,7 @@ void CpuBackend::spawn_3d() {
   const int base = n3_, id0 = next_id3_;
   const float m3 = c_.mass_3d;
   const bool conserve = c_.conserve_mass != 0;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kSerialBelow)
   for (int i = 0; i < n; ++i) {
     if (!spawn_flag_[size_t(i)]) continue;
     const int slot = spawn_slot_[size_t(i)];
@@ -84,7 +90,7 @@ void CpuBackend::delete_and_couple() {
   const Vec3* s = s2_.data();
   resize_once(delete_flag_, x3_.size());
   long deleted = 0;
-#pragma omp parallel for schedule(static) reduction(+ : deleted)
+#pragma omp parallel for schedule(static) reduction(+ : deleted) if (n3 > kSerialBelow / 8)
   for (int k = 0; k < n3; ++k) {
     const int nn = deletion_neighbours(c_, g, s, x3_[size_t(k)]);
     delete_flag_[size_t(k)] = nn;
@@ -105,7 +111,6 @@ void CpuBackend::delete_and_couple() {
                             });
   }
   const int n2i = int(n2);
-#pragma omp parallel for schedule(static)
   for (int j = 0; j < n2i; ++j) {
     const Vec2 P = gain_p_[size_t(j)];
     const float M = gain_m_[size_t(j)];
@@ -134,13 +139,13 @@ void CpuBackend::ghosts() {
   const size_t nn = size_t(n);
   resize_once(ghost_count_, nn);
   resize_once(ghost_offset_, nn);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kSerialBelow)
   for (int i = 0; i < n; ++i) ghost_count_[size_t(i)] = ghost_count(c_, s2_[size_t(i)], sprev2_[size_t(i)]);
   const long total = exclusive_scan(ghost_count_, ghost_offset_, nn);
   const long cap = long(ghosts_.size());
   const long written = total < cap ? total : cap;
   if (written > 0) {
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n > kSerialBelow)
     for (int i = 0; i < n; ++i) {
       const int cnt = ghost_count_[size_t(i)];
       const long off = ghost_offset_[size_t(i)];
