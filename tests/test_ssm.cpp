@@ -324,6 +324,59 @@ TEST(Ssm, CpuTimeFor1280x720) {
   EXPECT_LT(best, 5.0);
 }
 
+// Where the 2D layer spreads and thins, its particles move apart; the 2D splats grow with the
+// particle's footprint sqrt(m / (rho0 h)) and keep the sheet closed. A layer stretched 2.14
+// times along x (its depth divided by as much), seen from above.
+TEST(Ssm, TwoDSplatsGrowWithTheFootprintOfSpreadWater) {
+  Params prm;
+  prm.spacing_2d = 0.05f;
+  const float s0 = prm.spacing_2d, h0 = 0.4f;
+  const float dx = 1.5f / 14.0f, k = dx / s0;  // 15 columns over 1.5 m: 2.14 spacings apart
+  Snapshot snap;
+  for (int j = 0; j <= 30; ++j)
+    for (int i = 0; i <= 14; ++i) {
+      snap.x2.push_back(-0.75f + dx * float(i));
+      snap.z2.push_back(-0.75f + s0 * float(j));
+      snap.y2.push_back(h0 / k);
+      snap.depth2.push_back(h0 / k);  // the same water over k times the area
+      snap.mass2.push_back(prm.rest_density * h0 * s0 * s0);
+    }
+  const float r_fp = splat_radius_2d(prm, snap.mass2[0], snap.depth2[0]);
+  EXPECT_NEAR(r_fp, s0 * std::sqrt(k), 1e-4f);
+  EXPECT_EQ(splat_radius_2d(prm, 1.0f, 0.0f), kMaxFootprintRatio * splat_radius_2d(prm));  // dry
+  const Camera cam = make_camera({0.0f, 3.0f, 0.001f}, {0, 0, 0});
+  // uncovered nodes inside the sheet's projection (shrunk by a spacing)
+  auto uncovered_inside = [&](const MeshPoints& pts) {
+    auto mesher = create_mesher("cpu");
+    mesher->mesh(pts, cam, MeshParams::from_params(prm));
+    const DepthGrid g = mesher->depth_grid();
+    float u0, v0, u1, v1, d;
+    project_point(cam, {-0.7f, h0 / k, -0.7f}, &u0, &v0, &d);
+    project_point(cam, {0.7f, h0 / k, 0.7f}, &u1, &v1, &d);
+    long n = 0;
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i) {
+        const float u = float(i) * g.spacing_px, v = float(j) * g.spacing_px;
+        if (u > std::min(u0, u1) && u < std::max(u0, u1) && v > std::min(v0, v1) &&
+            v < std::max(v0, v1) && !g.covered(i, j))
+          ++n;
+      }
+    return n;
+  };
+  const MeshPoints grown = snapshot_points(snap, prm);
+  Snapshot plain = snap;
+  plain.mass2.clear();  // no masses: the lattice radius only
+  plain.depth2.clear();
+  const MeshPoints fixed = snapshot_points(plain, prm);
+  ASSERT_EQ(grown.size(), snap.x2.size());
+  const long a = uncovered_inside(fixed), b = uncovered_inside(grown);
+  std::printf("[footprint] columns %.3f m apart: uncovered nodes inside the sheet %ld with the "
+              "lattice radius %.3f, %ld with the footprint radius %.3f\n",
+              dx, a, splat_radius_2d(prm), b, r_fp);
+  EXPECT_GT(a, 1000);
+  EXPECT_EQ(b, 0);
+}
+
 // Each vertex carries the tag of the splat seen there: a tagged ball above an untagged sheet.
 TEST(Ssm, VertexTagsFollowTheVisibleSplat) {
   MeshPoints pts = lattice_sheet(1.0f, 0.05f, 0.0f, 0.05f, -0.05f);

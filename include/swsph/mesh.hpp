@@ -68,12 +68,16 @@ struct MeshPoints {
 };
 
 // Splat radii of a step's particles:
-// - 2D surface points (and ghosts, which are displaced surface points): r = ssm_radius_ratio *
-//   max(r2D, spacing_2d), so a lattice sheet is closed from any view (the diagonal gap of a
-//   square lattice is spacing / sqrt 2); centres sit r below the surface point, so the top of
-//   the splats is the water surface y = h + H.
+// - 2D surface points: at least r = ssm_radius_ratio * max(r2D, spacing_2d), so a lattice sheet
+//   is closed from any view (the diagonal gap of a square lattice is spacing / sqrt 2), growing
+//   with the particle's footprint sqrt(m / (rho0 h)) (the area its water covers: where the layer
+//   spreads and thins, neighbours move apart) up to kMaxFootprintRatio r. Centres sit r below the
+//   surface point, so the top of each splat is the water surface y = h + H.
+// - ghosts (displaced surface points): r, likewise lowered.
 // - 3D particles: r = ssm_radius_ratio * spacing_3d / 2, at their positions.
+constexpr float kMaxFootprintRatio = 1.6f;
 float splat_radius_2d(const Params& p);
+float splat_radius_2d(const Params& p, float mass, float depth);  // with the footprint
 float splat_radius_3d(const Params& p);
 MeshPoints snapshot_points(const Snapshot& s, const Params& p, bool with_ghosts = true);
 
@@ -155,7 +159,7 @@ struct RenderOptions {
   int supersample = 2;     // samples per pixel along each axis (box-filtered down)
   bool draw_water = true;
   float splash_white = 0.45f;  // how far water of tag 1 (3D particles) is blended to foam white
-  int normal_passes = 3;       // passes averaging each vertex normal with its mesh neighbours'
+  int normal_passes = 3;       // passes averaging each vertex normal with its mesh neighbours
                                // (shading only: hides the splats' dimples; never crosses a jump)
 };
 

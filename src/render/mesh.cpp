@@ -224,10 +224,23 @@ float splat_radius_2d(const Params& p) {
 }
 float splat_radius_3d(const Params& p) { return p.ssm_radius_ratio * 0.5f * p.spacing_3d; }
 
+float splat_radius_2d(const Params& p, float mass, float depth) {
+  const float r = splat_radius_2d(p);
+  if (!(mass > 0.0f) || !(depth > 0.0f)) return kMaxFootprintRatio * r;
+  const float footprint = p.ssm_radius_ratio * std::sqrt(mass / (p.rest_density * depth));
+  return std::min(std::max(r, footprint), kMaxFootprintRatio * r);
+}
+
 MeshPoints snapshot_points(const Snapshot& s, const Params& p, bool with_ghosts) {
   MeshPoints m;
   const float r2 = splat_radius_2d(p), r3 = splat_radius_3d(p);
-  m.add_group(s.x2.data(), s.y2.data(), s.z2.data(), s.x2.size(), r2, -r2);
+  const size_t n2 = s.x2.size();
+  const bool footprints = s.mass2.size() == n2 && s.depth2.size() == n2;
+  m.xyz.reserve(3 * (n2 + s.x3.size() + (with_ghosts ? s.xg.size() : 0)));
+  for (size_t i = 0; i < n2; ++i) {
+    const float r = footprints ? splat_radius_2d(p, s.mass2[i], s.depth2[i]) : r2;
+    m.add(s.x2[i], s.y2[i] - r, s.z2[i], r);
+  }
   m.add_group(s.x3.data(), s.y3.data(), s.z3.data(), s.x3.size(), r3, 0.0f, 1.0f);
   if (with_ghosts) m.add_group(s.xg.data(), s.yg.data(), s.zg.data(), s.xg.size(), r2, -r2);
   return m;
