@@ -1,5 +1,7 @@
 // CPU Screen Space Mesher: loops (OpenMP over grid rows) over the shared math of ssm_math.h.
 
+#include <omp.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -42,24 +44,37 @@ class CpuMesher final : public Mesher {
       if (!make_splat(view, g, c, pts.radius[size_t(p)], &s)) continue;
       splats_.push_back(s);
       if (tagged) splat_tag_.push_back(pts.tag[size_t(p)]);
-      for_splat_nodes(s, g, [&](int n, float d) {
-        if (d < depth_[size_t(n)]) depth_[size_t(n)] = d;
-      });
     }
     stats_.points = long(splats_.size());
     node_tag_.assign(size_t(nn), 0.0f);  // the tag of the splat seen at each node
-    for (size_t k = 0; k < splat_tag_.size(); ++k) {
-      const float t = splat_tag_[k];
-      if (t == 0.0f) continue;
-      for_splat_nodes(splats_[k], g, [&](int n, float d) {
-        if (splat_seen(d, depth_[size_t(n)]) && t > node_tag_[size_t(n)]) node_tag_[size_t(n)] = t;
-      });
-    }
     cov_.assign(2 * size_t(ne), 0.0f);
-    for (const Splat& s : splats_)
-      for_splat_edge_cover(s, g, depth_.data(), zmax, [&](int slot, float c) {
-        if (c > cov_[size_t(slot)]) cov_[size_t(slot)] = c;
-      });
+    // Threads own bands of grid rows (and the edges starting in them), so no two write the same
+    // node or edge; each walks all splats and visits only its rows.
+    const int nbands = std::max(1, std::min(g.ny, 4 * omp_get_max_threads()));
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int band = 0; band < nbands; ++band) {
+      const int r0 = int(long(g.ny) * band / nbands), r1 = int(long(g.ny) * (band + 1) / nbands) - 1;
+      for (const Splat& s : splats_)
+        for_splat_nodes(s, g, [&](int n, float d) {
+          if (d < depth_[size_t(n)]) depth_[size_t(n)] = d;
+        }, r0, r1);
+      for (size_t k = 0; k < splat_tag_.size(); ++k) {
+        const float t = splat_tag_[k];
+        if (t == 0.0f) continue;
+        for_splat_nodes(splats_[k], g, [&](int n, float d) {
+          if (splat_seen(d, depth_[size_t(n)]) && t > node_tag_[size_t(n)]) node_tag_[size_t(n)] = t;
+        }, r0, r1);
+      }
+    }
+    // the edge cover reads the depth of rows next to the band: after every band's depth
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int band = 0; band < nbands; ++band) {
+      const int r0 = int(long(g.ny) * band / nbands), r1 = int(long(g.ny) * (band + 1) / nbands) - 1;
+      for (const Splat& s : splats_)
+        for_splat_edge_cover(s, g, depth_.data(), zmax, [&](int slot, float c) {
+          if (c > cov_[size_t(slot)]) cov_[size_t(slot)] = c;
+        }, r0, r1);
+    }
 
     // 2. separable binomial filter that skips jumps
     tmp_.resize(size_t(nn));

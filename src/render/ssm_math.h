@@ -212,14 +212,16 @@ SWSPH_HD void chord_nodes(const Splat& s, const Grid& g, bool row, int k, float*
 }
 
 // Visits the covered nodes of a splat: visit(node index, depth), row by row over each row's
-// chord.
+// chord; only rows row_lo..row_hi (a CPU thread's band of rows).
 #if defined(__CUDACC__)
 #pragma nv_exec_check_disable
 #endif
 template <class F>
-SWSPH_HD void for_splat_nodes(const Splat& s, const Grid& g, F&& visit) {
+SWSPH_HD void for_splat_nodes(const Splat& s, const Grid& g, F&& visit, int row_lo = 0,
+                              int row_hi = 1 << 30) {
   const NodeBox b = splat_box(s, g);
-  for (int j = b.j0; j <= b.j1; ++j) {
+  const int j0 = b.j0 > row_lo ? b.j0 : row_lo, j1 = b.j1 < row_hi ? b.j1 : row_hi;
+  for (int j = j0; j <= j1; ++j) {
     float lo, hi;
     int i0, i1;
     chord_nodes(s, g, true, j, &lo, &hi, &i0, &i1);
@@ -236,16 +238,18 @@ SWSPH_HD void for_splat_nodes(const Splat& s, const Grid& g, F&& visit) {
 // surface at the edge's covered node: visit(slot, fraction) with slot 2 e (coverage from the
 // edge's first node) or 2 e + 1 (from its second). Edges the splat covers end to end are not
 // visited (they hold no silhouette of this splat). `depth`: nearest (unfiltered) node depths.
+// Only edges whose first node lies in rows row_lo..row_hi (a CPU thread's band of rows).
 #if defined(__CUDACC__)
 #pragma nv_exec_check_disable
 #endif
 template <class F>
 SWSPH_HD void for_splat_edge_cover(const Splat& s, const Grid& g, const float* depth, float zmax,
-                                   F&& visit) {
+                                   F&& visit, int row_lo = 0, int row_hi = 1 << 30) {
   const NodeBox b = splat_box(s, g);
   float lo, hi;
   int k0, k1;
-  for (int j = b.j0; j <= b.j1; ++j) {  // horizontal edges of row j
+  const int j0 = b.j0 > row_lo ? b.j0 : row_lo, j1 = b.j1 < row_hi ? b.j1 : row_hi;
+  for (int j = j0; j <= j1; ++j) {  // horizontal edges of row j
     chord_nodes(s, g, true, j, &lo, &hi, &k0, &k1);
     if (k0 > k1) continue;
     if (k1 >= 0 && k1 <= g.nx - 2) {  // chord ends inside edge (k1, k1 + 1)
@@ -259,15 +263,16 @@ SWSPH_HD void for_splat_edge_cover(const Splat& s, const Grid& g, const float* d
         visit(2 * h_edge(g, k0 - 1, j) + 1, cover_from_second(k0 - 1, lo, hi));
     }
   }
+  if (b.j1 < row_lo || b.j0 - 1 > row_hi) return;
   for (int i = b.i0; i <= b.i1; ++i) {  // vertical edges of column i
     chord_nodes(s, g, false, i, &lo, &hi, &k0, &k1);
     if (k0 > k1) continue;
-    if (k1 >= 0 && k1 <= g.ny - 2) {
+    if (k1 >= 0 && k1 <= g.ny - 2 && k1 >= row_lo && k1 <= row_hi) {
       const int n = k1 * g.nx + i;
       if (splat_on_surface(splat_depth(s, i, k1), depth[n], zmax))
         visit(2 * v_edge(g, i, k1), cover_from_first(k1, lo, hi));
     }
-    if (k0 >= 1 && k0 <= g.ny - 1) {
+    if (k0 >= 1 && k0 <= g.ny - 1 && k0 - 1 >= row_lo && k0 - 1 <= row_hi) {
       const int n = k0 * g.nx + i;
       if (splat_on_surface(splat_depth(s, i, k0), depth[n], zmax))
         visit(2 * v_edge(g, i, k0 - 1) + 1, cover_from_second(k0 - 1, lo, hi));
