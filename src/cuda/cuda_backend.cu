@@ -2,6 +2,7 @@
 // The 3D stages are in cuda_backend_pbf.cu, the coupling stages in cuda_backend_coupling.cu.
 #include <cub/device/device_radix_sort.cuh>
 #include <cub/device/device_scan.cuh>
+#include <cub/device/device_segmented_radix_sort.cuh>
 
 #include <algorithm>
 #include <cstdio>
@@ -20,6 +21,16 @@ void cuda_fail(cudaError_t e, const char* call, const char* file, int line) {
   throw Error(std::string("CUDA error in ") + call + ": " + cudaGetErrorName(e) + " (" +
               cudaGetErrorString(e) + ") at " + (base ? base + 1 : file) + ":" +
               std::to_string(line));
+}
+
+void cuda_fail_alloc(cudaError_t e, size_t bytes) {
+  cudaGetLastError();
+  size_t free_b = 0, total_b = 0;
+  cudaMemGetInfo(&free_b, &total_b);
+  throw Error(std::string("CUDA error in cudaMalloc of ") + std::to_string(bytes) + " bytes: " +
+              cudaGetErrorName(e) + " (" + cudaGetErrorString(e) + "); the device has " +
+              std::to_string(free_b >> 20) + " of " + std::to_string(total_b >> 20) +
+              " MiB free");
 }
 
 void CudaBackend::check_launch(const char* kernel) const {
@@ -129,12 +140,38 @@ CudaBackend::CudaBackend(const CudaOptions& opt) {
     own_stream_ = true;
   }
   graph_on_ = opt.graph && !env_flag_off("SWSPH_CUDA_GRAPH");
+  side_on_ = graph_on_;  // with plain stream launches everything stays in order on one stream
+  if (side_on_) SWSPH_CUDA(cudaStreamCreateWithFlags(&side_, cudaStreamNonBlocking));
+  SWSPH_CUDA(cudaEventCreateWithFlags(&ev_density_, cudaEventDisableTiming));
+  SWSPH_CUDA(cudaEventCreateWithFlags(&ev_fork_, cudaEventDisableTiming));
+  SWSPH_CUDA(cudaEventCreateWithFlags(&ev_join_, cudaEventDisableTiming));
+}
+
+void CudaBackend::fork_side(cudaEvent_t after) {
+  if (!side_on_) return;
+  if (!after) {
+    SWSPH_CUDA(cudaEventRecord(ev_fork_, stream_));
+    after = ev_fork_;
+  }
+  SWSPH_CUDA(cudaStreamWaitEvent(side_, after, 0));
+  side_pending_ = true;
+}
+
+void CudaBackend::join_side() const {
+  if (!side_pending_) return;
+  SWSPH_CUDA(cudaEventRecord(ev_join_, side_));
+  SWSPH_CUDA(cudaStreamWaitEvent(stream_, ev_join_, 0));
+  side_pending_ = false;
 }
 
 CudaBackend::~CudaBackend() {
   // No throwing here: errors while tearing down are ignored.
+  if (side_) cudaStreamSynchronize(side_);
   if (stream_) cudaStreamSynchronize(stream_);
   for (GraphEntry& g : graphs_) cudaGraphExecDestroy(g.exec);
+  for (cudaEvent_t e : {ev_density_, ev_fork_, ev_join_})
+    if (e) cudaEventDestroy(e);
+  if (side_) cudaStreamDestroy(side_);
   auto destroy = [](std::vector<TimerPair>& v) {
     for (TimerPair& t : v) {
       cudaEventDestroy(t.begin);
@@ -180,8 +217,10 @@ void CudaBackend::alloc_fluid3d(int k, size_t cap) {
 }
 
 void CudaBackend::upload(const InitialState& s, const SimConst& c) {
+  join_side();
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
   for (GraphEntry& g : graphs_) SWSPH_CUDA(cudaGraphExecDestroy(g.exec));
+  presorted_ = false;
   graphs_.clear();
   graph_nodes_ = 0;
   c_ = c;
@@ -201,10 +240,12 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   const size_t n2 = size_t(n2_);
   for (int k = 0; k < 2; ++k) alloc_fluid2d(k, n2);
   const int nc2 = c_.grid2d.num_cells();
-  cs2_.allocate(size_t(nc2));
-  ce2_.allocate(size_t(nc2));
-  SWSPH_CUDA(cudaMemset(cs2_.get(), 0, size_t(nc2) * sizeof(int)));
-  SWSPH_CUDA(cudaMemset(ce2_.get(), 0, size_t(nc2) * sizeof(int)));
+  for (int k = 0; k < 2; ++k) {
+    cs2_[k].allocate(size_t(nc2));
+    ce2_[k].allocate(size_t(nc2));
+    SWSPH_CUDA(cudaMemset(cs2_[k].get(), 0, size_t(nc2) * sizeof(int)));
+    SWSPH_CUDA(cudaMemset(ce2_[k].get(), 0, size_t(nc2) * sizeof(int)));
+  }
   bits2_ = cuda::bits_for(unsigned(std::max(nc2 - 1, 0)));
   {
     std::vector<int> ids(n2);
@@ -282,6 +323,10 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   cs3_.allocate(size_t(nc3));
   ce3_.allocate(size_t(nc3));
   p0_3_.allocate(cap);
+  nbr_cnt_.allocate(cap);
+  bgrad3_.allocate(cap);
+  nbr_idx_.allocate(cap * size_t(kListK));
+  list_ready_ = false;
   pswap_[0] = pswap_[1] = 0;
   SWSPH_CUDA(cudaMemset(cs3_.get(), 0, size_t(nc3) * sizeof(int)));
   SWSPH_CUDA(cudaMemset(ce3_.get(), 0, size_t(nc3) * sizeof(int)));
@@ -289,14 +334,15 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
 
   // coupling scratch
   spawn_flag_.allocate(n2); spawn_slot_.allocate(n2); spawn_x_.allocate(n2); spawn_v_.allocate(n2);
-  gain_p_.allocate(n2); gain_m_.allocate(n2);
+  dcs_.allocate(size_t(nc2)); dce_.allocate(size_t(nc2));
   ghost_count_.allocate(n2); ghost_offset_.allocate(n2);
   if (n2) {
-    SWSPH_CUDA(cudaMemset(gain_p_.get(), 0, n2 * sizeof(Vec2)));
-    SWSPH_CUDA(cudaMemset(gain_m_.get(), 0, n2 * sizeof(float)));
     SWSPH_CUDA(cudaMemset(spawn_flag_.get(), 0, n2 * sizeof(int)));
   }
-  keep3_.allocate(cap); keep_slot3_.allocate(cap);
+  keep3_.allocate(cap); keep_slot3_.allocate(cap); del_nn_.allocate(cap);
+  bits_del_ = cuda::bits_for(unsigned(std::max(nc2 - 1, 0)));
+  seg_.allocate(2);
+  SWSPH_CUDA(cudaMemset(seg_.get(), 0, 2 * sizeof(int)));
   capg_ = std::max(c_.max_ghosts, 0);
   ghost_x_.allocate(size_t(capg_));
 
@@ -325,13 +371,20 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(nullptr, b, keep3_.get(), keep_slot3_.get(), cap3_,
                                              stream_));
     need = std::max(need, b);
+    SWSPH_CUDA(cub::DeviceSegmentedRadixSort::SortPairs(
+        nullptr, b, keys3_[0].get(), keys3_[1].get(), order3_[0].get(), order3_[1].get(), cap3_,
+        1, seg_.get(), seg_.get() + 1, 0, bits_del_, stream_));
+    need = std::max(need, b);
   }
   cub_temp_bytes_ = std::max<size_t>(need, 16);
   cub_temp_.allocate(cub_temp_bytes_);
+  cub_temp_side_.allocate(side_on_ ? cub_temp_bytes_ : 0);
   SWSPH_CUDA(cudaDeviceSynchronize());
 }
 
-GridView2D CudaBackend::grid2d_view() const { return {c_.grid2d, cs2_.get(), ce2_.get()}; }
+GridView2D CudaBackend::grid2d_view() const {
+  return {c_.grid2d, cs2_[cur2_].get(), ce2_[cur2_].get()};
+}
 GridView2D CudaBackend::boundary_grid_view() const { return {c_.grid2d, csb_.get(), ceb_.get()}; }
 GridView3D CudaBackend::grid3d_view() const { return {c_.grid3d, cs3_.get(), ce3_.get()}; }
 Boundary2D CudaBackend::boundary_view() const { return {xb_.get(), mb_.get(), nb_}; }
@@ -352,6 +405,7 @@ void CudaBackend::download(Snapshot& o) const {
   }
   char* p = static_cast<char*>(pinned_);
   size_t off = 0;
+  join_side();
   auto stage = [&](const void* src, size_t nbytes) {
     void* dst = p + off;
     if (nbytes) SWSPH_CUDA(cudaMemcpyAsync(dst, src, nbytes, cudaMemcpyDeviceToHost, stream_));
@@ -395,6 +449,7 @@ void CudaBackend::download(Snapshot& o) const {
 }
 
 Counters CudaBackend::counters() const {
+  join_side();
   if (!pinned_counters_)
     SWSPH_CUDA(cudaMallocHost(reinterpret_cast<void**>(&pinned_counters_), sizeof(DeviceCounters)));
   SWSPH_CUDA(cudaMemcpyAsync(pinned_counters_, counters_d_.get(), sizeof(DeviceCounters),
@@ -424,23 +479,60 @@ std::vector<Vec3> CudaBackend::debug_ghosts() const {
   return copy_to_host(ghost_x_.get(), size_t(k.n_ghosts));
 }
 
+void CudaBackend::debug_load_state(const HostState& h) {
+  auto put = [&](auto* d, const auto& v, size_t n, const char* what) {
+    if (v.size() != n) throw Error(std::string("debug_load_state: ") + what + " has the wrong size");
+    if (n) SWSPH_CUDA(cudaMemcpy(d, v.data(), n * sizeof(v[0]), cudaMemcpyHostToDevice));
+  };
+  join_side();
+  presorted_ = false;
+  SWSPH_CUDA(cudaStreamSynchronize(stream_));
+  const size_t n2 = size_t(n2_);
+  const Fluid2D& f = f2_[cur2_];
+  put(f.x, h.x2, n2, "x2"); put(f.u, h.u2, n2, "u2"); put(f.a, h.a2, n2, "a2");
+  put(f.m, h.m2, n2, "m2"); put(f.rho, h.rho2, n2, "rho2"); put(f.h, h.h2, n2, "h2");
+  put(f.h_prev, h.hprev2, n2, "hprev2"); put(f.s, h.s2, n2, "s2");
+  put(f.s_prev, h.sprev2, n2, "sprev2"); put(f.id, h.id2, n2, "id2");
+  put(mb_.get(), h.mb, size_t(nb_), "mb");
+  const size_t n3 = h.x3.size();
+  if (n3 > size_t(cap3_)) throw Error("debug_load_state: more 3D particles than the capacity");
+  const Fluid3D& g = f3_[cur3_];
+  put(g.x, h.x3, n3, "x3"); put(g.v, h.v3, n3, "v3"); put(g.p, h.p3, n3, "p3");
+  put(g.dp, h.dp3, n3, "dp3"); put(g.omega, h.omega3, n3, "omega3");
+  put(g.lambda, h.lambda3, n3, "lambda3"); put(g.rho, h.rho3, n3, "rho3"); put(g.id, h.id3, n3, "id3");
+  const int n3i = int(n3);
+  SWSPH_CUDA(cudaMemcpy(&counters_d_.get()->n3, &n3i, sizeof n3i, cudaMemcpyHostToDevice));
+}
+
 // ---------------------------------------------------------------------------------------------
 // 2D shallow-water stages
 
+// Cell keys of the current positions and their stable radix sort into keys2_[1], order2_[1];
+// clears the cell ranges of the other buffer set, which the gather fills.
+void CudaBackend::sort_keys_2d(cudaStream_t st, unsigned char* temp, size_t temp_bytes) {
+  const int nc = c_.grid2d.num_cells();
+  const int other = cur2_ ^ 1;
+  k_keys_2d<<<cuda::blocks_for(std::max(n2_, nc)), cuda::kBlock, 0, st>>>(
+      c_d_.get(), f2_[cur2_].x, n2_, keys2_[0].get(), order2_[0].get(), cs2_[other].get(),
+      ce2_[other].get(), nc);
+  check_launch("launch of k_keys_2d");
+  size_t bytes = temp_bytes;
+  SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(temp, bytes, keys2_[0].get(), keys2_[1].get(),
+                                             order2_[0].get(), order2_[1].get(), n2_, 0, bits2_,
+                                             st));
+}
+
 void CudaBackend::build_grid_2d() {
   if (n2_ == 0) return;
-  const int nc = c_.grid2d.num_cells();
-  const Fluid2D& src = f2_[cur2_];
-  SWSPH_LAUNCH(k_keys_2d, std::max(n2_, nc), c_d_.get(), src.x, n2_, keys2_[0].get(),
-               order2_[0].get(), cs2_.get(), ce2_.get(), nc);
-  size_t bytes = cub_temp_bytes_;
-  SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(cub_temp_.get(), bytes, keys2_[0].get(),
-                                             keys2_[1].get(), order2_[0].get(), order2_[1].get(),
-                                             n2_, 0, bits2_, stream_));
-  const Fluid2D& dst = f2_[cur2_ ^ 1];
-  SWSPH_LAUNCH(k_gather_2d, n2_, src, dst, order2_[1].get(), keys2_[1].get(), n2_, cs2_.get(),
-               ce2_.get());
-  cur2_ ^= 1;
+  if (presorted_)
+    join_side();  // the sort of these positions ran on the side branch after integrate_2d
+  else
+    sort_keys_2d(stream_, cub_temp_.get(), cub_temp_bytes_);
+  presorted_ = false;
+  const int other = cur2_ ^ 1;
+  SWSPH_LAUNCH(k_gather_2d, n2_, f2_[cur2_], f2_[other], order2_[1].get(), keys2_[1].get(), n2_,
+               cs2_[other].get(), ce2_[other].get());
+  cur2_ = other;
 }
 
 void CudaBackend::boundary_mass_2d() {
@@ -452,6 +544,7 @@ void CudaBackend::density_2d() {
   if (n2_ == 0) return;
   SWSPH_LAUNCH(k_density_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_], boundary_grid_view(),
                boundary_view());
+  if (side_on_) SWSPH_CUDA(cudaEventRecord(ev_density_, stream_));  // the ghosts' fork point
 }
 
 void CudaBackend::forces_2d() {
@@ -463,6 +556,11 @@ void CudaBackend::forces_2d() {
 void CudaBackend::integrate_2d() {
   if (n2_ == 0) return;
   SWSPH_LAUNCH(k_integrate_2d, n2_, c_d_.get(), f2_[cur2_]);
+  if (side_on_) {  // the next step's sort of these positions, beside the 3D stages
+    fork_side(nullptr);
+    sort_keys_2d(side_, cub_temp_side_.get(), cub_temp_bytes_);
+    presorted_ = true;
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -471,6 +569,7 @@ void CudaBackend::integrate_2d() {
 void CudaBackend::run_step(const std::function<void()>& sequence) {
   if (!graph_on_) {
     sequence();
+    join_side();
     poll_timers(false);
     return;
   }
@@ -488,7 +587,9 @@ void CudaBackend::run_step(const std::function<void()>& sequence) {
   capturing_ = true;
   try {
     sequence();
+    join_side();
   } catch (...) {
+    side_pending_ = false;
     capturing_ = false;
     cudaGraph_t g = nullptr;
     cudaStreamEndCapture(stream_, &g);

@@ -23,6 +23,8 @@ inline void cuda_check(cudaError_t e, const char* call, const char* file, int li
   if (e != cudaSuccess) cuda_fail(e, call, file, line);
 }
 #define SWSPH_CUDA(call) ::swsph::cuda_check((call), #call, __FILE__, __LINE__)
+// cudaMalloc failed: the error names the size asked for and the device's free memory.
+[[noreturn]] void cuda_fail_alloc(cudaError_t e, size_t bytes);
 
 // Owning device allocation (cudaMalloc), sized once; never resized inside a step.
 template <class T>
@@ -35,7 +37,13 @@ class DeviceArray {
   void allocate(size_t n) {
     release();
     n_ = n;
-    if (n) SWSPH_CUDA(cudaMalloc(reinterpret_cast<void**>(&p_), n * sizeof(T)));
+    if (!n) return;
+    const cudaError_t e = cudaMalloc(reinterpret_cast<void**>(&p_), n * sizeof(T));
+    if (e != cudaSuccess) {
+      p_ = nullptr;
+      n_ = 0;
+      cuda_fail_alloc(e, n * sizeof(T));
+    }
   }
   void release() {
     if (p_) cudaFree(p_);  // no throw from destructors
@@ -113,6 +121,21 @@ class CudaBackend final : public Backend {
   int capacity_3d() const { return cap3_; }
   int capacity_ghosts() const { return capg_; }
 
+  // ---- tests: set the whole particle state from host arrays (the current buffer set; 2D arrays
+  // of n2 entries, boundary masses of n_boundary, 3D arrays of the live count n3 <= capacity),
+  // as if the stages had produced it; counters other than n3 are kept ----
+  struct HostState {
+    std::vector<Vec2> x2, u2, a2;
+    std::vector<float> m2, rho2, h2, hprev2;
+    std::vector<Vec3> s2, sprev2;
+    std::vector<int> id2;
+    std::vector<float> mb;
+    std::vector<Vec3> x3, v3, p3, dp3, omega3;
+    std::vector<float> lambda3, rho3;
+    std::vector<int> id3;
+  };
+  void debug_load_state(const HostState& h);
+
   // ---- tests: synchronising host copies of internal arrays, in the current order ----
   std::vector<Vec2> debug_accel_2d() const;
   std::vector<float> debug_rho_2d() const;
@@ -131,9 +154,18 @@ class CudaBackend final : public Backend {
   // Host-side buffer choices a captured step depends on: the current 2D and 3D sets and, per 3D
   // set, whether its p and dp views are swapped (an iteration writes the corrected positions
   // into the dp buffer, then the two trade places).
-  int buffer_state() const { return cur2_ | (cur3_ << 1) | (pswap_[0] << 2) | (pswap_[1] << 3); }
+  int buffer_state() const {
+    return cur2_ | (cur3_ << 1) | (pswap_[0] << 2) | (pswap_[1] << 3) | (int(presorted_) << 4);
+  }
   void set_buffer_state(int s);
   void swap_p_dp(int set);
+  // Side branch (graph mode only): the next step's 2D sort keys and radix sort, queued after
+  // integrate_2d, and the ghosts, queued after density_2d, run beside the 3D stages; the branch
+  // joins the main stream at the end of the step and before any host read.
+  cudaStream_t work_stream(bool side) const { return side && side_on_ ? side_ : stream_; }
+  void fork_side(cudaEvent_t after);
+  void join_side() const;
+  void sort_keys_2d(cudaStream_t st, unsigned char* temp, size_t temp_bytes);
   void poll_timers(bool wait);
   void check_launch(const char* kernel) const;
   void alloc_fluid2d(int set, size_t n);
@@ -145,6 +177,7 @@ class CudaBackend final : public Backend {
   template <class T>
   std::vector<T> copy_to_host(const T* d, size_t n) const {
     std::vector<T> h(n);
+    join_side();
     if (n) {
       SWSPH_CUDA(cudaMemcpyAsync(h.data(), d, n * sizeof(T), cudaMemcpyDeviceToHost, stream_));
       SWSPH_CUDA(cudaStreamSynchronize(stream_));
@@ -154,6 +187,11 @@ class CudaBackend final : public Backend {
 
   cudaStream_t stream_ = nullptr;
   bool own_stream_ = false;
+  cudaStream_t side_ = nullptr;
+  bool side_on_ = false;
+  mutable bool side_pending_ = false;
+  cudaEvent_t ev_density_ = nullptr, ev_fork_ = nullptr, ev_join_ = nullptr;
+  DeviceArray<unsigned char> cub_temp_side_;
   bool graph_on_ = true;
   bool capturing_ = false;
   int device_ = 0;
@@ -171,7 +209,8 @@ class CudaBackend final : public Backend {
   DeviceArray<int> id2_[2];
   DeviceArray<unsigned> keys2_[2];
   DeviceArray<int> order2_[2];
-  DeviceArray<int> cs2_, ce2_;  // cell ranges of the 2D fluid
+  DeviceArray<int> cs2_[2], ce2_[2];  // cell ranges of the 2D fluid, one per buffer set
+  bool presorted_ = false;           // keys2_[1], order2_[1] hold the sort of the current x
   int bits2_ = 1;                // radix-sort bits covering the 2D cell count
 
   // boundary particles (sorted by cell once, at upload)
@@ -191,14 +230,20 @@ class CudaBackend final : public Backend {
   DeviceArray<int> cs3_, ce3_;
   DeviceArray<Vec3> p0_3_;  // predicted positions at the grid build (the neighbour search's)
   int pswap_[2] = {0, 0};
+  static constexpr int kListK = 64;  // neighbours kept per particle in the list (more: grid walk)
+  DeviceArray<int> nbr_cnt_, nbr_idx_;
+  DeviceArray<Vec3> bgrad3_;  // solids' part of grad C_i, density pass -> correction pass
+  bool list_ready_ = false;  // the list holds this step's neighbours
   int bits3_ = 1;
 
   // coupling scratch
   DeviceArray<int> spawn_flag_, spawn_slot_;
   DeviceArray<Vec3> spawn_x_, spawn_v_;
   DeviceArray<int> keep3_, keep_slot3_;
-  DeviceArray<Vec2> gain_p_;
-  DeviceArray<float> gain_m_;
+  DeviceArray<int> del_nn_;      // 2D neighbours of each deleted 3D particle (0: kept)
+  DeviceArray<int> dcs_, dce_;   // deleted 3D particles by 2D cell (ranges into the sorted list)
+  DeviceArray<int> seg_;         // [0, D): the deleted particles of the step (device)
+  int bits_del_ = 1;
   DeviceArray<int> ghost_count_, ghost_offset_;
   int capg_ = 0;
   DeviceArray<Vec3> ghost_x_;

@@ -2,9 +2,12 @@
 // (eq. 14) and ghost particles (eq. 15), over the shared functions of src/core/coupling.h.
 // Counts stay on the device: spawns are appended by an exclusive scan in 2D-particle order (the
 // CPU's order), deletion is a stable compaction by a scan of the keep flags into the other 3D
-// buffer set; the eq. 14 shares are gathered with atomics (their sum order differs from the CPU's
-// serial gather, within float rounding).
+// buffer set; the eq. 14 shares are gathered per 2D particle in the CPU's order (see below), so
+// the stage is exact and reproducible.
+#include <cub/device/device_segmented_radix_sort.cuh>
 #include <cub/device/device_scan.cuh>
+
+#include <algorithm>
 
 #include "../core/coupling.h"
 #include "cuda_backend.h"
@@ -15,6 +18,12 @@ namespace swsph {
 #define SWSPH_LAUNCH(kernel, n, ...)                                                       \
   do {                                                                                     \
     kernel<<<cuda::blocks_for(n), cuda::kBlock, 0, stream_>>>(__VA_ARGS__);                \
+    check_launch("launch of " #kernel);                                                    \
+  } while (0)
+// over the capacity of the 3D arrays, of which the live prefix does the work
+#define SWSPH_LAUNCH3(kernel, n, ...)                                                      \
+  do {                                                                                     \
+    kernel<<<cuda::blocks_for(n, cuda::kBlock3), cuda::kBlock3, 0, stream_>>>(__VA_ARGS__); \
     check_launch("launch of " #kernel);                                                    \
   } while (0)
 
@@ -78,60 +87,128 @@ __global__ void k_spawn_commit(DeviceCounters* kc) {
 }
 
 // ---- deletion ----
+//
+// The CPU gathers the eq. 14 shares serially over the deleted particles k in array order, so each
+// 2D particle j sums its shares in ascending k. The GPU reproduces that sum exactly from the j
+// side: the deleted particles, listed in ascending k by the keep scan, are sorted stably by their
+// 2D cell (a segmented radix sort whose one segment [0, D) has its end D in device memory, so the
+// cost follows the deletions, not the capacity), and each j walks the 3x3 cells around its own
+// with a 9-way merge in ascending k, evaluating the same pair test and share functions as the CPU
+// (the pair relation is symmetric: adjacent cells, |r_xz| < l2D <= cell size). No atomics.
 
 __global__ void k_delete_flags(const SimConst* __restrict__ cp, GridView2D g,
                                const Vec3* __restrict__ s, Fluid3D f,
-                               const DeviceCounters* __restrict__ kc, int* keep, Vec2* gain_p,
-                               float* gain_m) {
+                               const DeviceCounters* __restrict__ kc, int* keep, int* nnb,
+                               int* dcs, int* dce, int nc2) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
-  if (k >= f.capacity) return;
-  if (k >= kc->n3) {
-    keep[k] = 0;
-    return;
+  if (k < nc2) {
+    dcs[k] = 0;
+    dce[k] = 0;
   }
-  const SimConst& c = *cp;
-  const GridView2D gl = g;
-  const Vec3 x = f.x[k];
-  const int nn = deletion_neighbours(c, gl, s, x);
-  keep[k] = nn == 0 ? 1 : 0;
-  if (nn == 0) return;
-  for_each_deletion_share(c, gl, s, x, f.v[k], nn, [&](int j, Vec2 dp, float dm) {
-    atomicAdd(&gain_p[j].x, dp.x);
-    atomicAdd(&gain_p[j].z, dp.z);
-    if (dm != 0.0f) atomicAdd(&gain_m[j], dm);
-  });
+  if (k >= f.capacity) return;
+  int nn = 0;
+  if (k < kc->n3) {
+    const GridView2D gl = g;
+    nn = deletion_neighbours(*cp, gl, s, f.x[k]);
+    keep[k] = nn == 0 ? 1 : 0;
+  } else {
+    keep[k] = 0;
+  }
+  nnb[k] = nn;
 }
 
-__global__ void k_absorb(Fluid2D f, Vec2* gain_p, float* gain_m) {
+// Stable compaction of the kept particles into the other buffer set, the deleted ones listed in
+// ascending k with their 2D cell, and the new count. Only the last thread reads or writes n3.
+__global__ void k_delete_compact(const SimConst* __restrict__ cp, Fluid3D s, Fluid3D d,
+                                 const int* __restrict__ keep, const int* __restrict__ slot,
+                                 const int* __restrict__ nnb, unsigned* del_key, int* del_idx,
+                                 int* seg, DeviceCounters* kc) {
+  const int k = blockIdx.x * blockDim.x + threadIdx.x;
+  const int cap = s.capacity;
+  if (k >= cap) return;
+  if (k == cap - 1) {
+    const int total = slot[k] + keep[k];
+    const int D = kc->n3 - total;
+    seg[0] = 0;
+    seg[1] = D;
+    kc->deleted += (unsigned long long)D;
+    kc->n3 = total;
+  }
+  if (keep[k]) {
+    const int w = slot[k];
+    d.x[w] = s.x[k]; d.v[w] = s.v[k]; d.p[w] = s.p[k]; d.dp[w] = s.dp[k];
+    d.omega[w] = s.omega[k]; d.lambda[w] = s.lambda[k]; d.rho[w] = s.rho[k]; d.id[w] = s.id[k];
+  } else if (nnb[k] > 0) {
+    const int r = k - slot[k];  // deleted particles before k
+    const Vec3 x = s.x[k];
+    del_key[r] = unsigned(cp->grid2d.cell_of(Vec2{x.x, x.z}));
+    del_idx[r] = k;
+  }
+}
+
+__global__ void k_deleted_ranges(const unsigned* __restrict__ keys, const int* __restrict__ seg,
+                                 int* dcs, int* dce) {
+  const int k = blockIdx.x * blockDim.x + threadIdx.x;
+  const int D = seg[1];
+  if (k >= D) return;
+  cuda::mark_cell_range(keys, k, D, dcs, dce);
+}
+
+__global__ void k_absorb(const SimConst* __restrict__ cp, GridGeom2D g, Fluid2D f, Fluid3D f3,
+                         const int* __restrict__ nnb, const int* __restrict__ order,
+                         const int* __restrict__ dcs, const int* __restrict__ dce) {
   const int j = blockIdx.x * blockDim.x + threadIdx.x;
   if (j >= f.n) return;
-  const Vec2 P = gain_p[j];
-  const float M = gain_m[j];
+  const SimConst& c = *cp;
+  const Vec3 sj = f.s[j];
+  const int cx = g.cx(sj.x), cz = g.cz(sj.z);
+  int cur[9], end[9];
+  bool any = false;
+#pragma unroll
+  for (int t = 0; t < 9; ++t) {
+    const int z = cz - 1 + t / 3, x = cx - 1 + t % 3;
+    cur[t] = end[t] = 0;
+    if (z < 0 || z >= g.nz || x < 0 || x >= g.nx) continue;
+    const int cell = z * g.nx + x;
+    cur[t] = dcs[cell];
+    end[t] = dce[cell];
+    any |= cur[t] < end[t];
+  }
+  if (!any) return;
+  const float R = c.delete_radius;
+  const float R2 = R * R;
+  Vec2 P{0.0f, 0.0f};
+  float M = 0.0f;
+  for (;;) {
+    int best = -1, bk = 0x7fffffff;
+#pragma unroll
+    for (int t = 0; t < 9; ++t)
+      if (cur[t] < end[t]) {
+        const int k = order[cur[t]];
+        if (k < bk) {
+          bk = k;
+          best = t;
+        }
+      }
+    if (best < 0) break;
+#pragma unroll
+    for (int t = 0; t < 9; ++t)
+      if (t == best) ++cur[t];
+    const Vec3 xk = f3.x[bk];
+    const Vec2 d{xk.x - sj.x, xk.z - sj.z};  // as the CPU's query from x_k: p - pos[j]
+    if (length2(d) < R2) {
+      const int nn = nnb[bk];
+      P += deletion_momentum_share(c.mass_3d, nn, f3.v[bk], -d);
+      M += deletion_mass_share(c, nn);
+    }
+  }
   if (P.x != 0.0f || P.z != 0.0f || M != 0.0f) {
     float m = f.m[j];
     Vec2 u = f.u[j];
     absorb_deletion(m, u, P, M);
     f.m[j] = m;
     f.u[j] = u;
-    gain_p[j] = Vec2{0.0f, 0.0f};  // zero again for the next step
-    gain_m[j] = 0.0f;
   }
-}
-
-__global__ void k_delete_compact(Fluid3D s, Fluid3D d, const int* __restrict__ keep,
-                                 const int* __restrict__ slot, DeviceCounters* kc) {
-  const int k = blockIdx.x * blockDim.x + threadIdx.x;
-  const int cap = s.capacity;
-  if (k >= cap) return;
-  if (k == cap - 1) {  // no other thread of this kernel reads n3
-    const int total = slot[k] + keep[k];
-    kc->deleted += (unsigned long long)(kc->n3 - total);
-    kc->n3 = total;
-  }
-  if (!keep[k]) return;
-  const int w = slot[k];
-  d.x[w] = s.x[k]; d.v[w] = s.v[k]; d.p[w] = s.p[k]; d.dp[w] = s.dp[k];
-  d.omega[w] = s.omega[k]; d.lambda[w] = s.lambda[k]; d.rho[w] = s.rho[k]; d.id[w] = s.id[k];
 }
 
 // ---- ghosts ----
@@ -180,26 +257,42 @@ void CudaBackend::spawn_3d() {
 void CudaBackend::delete_and_couple() {
   if (n2_ == 0 || cap3_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
-  SWSPH_LAUNCH(k_delete_flags, cap3_, c_d_.get(), grid2d_view(), f.s, f3_[cur3_],
-               counters_d_.get(), keep3_.get(), gain_p_.get(), gain_m_.get());
-  SWSPH_LAUNCH(k_absorb, n2_, f, gain_p_.get(), gain_m_.get());
+  const int nc2 = c_.grid2d.num_cells();
+  const Fluid3D& src = f3_[cur3_];
+  SWSPH_LAUNCH3(k_delete_flags, std::max(cap3_, nc2), c_d_.get(), grid2d_view(), f.s, src,
+                counters_d_.get(), keep3_.get(), del_nn_.get(), dcs_.get(), dce_.get(), nc2);
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, keep3_.get(),
                                            keep_slot3_.get(), cap3_, stream_));
-  SWSPH_LAUNCH(k_delete_compact, cap3_, f3_[cur3_], f3_[cur3_ ^ 1], keep3_.get(),
-               keep_slot3_.get(), counters_d_.get());
+  SWSPH_LAUNCH(k_delete_compact, cap3_, c_d_.get(), src, f3_[cur3_ ^ 1], keep3_.get(),
+               keep_slot3_.get(), del_nn_.get(), keys3_[0].get(), order3_[0].get(), seg_.get(),
+               counters_d_.get());
+  bytes = cub_temp_bytes_;
+  SWSPH_CUDA(cub::DeviceSegmentedRadixSort::SortPairs(
+      cub_temp_.get(), bytes, keys3_[0].get(), keys3_[1].get(), order3_[0].get(),
+      order3_[1].get(), cap3_, 1, seg_.get(), seg_.get() + 1, 0, bits_del_, stream_));
+  SWSPH_LAUNCH(k_deleted_ranges, cap3_, keys3_[1].get(), seg_.get(), dcs_.get(), dce_.get());
+  SWSPH_LAUNCH(k_absorb, n2_, c_d_.get(), c_.grid2d, f, src, del_nn_.get(), order3_[1].get(),
+               dcs_.get(), dce_.get());
   cur3_ ^= 1;
 }
 
 void CudaBackend::ghosts() {
   if (n2_ == 0) return;
+  // Reads only the surface points of density_2d: on the side branch from there (graph mode).
+  const bool side = side_on_;
+  if (side) fork_side(ev_density_);
+  const cudaStream_t st = work_stream(side);
   const Fluid2D& f = f2_[cur2_];
-  SWSPH_LAUNCH(k_ghost_count, n2_, c_d_.get(), f, ghost_count_.get());
+  k_ghost_count<<<cuda::blocks_for(n2_), cuda::kBlock, 0, st>>>(c_d_.get(), f, ghost_count_.get());
+  check_launch("launch of k_ghost_count");
   size_t bytes = cub_temp_bytes_;
-  SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, ghost_count_.get(),
-                                           ghost_offset_.get(), n2_, stream_));
-  SWSPH_LAUNCH(k_ghost_write, n2_, c_d_.get(), f, ghost_count_.get(), ghost_offset_.get(),
-               ghost_x_.get(), capg_, counters_d_.get());
+  SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(side ? cub_temp_side_.get() : cub_temp_.get(), bytes,
+                                           ghost_count_.get(), ghost_offset_.get(), n2_, st));
+  k_ghost_write<<<cuda::blocks_for(n2_), cuda::kBlock, 0, st>>>(
+      c_d_.get(), f, ghost_count_.get(), ghost_offset_.get(), ghost_x_.get(), capg_,
+      counters_d_.get());
+  check_launch("launch of k_ghost_write");
 }
 
 }  // namespace swsph

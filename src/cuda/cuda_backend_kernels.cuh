@@ -7,8 +7,14 @@
 namespace swsph {
 namespace cuda {
 
-constexpr int kBlock = 256;
-inline unsigned blocks_for(long n) { return unsigned(n > 0 ? (n + kBlock - 1) / kBlock : 1); }
+// Small blocks: at the paper's sizes (10^4 particles) the neighbour loops are latency bound and
+// a 256-thread block would leave most of the 132 SMs idle; kernels over the live prefix of the
+// 3D arrays (launched over the capacity) use the smallest blocks so the live ones spread out.
+constexpr int kBlock = 64;
+constexpr int kBlock3 = 32;
+inline unsigned blocks_for(long n, int block = kBlock) {
+  return unsigned(n > 0 ? (n + block - 1) / block : 1);
+}
 
 // Bits a radix sort needs for keys 0..max_key.
 inline int bits_for(unsigned max_key) {

@@ -1,10 +1,13 @@
 // CUDA PBF stages (SPEC 2) over the shared functions of src/core/pbf.h.
 //
-// Neighbours: the CPU builds a CSR list from the predicted positions at the grid build. A list of
-// fixed size could overflow, and sizing it needs the count on the host, so the GPU walks the
-// sorted grid instead (PbfGridNeighbors) over a copy p0 of those same positions: the candidate
-// set and its order (cells in z, y, x order, ascending index within a cell, |p0_i - p0_j| < R)
-// are exactly the CPU list's, and every pbf.h function re-tests the distance on the current p.
+// Neighbours: the CPU builds a CSR list from the predicted positions at the grid build. The GPU
+// walks the sorted grid (PbfGridNeighbors) over a copy p0 of those same positions, which gives
+// exactly the CPU list's candidates in its order (cells in z, y, x order, ascending index within
+// a cell, |p0_i - p0_j| < R); every pbf.h function re-tests the distance on the current p. The
+// first pass of a step that needs neighbours records them while it walks (RecordingNeighbors)
+// into a column-major list of up to kListK per particle; later passes read the list
+// (ListNeighbors). A particle with more neighbours than kListK walks the grid again in every pass
+// (same candidates, same order): slower, never wrong, nothing overflows.
 //
 // Kernels run over the capacity and read the live count from device memory.
 #include <cub/device/device_radix_sort.cuh>
@@ -22,8 +25,47 @@ namespace swsph {
     kernel<<<cuda::blocks_for(n), cuda::kBlock, 0, stream_>>>(__VA_ARGS__);                \
     check_launch("launch of " #kernel);                                                    \
   } while (0)
+// over the capacity of the 3D arrays, of which the live prefix does the work
+#define SWSPH_LAUNCH3(kernel, n, ...)                                                      \
+  do {                                                                                     \
+    kernel<<<cuda::blocks_for(n, cuda::kBlock3), cuda::kBlock3, 0, stream_>>>(__VA_ARGS__); \
+    check_launch("launch of " #kernel);                                                    \
+  } while (0)
 
 namespace {
+
+struct RecordingNeighbors {
+  PbfGridNeighbors grid;
+  int* cnt;
+  int* idx;
+  int cap, K;
+  template <class F>
+  __device__ void operator()(int i, F&& f) const {
+    int n = 0;
+    grid(i, [&](int j) {
+      if (n < K) idx[n * cap + i] = j;
+      ++n;
+      f(j);
+    });
+    cnt[i] = n;
+  }
+};
+
+struct ListNeighbors {
+  PbfGridNeighbors grid;
+  const int* cnt;
+  const int* idx;
+  int cap, K;
+  template <class F>
+  __device__ void operator()(int i, F&& f) const {
+    const int n = cnt[i];
+    if (n > K) {
+      grid(i, f);
+      return;
+    }
+    for (int k = 0; k < n; ++k) f(idx[k * cap + i]);
+  }
+};
 
 __device__ __forceinline__ int live3(const DeviceCounters* kc) { return kc->n3; }
 
@@ -72,25 +114,30 @@ __global__ void k_gather_3d(Fluid3D s, Fluid3D d, Vec3* p0, const int* __restric
   cuda::mark_cell_range(keys, k, s.capacity, cs, ce);
 }
 
+template <class Nb>
 __global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f,
-                                     PbfGridNeighbors nbv, const DeviceCounters* __restrict__ kc) {
+                                     Nb nbv, const DeviceCounters* __restrict__ kc,
+                                     Vec3* bgrad) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= f.capacity || i >= live3(kc)) return;
-  const PbfGridNeighbors nb = nbv;
+  const Nb nb = nbv;
   const PbfDensityLambda r = pbf_density_lambda(*cp, f.p, i, nb);
   f.rho[i] = r.rho;
   f.lambda[i] = r.lambda;
+  bgrad[i] = r.bgrad;
 }
 
 // Correction and collision in one pass: the corrected position goes to the dp buffer (the CPU's
 // dp_i then p_i = collide(p_i + dp_i)), and the host swaps the p and dp views afterwards.
-__global__ void k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f, PbfGridNeighbors nbv,
-                              const DeviceCounters* __restrict__ kc) {
+template <class Nb>
+__global__ void k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f, Nb nbv,
+                              const DeviceCounters* __restrict__ kc,
+                              const Vec3* __restrict__ bgrad) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
-  const PbfGridNeighbors nb = nbv;
-  const Vec3 dp = pbf_correction(c, f.p, f.lambda, i, nb);
+  const Nb nb = nbv;
+  const Vec3 dp = pbf_correction(c, f.p, f.lambda, bgrad[i], i, nb);
   f.dp[i] = pbf_collide(c, f.p[i] + dp, f.x[i]);
 }
 
@@ -101,23 +148,25 @@ __global__ void k_pbf_velocity(const SimConst* __restrict__ cp, Fluid3D f,
   f.v[i] = pbf_velocity(*cp, f.x[i], f.p[i], f.v[i]);
 }
 
-__global__ void k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f, PbfGridNeighbors nbv,
+template <class Nb>
+__global__ void k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f, Nb nbv,
                                 const DeviceCounters* __restrict__ kc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
-  const PbfGridNeighbors nb = nbv;
+  const Nb nb = nbv;
   const PbfVortXsph r = pbf_vorticity_xsph(c, f.p, f.v, i, nb);
   f.omega[i] = r.omega;
   f.dp[i] = c.xsph_c * r.xsph;  // dv, as on the CPU
 }
 
-__global__ void k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f, PbfGridNeighbors nbv,
+template <class Nb>
+__global__ void k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f, Nb nbv,
                             const DeviceCounters* __restrict__ kc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
-  const PbfGridNeighbors nb = nbv;
+  const Nb nb = nbv;
   Vec3 d = f.dp[i];
   if (c.vort_eps > 0.0f) d += c.dt * pbf_vorticity_accel(c, f.p, f.omega, i, nb);
   f.v[i] += d;
@@ -140,7 +189,7 @@ void CudaBackend::set_buffer_state(int s) {
 
 void CudaBackend::pbf_predict() {
   if (cap3_ == 0) return;
-  SWSPH_LAUNCH(k_pbf_predict, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
+  SWSPH_LAUNCH3(k_pbf_predict, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
 }
 
 void CudaBackend::build_grid_3d() {
@@ -154,25 +203,46 @@ void CudaBackend::build_grid_3d() {
                                              keys3_[1].get(), order3_[0].get(), order3_[1].get(),
                                              cap3_, 0, bits3_, stream_));
   const Fluid3D& dst = f3_[cur3_ ^ 1];
-  SWSPH_LAUNCH(k_gather_3d, cap3_, src, dst, p0_3_.get(), order3_[1].get(), keys3_[1].get(),
+  SWSPH_LAUNCH3(k_gather_3d, cap3_, src, dst, p0_3_.get(), order3_[1].get(), keys3_[1].get(),
                counters_d_.get(), cs3_.get(), ce3_.get());
   cur3_ ^= 1;
+  list_ready_ = false;  // the next neighbour pass records the list of this grid
 }
 
 void CudaBackend::pbf_iterate() {
   if (cap3_ == 0) return;
-  const PbfGridNeighbors nb{grid3d_view(), p0_3_.get(), c_.R3d};
-  SWSPH_LAUNCH(k_pbf_density_lambda, cap3_, c_d_.get(), f3_[cur3_], nb, counters_d_.get());
-  SWSPH_LAUNCH(k_pbf_correct, cap3_, c_d_.get(), f3_[cur3_], nb, counters_d_.get());
+  const PbfGridNeighbors grid{grid3d_view(), p0_3_.get(), c_.R3d};
+  const ListNeighbors list{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
+  if (!list_ready_) {
+    const RecordingNeighbors rec{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
+    SWSPH_LAUNCH3(k_pbf_density_lambda<RecordingNeighbors>, cap3_, c_d_.get(), f3_[cur3_], rec,
+                  counters_d_.get(), bgrad3_.get());
+    list_ready_ = true;
+  } else {
+    SWSPH_LAUNCH3(k_pbf_density_lambda<ListNeighbors>, cap3_, c_d_.get(), f3_[cur3_], list,
+                  counters_d_.get(), bgrad3_.get());
+  }
+  SWSPH_LAUNCH3(k_pbf_correct<ListNeighbors>, cap3_, c_d_.get(), f3_[cur3_], list,
+                counters_d_.get(), bgrad3_.get());
   swap_p_dp(cur3_);
 }
 
 void CudaBackend::pbf_finalize() {
   if (cap3_ == 0) return;
-  const PbfGridNeighbors nb{grid3d_view(), p0_3_.get(), c_.R3d};
-  SWSPH_LAUNCH(k_pbf_velocity, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
-  SWSPH_LAUNCH(k_pbf_vort_xsph, cap3_, c_d_.get(), f3_[cur3_], nb, counters_d_.get());
-  SWSPH_LAUNCH(k_pbf_apply, cap3_, c_d_.get(), f3_[cur3_], nb, counters_d_.get());
+  const PbfGridNeighbors grid{grid3d_view(), p0_3_.get(), c_.R3d};
+  const ListNeighbors list{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
+  SWSPH_LAUNCH3(k_pbf_velocity, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
+  if (!list_ready_) {
+    const RecordingNeighbors rec{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
+    SWSPH_LAUNCH3(k_pbf_vort_xsph<RecordingNeighbors>, cap3_, c_d_.get(), f3_[cur3_], rec,
+                 counters_d_.get());
+    list_ready_ = true;
+  } else {
+    SWSPH_LAUNCH3(k_pbf_vort_xsph<ListNeighbors>, cap3_, c_d_.get(), f3_[cur3_], list,
+                 counters_d_.get());
+  }
+  SWSPH_LAUNCH3(k_pbf_apply<ListNeighbors>, cap3_, c_d_.get(), f3_[cur3_], list,
+               counters_d_.get());
 }
 
 std::vector<Vec3> CudaBackend::debug_p_3d() const {

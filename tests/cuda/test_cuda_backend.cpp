@@ -118,11 +118,12 @@ double rel_err_f(const std::vector<float>& c, const std::vector<float>& g) {
 }
 
 struct ErrTable {
+  double tol = kStageTol;
   std::map<std::string, double> worst;
   void add(const std::string& what, double e) {
     double& w = worst[what];
     w = std::max(w, e);
-    EXPECT_LE(e, kStageTol) << what;
+    EXPECT_LE(e, tol) << what;
   }
   void print(const std::string& title) const {
     std::printf("[ %s: worst relative error per stage and array ]\n", title.c_str());
@@ -147,9 +148,32 @@ void compare_3d(ErrTable& t, const std::string& st, const Snapshot& c, const Sna
         std::max({rel_err_f(c.vx3, g.vx3), rel_err_f(c.vy3, g.vy3), rel_err_f(c.vz3, g.vz3)}));
 }
 
-// Runs `cpu_steps` steps on the CPU, then hands the same state to a fresh CPU backend and the
-// CUDA backend and compares every stage of `steps` more steps.
-void stage_parity(const Scene& scene, int warm_steps, int steps, const std::string& title) {
+// The CPU backend's whole particle state, for CudaBackend::debug_load_state.
+CudaBackend::HostState state_of(CpuBackend& cpu) {
+  CudaBackend::HostState h;
+  const Fluid2D f = cpu.fluid2d();
+  const size_t n = size_t(f.n);
+  h.x2.assign(f.x, f.x + n); h.u2.assign(f.u, f.u + n); h.a2.assign(f.a, f.a + n);
+  h.m2.assign(f.m, f.m + n); h.rho2.assign(f.rho, f.rho + n); h.h2.assign(f.h, f.h + n);
+  h.hprev2.assign(f.h_prev, f.h_prev + n); h.s2.assign(f.s, f.s + n);
+  h.sprev2.assign(f.s_prev, f.s_prev + n); h.id2.assign(f.id, f.id + n);
+  const Boundary2D b = cpu.boundary2d();
+  h.mb.assign(b.m, b.m + b.n);
+  const Fluid3D g = cpu.fluid3d();
+  const size_t m = size_t(g.n);
+  h.x3.assign(g.x, g.x + m); h.v3.assign(g.v, g.v + m); h.p3.assign(g.p, g.p + m);
+  h.dp3.assign(g.dp, g.dp + m); h.omega3.assign(g.omega, g.omega + m);
+  h.lambda3.assign(g.lambda, g.lambda + m); h.rho3.assign(g.rho, g.rho + m);
+  h.id3.assign(g.id, g.id + m);
+  return h;
+}
+
+// Runs `warm_steps` steps on the CPU, then hands that state to a fresh CPU backend and the CUDA
+// backend and compares every stage of `steps` more steps. resync: before each stage the CUDA
+// backend is given the CPU's state, so each stage is compared from identical inputs (tolerance
+// kStageTol); else the two run on their own and the table shows how far they drift (tol).
+void stage_parity(const Scene& scene, int warm_steps, int steps, const std::string& title,
+                  bool resync = true, double tol = kStageTol) {
   validate_scene(scene);
   const SimConst c = make_sim_const(scene);
   const InitialState init = make_initial_state(scene, c);
@@ -180,7 +204,11 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
   prime(gpu);
 
   ErrTable t;
+  t.tol = tol;
   Snapshot sc, sg;
+  auto sync = [&] {
+    if (resync) gpu.debug_load_state(state_of(cpu));
+  };
   auto snap = [&] {
     cpu.download(sc);
     gpu.download(sg);
@@ -192,57 +220,57 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
                                          gpu.debug_boundary_mass()));
   long spawned = 0, deleted = 0, ghosts = 0;
   for (int s = 0; s < steps; ++s) {
-    cpu.build_grid_2d(); gpu.build_grid_2d();
+    sync(); cpu.build_grid_2d(); gpu.build_grid_2d();
     snap(); compare_2d(t, "grid_2d", sc, sg);
 
-    cpu.boundary_mass_2d(); gpu.boundary_mass_2d();
+    sync(); cpu.boundary_mass_2d(); gpu.boundary_mass_2d();
     {
       const Boundary2D b = cpu.boundary2d();
       t.add("boundary_2d.mass", rel_err_f(std::vector<float>(b.m, b.m + b.n), gpu.debug_boundary_mass()));
     }
-    cpu.density_2d(); gpu.density_2d();
+    sync(); cpu.density_2d(); gpu.density_2d();
     snap(); compare_2d(t, "density_2d", sc, sg);
     {
       const Fluid2D f = cpu.fluid2d();
       t.add("density_2d.rho", rel_err_f(std::vector<float>(f.rho, f.rho + f.n), gpu.debug_rho_2d()));
       t.add("density_2d.h_prev", rel_err_f(std::vector<float>(f.h_prev, f.h_prev + f.n), gpu.debug_hprev_2d()));
     }
-    cpu.forces_2d(); gpu.forces_2d();
+    sync(); cpu.forces_2d(); gpu.forces_2d();
     t.add("forces_2d.accel", rel_err_v(cpu.fluid2d().a, gpu.debug_accel_2d(), size_t(cpu.fluid2d().n)));
 
     if (plan.coupling) {
       const long before = cpu.counters().n3d;
-      cpu.spawn_3d(); gpu.spawn_3d();
+      sync(); cpu.spawn_3d(); gpu.spawn_3d();
       spawned += cpu.counters().n3d - before;
       snap(); compare_2d(t, "spawn", sc, sg); compare_3d(t, "spawn", sc, sg);
     }
-    cpu.integrate_2d(); gpu.integrate_2d();
+    sync(); cpu.integrate_2d(); gpu.integrate_2d();
     snap(); compare_2d(t, "integrate_2d", sc, sg);
 
     if (plan.pbf) {
-      cpu.pbf_predict(); gpu.pbf_predict();
+      sync(); cpu.pbf_predict(); gpu.pbf_predict();
       t.add("predict_3d.p", rel_err_v(cpu.fluid3d().p, gpu.debug_p_3d(), n3()));
       snap(); compare_3d(t, "predict_3d", sc, sg);
-      cpu.build_grid_3d(); gpu.build_grid_3d();
+      sync(); cpu.build_grid_3d(); gpu.build_grid_3d();
       snap(); compare_3d(t, "grid_3d", sc, sg);
       t.add("grid_3d.p", rel_err_v(cpu.fluid3d().p, gpu.debug_p_3d(), n3()));
       for (int k = 0; k < plan.pbf_iterations; ++k) {
-        cpu.pbf_iterate(); gpu.pbf_iterate();
+        sync(); cpu.pbf_iterate(); gpu.pbf_iterate();
         t.add("iterate_3d.p", rel_err_v(cpu.fluid3d().p, gpu.debug_p_3d(), n3()));
         t.add("iterate_3d.lambda", rel_err_v(cpu.fluid3d().lambda, gpu.debug_lambda_3d(), n3()));
       }
-      cpu.pbf_finalize(); gpu.pbf_finalize();
+      sync(); cpu.pbf_finalize(); gpu.pbf_finalize();
       snap(); compare_3d(t, "finalize_3d", sc, sg);
       t.add("finalize_3d.omega", rel_err_v(cpu.fluid3d().omega, gpu.debug_omega_3d(), n3()));
     }
     if (plan.coupling) {
       const long before = cpu.counters().deleted;
-      cpu.delete_and_couple(); gpu.delete_and_couple();
+      sync(); cpu.delete_and_couple(); gpu.delete_and_couple();
       deleted += cpu.counters().deleted - before;
       snap(); compare_2d(t, "delete_couple", sc, sg); compare_3d(t, "delete_couple", sc, sg);
     }
     if (plan.ghosts) {
-      cpu.ghosts(); gpu.ghosts();
+      sync(); cpu.ghosts(); gpu.ghosts();
       snap();
       ASSERT_EQ(sc.xg.size(), sg.xg.size()) << "ghost count";
       ghosts += long(sc.xg.size());
@@ -255,7 +283,7 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
     EXPECT_EQ(kc.ghosts_dropped, kg.ghosts_dropped);
     if (::testing::Test::HasFatalFailure()) break;
   }
-  t.print(title);
+  t.print(title + (resync ? " (each stage from the CPU's inputs)" : " (free running, drift)"));
   std::printf("%s: over %d compared steps: %ld spawned, %ld deleted, %ld ghosts (CPU counts)\n",
               title.c_str(), steps, spawned, deleted, ghosts);
 }
@@ -312,6 +340,15 @@ TEST(CudaParity, EveryStageMatchesCpuBumpyTerrain) {
 TEST(CudaParity, DamBreak2DStages) {
   REQUIRE_GPU();
   stage_parity(load_scene(swsph_test::scene_path("dam_break_2d.json")), 20, 4, "dam break 2D");
+}
+
+// Without re-synchronisation the GPU must stay with the CPU over several steps: bitwise on flat
+// terrain (same operations in the same order, FMA contraction off), within float rounding
+// amplified by the PBF constraint (C = rho/rho0 - 1 cancels) where the terrain uses expf.
+TEST(CudaParity, FreeRunningDrift) {
+  REQUIRE_GPU();
+  stage_parity(splash_basin(false), 40, 6, "flat splash basin", false, 1e-3);
+  stage_parity(splash_basin(true), 40, 6, "bumpy splash basin", false, 1e-2);
 }
 
 // ---- GPU: graphs, streams, device pointers ----
@@ -396,14 +433,40 @@ Aggregates aggregates(const Snapshot& s, float m3) {
   return a;
 }
 
+// The CPU run again with one 2D particle moved by one float ulp: how far two runs that differ
+// by rounding drift apart in `steps` steps (the noise floor of any CPU/GPU comparison).
+Aggregates perturbed_cpu_run(const Scene& scene, int steps) {
+  const SimConst c = make_sim_const(scene);
+  InitialState init = make_initial_state(scene, c);
+  if (!init.x2.empty()) init.x2[init.x2.size() / 2].x = std::nextafter(init.x2[init.x2.size() / 2].x, 1e9f);
+  CpuBackend cpu;
+  cpu.upload(init, c);
+  prime(cpu);
+  StepPlan plan = plan_of(scene);
+  plan.coupling = plan.pbf && !init.x2.empty();
+  plan.ghosts = plan.ghosts && !init.x2.empty();
+  for (int k = 0; k < steps; ++k) step_sequence(cpu, plan);
+  Snapshot s;
+  cpu.download(s);
+  return aggregates(s, scene.params.mass_3d());
+}
+
+double momentum_diff(const Aggregates& a, const Aggregates& b) {
+  return std::sqrt((a.px - b.px) * (a.px - b.px) + (a.py - b.py) * (a.py - b.py) +
+                   (a.pz - b.pz) * (a.pz - b.pz));
+}
+
 void aggregate_run(const Scene& scene, int steps) {
   Solver cpu(scene, "cpu"), gpu(scene, "cuda");
   cpu.run(steps);
   gpu.run(steps);
   const float m3 = scene.params.mass_3d();
   const Aggregates c = aggregates(cpu.snapshot(), m3), g = aggregates(gpu.snapshot(), m3);
-  const double dp = std::sqrt((c.px - g.px) * (c.px - g.px) + (c.py - g.py) * (c.py - g.py) +
-                              (c.pz - g.pz) * (c.pz - g.pz));
+  const Aggregates q = perturbed_cpu_run(scene, steps);
+  std::printf("%s noise floor (CPU vs CPU with one 2D particle moved 1 ulp): n3 %ld vs %ld, "
+              "momentum rel %.2e\n",
+              scene.name.c_str(), c.n3, q.n3, momentum_diff(c, q) / std::max(c.pscale, 1e-30));
+  const double dp = momentum_diff(c, g);
   const double pscale = std::max(c.pscale, 1e-30);
   const double dmass = std::fabs(c.mass - g.mass) / c.mass;
   const long d3 = std::labs(c.n3 - g.n3);
