@@ -10,6 +10,7 @@ namespace swsph {
 
 enum class WallContact { Stop, Slip };   // "stop": paper (velocity set to 0); "slip": normal part only
 enum class MassMode { Conserve, Paper };  // spawning/deletion moves mass (conserve) or creates/destroys it
+enum class PbfGradient { Poly6, Spiky };  // kernel gradient of the PBF density constraint
 
 struct Params {
   // --- time and physics ---
@@ -30,12 +31,13 @@ struct Params {
   float spacing_3d = 0.05f;          // m, rest spacing of 3D particles
   float kernel_ratio_3d = 2.0f;      // support radius / spacing_3d
   int pbf_iterations = 4;            // constraint iterations per step
-  float pbf_relaxation = 100.0f;     // 1/m^2, eps in the lambda denominator
-  float scorr_k = 0.1f;              // tensile correction strength
+  PbfGradient pbf_gradient = PbfGradient::Poly6;  // docs/pbf.md: why not Macklin's spiky
+  float pbf_relaxation = 2.0f;       // eps in the lambda denominator / rest sum |grad C|^2
+  float scorr_k = 0.0f;              // tensile correction strength (off; docs/pbf.md)
   int scorr_n = 4;                   // tensile correction exponent
   float scorr_dq = 0.2f;             // |dq| / support radius
   float xsph_c = 0.01f;              // XSPH viscosity coefficient
-  float vorticity_eps = 0.0002f;     // vorticity confinement strength, m^3/s... see docs
+  float vorticity_eps = 0.01f;       // m/s, vorticity confinement: a = eps (N x omega)
   float collision_restitution = 0.0f;// normal restitution at walls, terrain, obstacles
   int max_particles_3d = 200000;     // capacity of the 3D particle arrays
 

@@ -81,17 +81,30 @@ const std::vector<Entry>& entries() {
                      "3D kernel support radius in units of spacing_3d"));
     t.push_back(integer("pbf_iterations", "1", &P::pbf_iterations, 1, 100,
                         "PBF constraint iterations per step"));
-    t.push_back(real("pbf_relaxation", "1/m^2", &P::pbf_relaxation, 0.0, 1e9,
-                     "constraint force mixing eps in the PBF lambda denominator"));
+    {
+      Entry e;
+      e.info = {"pbf_gradient", "", ParamInfo::Type::Choice, 0, 0, 1, {"poly6", "spiky"},
+                "kernel gradient in the PBF constraint: poly6 (the exact gradient of the poly6 "
+                "density) or spiky (Macklin & Mueller; feeds energy into water at rest)"};
+      e.get_choice = [](const Params& p) { return p.pbf_gradient == PbfGradient::Poly6 ? 0 : 1; };
+      e.set_choice = [](Params& p, int v) {
+        p.pbf_gradient = v == 0 ? PbfGradient::Poly6 : PbfGradient::Spiky;
+      };
+      t.push_back(e);
+    }
+    t.push_back(real("pbf_relaxation", "1", &P::pbf_relaxation, 0.0, 100.0,
+                     "constraint force mixing eps of the PBF lambda denominator, as a fraction "
+                     "of the rest lattice's sum |grad C|^2 (docs/pbf.md)"));
     t.push_back(real("scorr_k", "1", &P::scorr_k, 0.0, 10.0,
-                     "tensile correction strength k (Macklin & Mueller: 0.1)"));
+                     "tensile correction strength k, in units of the rest lambda (Macklin & Mueller: 0.1; "
+                     "0 = off, docs/pbf.md)"));
     t.push_back(integer("scorr_n", "1", &P::scorr_n, 1, 8,
                         "tensile correction exponent n (Macklin & Mueller: 4)"));
     t.push_back(real("scorr_dq", "1", &P::scorr_dq, 0.0, 0.9,
                      "tensile correction |dq| as a fraction of the 3D support radius (0.1 to 0.3)"));
     t.push_back(real("xsph_c", "1", &P::xsph_c, 0.0, 1.0, "XSPH viscosity coefficient c"));
-    t.push_back(real("vorticity_eps", "m^2/s^2", &P::vorticity_eps, 0.0, 100.0,
-                     "vorticity confinement strength"));
+    t.push_back(real("vorticity_eps", "m/s", &P::vorticity_eps, 0.0, 100.0,
+                     "vorticity confinement strength eps: acceleration eps (N x omega)"));
     t.push_back(real("collision_restitution", "1", &P::collision_restitution, 0.0, 1.0,
                      "normal restitution of 3D particles at walls, terrain and obstacles"));
     t.push_back(integer("max_particles_3d", "1", &P::max_particles_3d, 0, 1 << 28,

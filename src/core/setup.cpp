@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "kernels.h"
+#include "pbf.h"
 #include "shallow_water.h"
 #include "swsph/error.hpp"
 
@@ -103,8 +104,11 @@ SimConst make_sim_const(const Scene& s) {
   c.R3d = p.support_3d();
   c.mass_3d = p.mass_3d();
   c.pbf_rho0 = lattice_density_3d(p.spacing_3d, c.R3d, c.mass_3d);
-  c.pbf_eps = p.pbf_relaxation;
-  c.scorr_k = p.scorr_k;
+  // eps and s_corr in units of the rest lambda denominator D0 (1/m^2): resolution independent
+  c.pbf_spiky = p.pbf_gradient == PbfGradient::Spiky ? 1 : 0;
+  const float D0 = pbf_lattice_grad2(p.spacing_3d, c.R3d, c.pbf_spiky);
+  c.pbf_eps = p.pbf_relaxation * D0;  // 1/m^2
+  c.scorr_k = p.scorr_k / D0;         // m^2 (units of lambda)
   c.scorr_n = p.scorr_n;
   const float dq = p.scorr_dq * c.R3d;
   c.scorr_w_dq = poly6_W<3>(dq * dq, c.R3d);

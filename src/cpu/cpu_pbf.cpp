@@ -1,13 +1,156 @@
-// PLACEHOLDER until the PBF stages land: correct only while no 3D particle exists.
+// PBF stages of the CPU backend (SPEC 2): OpenMP loops over the per-particle functions of
+// src/core/pbf.h. Every loop is a gather (each particle writes only its own entries), so the
+// result does not depend on the thread count.
+#include <algorithm>
+
+#include "../core/pbf.h"
 #include "cpu_backend.h"
-#include "swsph/error.hpp"
 
 namespace swsph {
-static void need_no_3d(int n) {
-  if (n > 0) throw Error("PBF stages are not implemented yet");
+
+void CpuBackend::pbf_predict() {
+  const int n = n3_;
+  const Vec3 a = pbf_external_accel(c_);
+  const float dt = c_.dt;
+  Vec3* x = x3_.data();
+  Vec3* v = v3_.data();
+  Vec3* p = p3_.data();
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) {
+    v[i] += dt * a;
+    p[i] = pbf_collide(c_, x[i] + dt * v[i], x[i]);
+  }
 }
-void CpuBackend::pbf_predict() { need_no_3d(n3_); }
-void CpuBackend::build_grid_3d() { need_no_3d(n3_); }
-void CpuBackend::pbf_iterate() { need_no_3d(n3_); }
-void CpuBackend::pbf_finalize() { need_no_3d(n3_); }
+
+namespace {
+// a[k] = a[order[k]] for k < n, entries from n on (spare capacity) untouched.
+template <class T>
+void reorder(std::vector<T>& a, const int* order, int n, std::vector<T>& scratch) {
+  if (scratch.size() < size_t(n)) scratch.resize(size_t(n));
+  T* s = scratch.data();
+  const T* src = a.data();
+#pragma omp parallel for schedule(static)
+  for (int k = 0; k < n; ++k) s[k] = src[order[k]];
+  std::copy(s, s + n, a.data());
+}
+}  // namespace
+
+void CpuBackend::build_grid_3d() {
+  const int n = n3_;
+  grid3_.build(c_.grid3d, p3_.data(), n);
+  const int* o = grid3_.order.data();
+  reorder(x3_, o, n, sort_scratch3_);
+  reorder(v3_, o, n, sort_scratch3_);
+  reorder(p3_, o, n, sort_scratch3_);
+  reorder(id3_, o, n, sort_scratch_id3_);
+  build_neighbors_3d();
+}
+
+namespace {
+// Neighbour search over the sorted grid: the three x-adjacent cells of a (y, z) row are one
+// contiguous index range, so 9 ranges cover the 27 cells. Calls f(j) for j != i within R.
+template <class F>
+void grid_rows(const GridView3D& gv, const Vec3* p, int i, float R2, F&& f) {
+  const GridGeom3D& g = gv.g;
+  const Vec3 pi = p[i];
+  const int cx = g.cx(pi.x), cy = g.cy(pi.y), cz = g.cz(pi.z);
+  const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, g.nx - 1);
+  for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, g.nz - 1); ++z)
+    for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, g.ny - 1); ++y) {
+      const int row = (z * g.ny + y) * g.nx;
+      const int e = gv.cell_end[row + x1];
+      for (int j = gv.cell_start[row + x0]; j < e; ++j) {
+        if (j == i) continue;
+        if (length2(pi - p[j]) < R2) f(j);
+      }
+    }
+}
+}  // namespace
+
+void CpuBackend::build_neighbors_3d() {
+  const int n = n3_;
+  const GridView3D gv = grid3d_view();
+  const Vec3* p = p3_.data();
+  const float R2 = c_.R3d * c_.R3d;
+  if (nb_count3_.size() < size_t(n)) nb_count3_.resize(size_t(n));
+  int* count = nb_count3_.data();
+  // One pass into fixed-stride lists; a particle with more neighbours than the stride (never at
+  // PBF densities) makes the stride grow and the pass run again.
+  for (;;) {
+    const size_t stride = size_t(nb_stride3_);
+    if (nb_index3_.size() < size_t(n) * stride) nb_index3_.resize(size_t(n) * stride);
+    int* index = nb_index3_.data();
+    int most = 0;
+#pragma omp parallel for schedule(static) reduction(max : most)
+    for (int i = 0; i < n; ++i) {
+      int* l = index + size_t(i) * stride;
+      int k = 0;
+      grid_rows(gv, p, i, R2, [&](int j) {
+        if (size_t(k) < stride) l[k] = j;
+        ++k;
+      });
+      count[i] = k;
+      most = std::max(most, k);
+    }
+    if (size_t(most) <= stride) break;
+    nb_stride3_ = (most + 15) / 16 * 16;
+  }
+}
+
+void CpuBackend::pbf_iterate() {
+  const int n = n3_;
+  const PbfNeighborList nb{nb_index3_.data(), nb_count3_.data(), nb_stride3_};
+  if (bgrad3_.size() < size_t(n)) bgrad3_.resize(x3_.size());
+  const Vec3* x = x3_.data();
+  Vec3* p = p3_.data();
+  Vec3* dp = dp3_.data();
+  Vec3* bgrad = bgrad3_.data();
+  float* lambda = lambda3_.data();
+  float* rho = rho3_.data();
+#pragma omp parallel
+  {
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      const PbfDensityLambda r = pbf_density_lambda(c_, p, i, nb);
+      rho[i] = r.rho;
+      lambda[i] = r.lambda;
+      bgrad[i] = r.bgrad;
+    }
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) dp[i] = pbf_correction(c_, p, lambda, bgrad[i], i, nb);
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) p[i] = pbf_collide(c_, p[i] + dp[i], x[i]);
+  }
+}
+
+void CpuBackend::pbf_finalize() {
+  const int n = n3_;
+  const PbfNeighborList nb{nb_index3_.data(), nb_count3_.data(), nb_stride3_};
+  Vec3* x = x3_.data();
+  Vec3* v = v3_.data();
+  const Vec3* p = p3_.data();
+  Vec3* dv = dp3_.data();
+  Vec3* omega = omega3_.data();
+  const bool vort = c_.vort_eps > 0.0f;
+  const float xc = c_.xsph_c, dt = c_.dt;
+#pragma omp parallel
+  {
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) v[i] = pbf_velocity(c_, x[i], p[i], v[i]);
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      const PbfVortXsph r = pbf_vorticity_xsph(c_, p, v, i, nb);
+      omega[i] = r.omega;
+      dv[i] = xc * r.xsph;
+    }
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      Vec3 d = dv[i];
+      if (vort) d += dt * pbf_vorticity_accel(c_, p, omega, i, nb);
+      v[i] += d;
+      x[i] = p[i];
+    }
+  }
+}
+
 }  // namespace swsph
