@@ -99,6 +99,7 @@ class Scene3D {
     return normalize3(ssm::back_project(view_, px, py, 1.0f) - view_.eye);
   }
   Vec3 eye() const { return view_.eye; }
+  Vec3 forward() const { return view_.fwd; }
 
  private:
   Camera cam_;
@@ -308,9 +309,8 @@ void shade_water(Target& t, const Scene3D& sc, float splash_white) {
       float thickness = 1.0f;
       Vec3 behind = kDeepWater;
       if (t.kind[idx] == 1) {
-        // both depths are view depths; convert to distance along the ray
-        const float cz = dot(d, normalize3(sc.ray(0.5f * t.w, 0.5f * t.h)));
-        thickness = (t.zbuf[idx] - t.wz[idx]) / std::max(cz, 1e-3f);
+        // both depths are view depths; the distance along the ray is their difference / cos
+        thickness = (t.zbuf[idx] - t.wz[idx]) / std::max(dot(d, sc.forward()), 1e-3f);
         behind = t.color[idx];
       }
       const float absorb = 1.0f - std::exp(-6.0f * thickness);
