@@ -8,6 +8,10 @@
 #include <cstdio>
 #include <vector>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include "core/pbf.h"
 #include "core/setup.h"
 #include "swsph/solver.hpp"
@@ -232,16 +236,59 @@ TEST(PbfStages, CollisionsKeepParticlesOut) {
 // ---------------------------------------------------------------------------------------------
 // whole solver
 
+// The solver tests run on one thread: their few thousand particles stay below the PBF loops'
+// parallel threshold anyway, and on a shared machine the fork-joins of the (empty) 2D stages
+// would dominate the run time. ThreadCountDoesNotMatter covers the parallel path.
+class OneThread : public ::testing::Environment {
+ public:
+  void SetUp() override {
+#ifdef _OPENMP
+    omp_set_num_threads(1);
+#endif
+  }
+};
+const ::testing::Environment* const one_thread =
+    ::testing::AddGlobalTestEnvironment(new OneThread);
+
+TEST(PbfSolver, ThreadCountDoesNotMatter) {
+  // 24 x 24 x 16 = 9216 particles (above the parallel threshold), a few steps of a dam break on
+  // 1 and on 2 threads: every loop is a gather, so the results are bitwise equal.
+  const float s = 0.02f;
+  Scene sc = box_scene({0, 0, 0}, {1.2f, 0.6f, 0.32f});
+  sc.params.spacing_3d = s;
+  sc.params.dt = 0.002f;
+  sc.params.max_particles_3d = 10000;
+  sc.water_3d.push_back(block({0, 0, 0}, {24 * s, 24 * s, 16 * s}, {0.5f, 0, 0}));
+  auto run = [&](int threads) {
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#endif
+    Solver solver(sc, "cpu");
+    solver.run(5);
+#ifdef _OPENMP
+    omp_set_num_threads(1);
+#endif
+    return solver.snapshot();
+  };
+  const Snapshot a = run(1), b = run(2);
+  ASSERT_EQ(a.x3.size(), size_t(24 * 24 * 16));
+  EXPECT_EQ(a.x3, b.x3);
+  EXPECT_EQ(a.y3, b.y3);
+  EXPECT_EQ(a.z3, b.z3);
+  EXPECT_EQ(a.vx3, b.vx3);
+  EXPECT_EQ(a.id3, b.id3);
+}
+
 struct TankResult {
   DensityError err;
-  double ke_peak, ke_end;  // J, over the run and at its end
+  double ke_peak, ke_last;  // J: the largest over the run, the largest over its last 100 steps
   int n;
   bool inside;
 };
 
+// 12 x 16 x 12 particles at the default spacing (0.05 m) in a 0.6 x 1 x 0.6 m box, default time
+// step (5 ms) and constants.
 TankResult run_tank(int iterations, int steps) {
-  // 12 x 16 x 12 particles at the default spacing (0.05 m) in a 0.6 x 1 x 0.6 m box, default
-  // time step 5 ms.
   const float s = 0.05f;
   Scene sc = box_scene({0, 0, 0}, {0.6f, 1.0f, 0.6f});
   sc.params.pbf_iterations = iterations;
@@ -252,13 +299,11 @@ TankResult run_tank(int iterations, int steps) {
   TankResult out{};
   for (int k = 0; k < steps; ++k) {
     solver.step();
-    const Snapshot snap = solver.snapshot();
-    const double ke = kinetic_energy(snap, c.mass_3d);
+    const double ke = kinetic_energy(solver.snapshot(), c.mass_3d);
     out.ke_peak = std::max(out.ke_peak, ke);
-    out.ke_end = ke;
+    if (k >= steps - 100) out.ke_last = std::max(out.ke_last, ke);
   }
-  const Snapshot snap = solver.snapshot();
-  const std::vector<Vec3> p = positions(snap);
+  const std::vector<Vec3> p = positions(solver.snapshot());
   out.n = int(p.size());
   out.inside = true;
   for (const Vec3& q : p)
@@ -268,15 +313,132 @@ TankResult run_tank(int iterations, int steps) {
 }
 
 TEST(PbfSolver, RestingTank) {
-  const TankResult t = run_tank(4, 300);
-  std::printf("resting tank (4 iterations, 1.5 s): density error mean %.4f%% max %.3f%%, "
-              "KE peak %.3g J end %.3g J\n",
-              100 * t.err.mean, 100 * t.err.max, t.ke_peak, t.ke_end);
+  const TankResult t = run_tank(4, 600);
+  const double mass = 12 * 16 * 12 * 1000.0 * 0.05 * 0.05 * 0.05;
+  std::printf("resting tank (4 iterations, 3 s): density error mean %.3f%% max %.3f%%; KE peak "
+              "%.3g J, last 0.5 s at most %.3g J (rms speed %.3g m/s)\n",
+              100 * t.err.mean, 100 * t.err.max, t.ke_peak, t.ke_last,
+              std::sqrt(2 * t.ke_last / mass));
   EXPECT_EQ(t.n, 12 * 16 * 12);
   EXPECT_TRUE(t.inside);
+  // The bound on the mean. The maximum sits at the bottom, where the fixed iteration
+  // count leaves the hydrostatic compression of 16 layers (measured about 1.5%): 5% bounds it.
   EXPECT_LT(t.err.mean, 0.01);
   EXPECT_LT(t.err.max, 0.05);
-  EXPECT_LT(t.ke_end, 0.1 * t.ke_peak);
+  // The settling motion (the column sinks by its compression) decays: over the last 0.5 s the
+  // kinetic energy stays below 1% of its peak, and the rms speed below 5% of the speed of a
+  // fall through one spacing, sqrt(2 g s) = 0.99 m/s.
+  EXPECT_LT(t.ke_last, 0.01 * t.ke_peak);
+  EXPECT_LT(std::sqrt(2 * t.ke_last / mass), 0.05);
+}
+
+TEST(PbfSolver, DensityErrorFallsWithIterations) {
+  double prev = 1.0;
+  for (int it : {1, 2, 4, 8}) {
+    const TankResult t = run_tank(it, 150);
+    std::printf("%d iterations: density error mean %.4f%% max %.3f%%\n", it, 100 * t.err.mean,
+                100 * t.err.max);
+    EXPECT_LT(t.err.mean, prev) << it << " iterations";
+    EXPECT_TRUE(t.inside);
+    prev = t.err.mean;
+  }
+}
+
+// Martin & Moyce 1952, a = 2.25 in, REFERENCES.md section 3: the points up to Z = 4.
+// Measured here: +9.4%, +13.8%, +8.9%, +7.1%. The simulated front leads the experiment most at
+// T ~ 1.2, and the lead grows with resolution (s = a/12: about +12% there, a/24: about +15%)
+// and does not shrink with more iterations (16: about +14%) or a smaller time step: it is the
+// inviscid, frictionless model against an experiment whose gate took time to lift, not a solver
+// error. The test holds the 10% from T = 1.9 on and 15% before (docs/pbf.md).
+TEST(PbfSolver, DamBreakFollowsMartinMoyce) {
+  const double T_mm[] = {0.832, 1.219, 1.997, 2.547};
+  const double Z_mm[] = {1.217, 1.474, 2.292, 2.995};
+  // Column a = 0.2 m wide and 2a high, 16 x 32 x 4 particles (s = a / 16), in a tank 6a long
+  // with slip walls; dt = 1 ms keeps the front below a third of a spacing per step.
+  const float a = 0.2f, s = a / 16;
+  Scene sc = box_scene({0, 0, 0}, {6 * a, 3 * a, 4 * s});
+  sc.params.spacing_2d = 2 * s;
+  sc.params.spacing_3d = s;
+  sc.params.dt = 0.001f;
+  sc.params.max_particles_3d = 4000;
+  sc.water_3d.push_back(block({0, 0, 0}, {a, 2 * a, 4 * s}));
+  Solver solver(sc, "cpu");
+  const long n0 = solver.counters().n3d;
+  const double Tscale = std::sqrt(2.0 * 9.81 / a);
+  // front: the leading particle's edge (centre + s/2), so that Z(0) = 1
+  auto front = [&] {
+    const Snapshot snap = solver.snapshot();
+    return (*std::max_element(snap.x3.begin(), snap.x3.end()) + 0.5f * s) / a;
+  };
+  double T0 = 0.0, Z0 = front();
+  for (int k = 0; k < 4; ++k) {
+    double T1 = T0, Z1 = Z0;
+    while (T1 < T_mm[k]) {
+      T0 = T1;
+      Z0 = Z1;
+      solver.step();
+      T1 = solver.time() * Tscale;
+      Z1 = front();
+    }
+    const double Z = Z0 + (Z1 - Z0) * (T_mm[k] - T0) / (T1 - T0);  // at T_mm exactly
+    std::printf("T = %.3f: Z = %.3f, Martin & Moyce %.3f (%+.1f%%)\n", T_mm[k], Z, Z_mm[k],
+                100 * (Z / Z_mm[k] - 1));
+    EXPECT_NEAR(Z / Z_mm[k], 1.0, T_mm[k] < 1.9 ? 0.15 : 0.10) << "T = " << T_mm[k];
+    EXPECT_GT(Z / Z_mm[k], 1.0) << "T = " << T_mm[k];  // never behind the experiment
+    T0 = T1;
+    Z0 = Z1;
+  }
+  EXPECT_EQ(solver.counters().n3d, n0);
+}
+
+// A block dropped onto bumpy terrain and onto a box and a cylinder standing on it.
+TEST(PbfSolver, DropOnTerrainAndObstacles) {
+  const float s = 0.04f;
+  Scene sc = box_scene({0, 0, 0}, {1.2f, 1.2f, 0.8f});
+  sc.terrain.type = TerrainDesc::Type::Bumps;
+  sc.terrain.height = 0.05f;
+  sc.terrain.bumps.push_back({0.3f, 0.4f, 0.15f, 0.12f});
+  sc.terrain.bumps.push_back({0.8f, 0.2f, 0.1f, 0.08f});
+  Obstacle box;
+  box.type = Obstacle::Type::Box;
+  box.min_x = 0.55f; box.max_x = 0.75f; box.min_z = 0.3f; box.max_z = 0.5f; box.top = 0.3f;
+  Obstacle cyl;
+  cyl.type = Obstacle::Type::Cylinder;
+  cyl.cx = 0.95f; cyl.cz = 0.55f; cyl.radius = 0.1f; cyl.top = 0.25f;
+  sc.obstacles = {box, cyl};
+  sc.params.spacing_3d = s;
+  sc.params.spacing_2d = 0.05f;
+  sc.params.dt = 0.004f;
+  sc.params.max_particles_3d = 4000;
+  sc.water_3d.push_back(block({0.2f, 0.45f, 0.2f}, {1.0f, 0.65f, 0.6f}, {0.3f, -0.5f, 0.0f}));
+  Solver solver(sc, "cpu");
+  const long n0 = solver.counters().n3d;
+  ASSERT_GE(n0, 1000);
+  int below = 0, inside = 0, outside = 0;
+  for (int k = 0; k < 300; ++k) {
+    solver.step();
+    if (k % 5 != 4) continue;
+    const Snapshot snap = solver.snapshot();
+    ASSERT_EQ(long(snap.x3.size()), n0);
+    for (size_t i = 0; i < snap.x3.size(); ++i) {
+      const float x = snap.x3[i], y = snap.y3[i], z = snap.z3[i];
+      below += y < terrain_height(sc.terrain, x, z);
+      outside += x < 0 || x > 1.2f || y < 0 || y > 1.2f || z < 0 || z > 0.8f;
+      inside += (x > box.min_x && x < box.max_x && z > box.min_z && z < box.max_z && y < box.top) ||
+                ((x - cyl.cx) * (x - cyl.cx) + (z - cyl.cz) * (z - cyl.cz) < cyl.radius * cyl.radius &&
+                 y < cyl.top);
+    }
+  }
+  EXPECT_EQ(below, 0);
+  EXPECT_EQ(inside, 0);
+  EXPECT_EQ(outside, 0);
+  // the water came to rest around the obstacles: some of it on the box's top
+  const Snapshot snap = solver.snapshot();
+  int on_box = 0;
+  for (size_t i = 0; i < snap.x3.size(); ++i)
+    on_box += snap.x3[i] > box.min_x && snap.x3[i] < box.max_x && snap.z3[i] > box.min_z &&
+              snap.z3[i] < box.max_z;
+  EXPECT_GT(on_box, 0);
 }
 
 }  // namespace

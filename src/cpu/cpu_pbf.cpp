@@ -8,6 +8,12 @@
 
 namespace swsph {
 
+namespace {
+// Below this many particles the loops run on one thread: a fork-join costs more than the work,
+// and far more on a shared, busy machine. Results do not depend on it.
+constexpr int kParallelMin = 8192;
+}  // namespace
+
 void CpuBackend::pbf_predict() {
   const int n = n3_;
   const Vec3 a = pbf_external_accel(c_);
@@ -15,7 +21,7 @@ void CpuBackend::pbf_predict() {
   Vec3* x = x3_.data();
   Vec3* v = v3_.data();
   Vec3* p = p3_.data();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
   for (int i = 0; i < n; ++i) {
     v[i] += dt * a;
     p[i] = pbf_collide(c_, x[i] + dt * v[i], x[i]);
@@ -29,7 +35,7 @@ void reorder(std::vector<T>& a, const int* order, int n, std::vector<T>& scratch
   if (scratch.size() < size_t(n)) scratch.resize(size_t(n));
   T* s = scratch.data();
   const T* src = a.data();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
   for (int k = 0; k < n; ++k) s[k] = src[order[k]];
   std::copy(s, s + n, a.data());
 }
@@ -81,7 +87,7 @@ void CpuBackend::build_neighbors_3d() {
     if (nb_index3_.size() < size_t(n) * stride) nb_index3_.resize(size_t(n) * stride);
     int* index = nb_index3_.data();
     int most = 0;
-#pragma omp parallel for schedule(static) reduction(max : most)
+#pragma omp parallel for schedule(static) reduction(max : most) if (n >= kParallelMin)
     for (int i = 0; i < n; ++i) {
       int* l = index + size_t(i) * stride;
       int k = 0;
@@ -107,7 +113,7 @@ void CpuBackend::pbf_iterate() {
   Vec3* bgrad = bgrad3_.data();
   float* lambda = lambda3_.data();
   float* rho = rho3_.data();
-#pragma omp parallel
+#pragma omp parallel if (n >= kParallelMin)
   {
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
@@ -133,7 +139,7 @@ void CpuBackend::pbf_finalize() {
   Vec3* omega = omega3_.data();
   const bool vort = c_.vort_eps > 0.0f;
   const float xc = c_.xsph_c, dt = c_.dt;
-#pragma omp parallel
+#pragma omp parallel if (n >= kParallelMin)
   {
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) v[i] = pbf_velocity(c_, x[i], p[i], v[i]);
