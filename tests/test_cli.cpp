@@ -19,8 +19,10 @@ struct Result {
 };
 
 Result run(const std::string& args) {
-  const std::string dir = testing::TempDir();
-  const std::string out = dir + "/cli_out.txt", err = dir + "/cli_err.txt";
+  // ctest runs the tests of this file in parallel: one pair of files per test
+  const std::string dir = testing::TempDir() + "/" +
+                          testing::UnitTest::GetInstance()->current_test_info()->name();
+  const std::string out = dir + "_out.txt", err = dir + "_err.txt";
   const std::string cmd = std::string(SWSPH_CLI) + " " + args + " >" + out + " 2>" + err;
   const int status = std::system(cmd.c_str());
   auto slurp = [](const std::string& p) {
@@ -34,7 +36,7 @@ Result run(const std::string& args) {
 }  // namespace
 
 TEST(Cli, RunWritesPlyFramesAndASummary) {
-  const std::string dir = testing::TempDir() + "/cli_frames";
+  const std::string dir = testing::TempDir() + "/cli_frames";  // only this test writes it
   const Result r = run("run " + swsph_test::scene_path("dam_break_2d.json") +
                        " --backend cpu --steps 20 --export-every 10 --quiet --out " + dir);
   ASSERT_EQ(r.code, 0) << r.err;
@@ -73,7 +75,7 @@ TEST(Cli, RunWritesPlyFramesAndASummary) {
 }
 
 TEST(Cli, BadSceneFailsWithOneLine) {
-  const std::string path = testing::TempDir() + "/broken.json";
+  const std::string path = testing::TempDir() + "/cli_broken.json";
   {
     std::ofstream f(path);
     f << "{\"domain\": {\"min\": [0, 0, 0], \"max\": [1, 1, 1]}, \"water_2d\": [{\"shape\": \"disc\", "
