@@ -72,6 +72,16 @@ std::string cpu_model() {
   return "unknown CPU";
 }
 
+// The 1-minute load average (/proc/loadavg), or -1: other processes on the machine slow the
+// benchmark, and an OpenMP barrier waits for a descheduled thread, so the table says how busy the
+// machine was.
+double load_average() {
+  std::ifstream f("/proc/loadavg");
+  double v = -1.0;
+  if (!(f >> v)) v = -1.0;
+  return v;
+}
+
 struct Result {
   std::string scene, backend, device;
   long steps = 0;
@@ -190,6 +200,7 @@ int cmd_bench(const Args& a) {
     for (const std::string& p : a.positional) paths.push_back(resolve_scene(p));
   }
 
+  const double load_before = load_average();
   std::vector<Result> rs;
   for (const std::string& p : paths) {
     std::fprintf(stderr, "bench: %s ...\n", p.c_str());
@@ -208,12 +219,16 @@ int cmd_bench(const Args& a) {
   std::string machine = cpu + ", " + std::to_string(cores) + " cores";
   if (!rs.empty() && rs.front().backend == "cpu") machine += "; backend cpu: " + rs.front().device;
   if (gpu) machine += "; GPU " + gpu_name;
+  const double load_after = load_average();
+  if (load_before >= 0)
+    machine += "; load average " + fmt(load_before, 2) + " before, " + fmt(load_after, 2) + " after";
   print_table(rs, machine);
 
   if (a.has("json")) {
     nlohmann::json j;
     j["machine"] = {{"cpu", cpu}, {"cores", cores}};
     if (gpu) j["machine"]["gpu"] = gpu_name;
+    if (load_before >= 0) j["machine"]["load_average"] = {load_before, load_after};
     j["paper_machine"] = kPaperMachine;
     j["scenes"] = nlohmann::json::array();
     for (const Result& r : rs) {
