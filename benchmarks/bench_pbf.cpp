@@ -4,6 +4,7 @@
 // Run with OMP_NUM_THREADS=2 to compare with those numbers.
 #include <benchmark/benchmark.h>
 
+#include <ctime>
 #include <memory>
 
 #include "swsph/solver.hpp"
@@ -35,10 +36,15 @@ void BM_PbfStep(benchmark::State& state) {
   solver.run(20);  // past the first, unusually calm steps
   solver.reset_stage_times();
   const long n = solver.counters().n3d;
+  const std::clock_t cpu0 = std::clock();
   for (auto _ : state) solver.step();
+  const double cpu = double(std::clock() - cpu0) / CLOCKS_PER_SEC;
   state.counters["particles"] = double(n);
   state.counters["particle_steps_per_s"] =
       benchmark::Counter(double(n), benchmark::Counter::kIsIterationInvariantRate);
+  // per second of process CPU time summed over the threads: on a shared machine, where the wall
+  // clock also counts the time other programs hold the cores, this is the cost of the work
+  state.counters["per_cpu_s"] = cpu > 0.0 ? double(n) * double(state.iterations()) / cpu : 0.0;
   double pbf = 0.0, total = 0.0;
   for (const auto& t : solver.stage_times()) {
     total += t.seconds;

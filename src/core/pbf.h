@@ -23,17 +23,14 @@ namespace swsph {
 
 // ---- neighbour visitors ----
 
-// Neighbours of i are index[i * stride .. i * stride + count[i]); self excluded. A fixed stride
-// lets every particle's list be written in one parallel pass.
+// Neighbours of i are index[start[i] .. start[i + 1]) (compressed rows); self excluded.
 struct PbfNeighborList {
+  const int* start;
   const int* index;
-  const int* count;
-  int stride;
   template <class F>
   SWSPH_HD void operator()(int i, F&& f) const {
-    const int* l = index + size_t(i) * size_t(stride);
-    const int m = count[i];
-    for (int k = 0; k < m; ++k) f(l[k]);
+    const int e = start[i + 1];
+    for (int k = start[i]; k < e; ++k) f(index[k]);
   }
 };
 

@@ -71,9 +71,10 @@ class CpuBackend final : public Backend {
   int n3_ = 0;
   int next_id3_ = 0;
   HostGrid grid3_;
-  // PBF neighbour lists (fixed stride over the sorted 3D particles, built by build_grid_3d from
-  // the predicted positions and kept for the step's iterations and finalize)
-  std::vector<int> nb_count3_, nb_index3_;
+  // PBF neighbour lists (compressed rows over the sorted 3D particles, built by build_grid_3d
+  // from the predicted positions and kept for the step's iterations and finalize; the search
+  // writes fixed-stride rows into nb_rows3_ first)
+  std::vector<int> nb_start3_, nb_index3_, nb_rows3_, nb_count3_;
   int nb_stride3_ = 48;
   std::vector<Vec3> bgrad3_;  // solids' part of grad C_i, density pass -> correction pass
   std::vector<Vec3> sort_scratch3_;  // for reordering the 3D arrays by cell

@@ -79,17 +79,19 @@ void CpuBackend::build_neighbors_3d() {
   const Vec3* p = p3_.data();
   const float R2 = c_.R3d * c_.R3d;
   if (nb_count3_.size() < size_t(n)) nb_count3_.resize(size_t(n));
+  if (nb_start3_.size() < size_t(n) + 1) nb_start3_.resize(size_t(n) + 1);
   int* count = nb_count3_.data();
-  // One pass into fixed-stride lists; a particle with more neighbours than the stride (never at
-  // PBF densities) makes the stride grow and the pass run again.
+  int* start = nb_start3_.data();
+  // One search pass into fixed-stride rows; a particle with more neighbours than the stride
+  // (never at PBF densities) makes the stride grow and the pass run again.
   for (;;) {
     const size_t stride = size_t(nb_stride3_);
-    if (nb_index3_.size() < size_t(n) * stride) nb_index3_.resize(size_t(n) * stride);
-    int* index = nb_index3_.data();
+    if (nb_rows3_.size() < size_t(n) * stride) nb_rows3_.resize(size_t(n) * stride);
+    int* rows = nb_rows3_.data();
     int most = 0;
 #pragma omp parallel for schedule(static) reduction(max : most) if (n >= kParallelMin)
     for (int i = 0; i < n; ++i) {
-      int* l = index + size_t(i) * stride;
+      int* l = rows + size_t(i) * stride;
       int k = 0;
       grid_rows(gv, p, i, R2, [&](int j) {
         if (size_t(k) < stride) l[k] = j;
@@ -101,11 +103,21 @@ void CpuBackend::build_neighbors_3d() {
     if (size_t(most) <= stride) break;
     nb_stride3_ = (most + 15) / 16 * 16;
   }
+  // Compress the rows: the iterations read the lists ten times a step, holes cost bandwidth.
+  start[0] = 0;
+  for (int i = 0; i < n; ++i) start[i + 1] = start[i] + count[i];
+  if (nb_index3_.size() < size_t(start[n])) nb_index3_.resize(size_t(start[n]));
+  int* index = nb_index3_.data();
+  const int* rows = nb_rows3_.data();
+  const size_t stride = size_t(nb_stride3_);
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
+  for (int i = 0; i < n; ++i)
+    std::copy(rows + size_t(i) * stride, rows + size_t(i) * stride + count[i], index + start[i]);
 }
 
 void CpuBackend::pbf_iterate() {
   const int n = n3_;
-  const PbfNeighborList nb{nb_index3_.data(), nb_count3_.data(), nb_stride3_};
+  const PbfNeighborList nb{nb_start3_.data(), nb_index3_.data()};
   if (bgrad3_.size() < size_t(n)) bgrad3_.resize(x3_.size());
   const Vec3* x = x3_.data();
   Vec3* p = p3_.data();
@@ -131,7 +143,7 @@ void CpuBackend::pbf_iterate() {
 
 void CpuBackend::pbf_finalize() {
   const int n = n3_;
-  const PbfNeighborList nb{nb_index3_.data(), nb_count3_.data(), nb_stride3_};
+  const PbfNeighborList nb{nb_start3_.data(), nb_index3_.data()};
   Vec3* x = x3_.data();
   Vec3* v = v3_.data();
   const Vec3* p = p3_.data();
