@@ -89,6 +89,23 @@ double kinetic_energy(const Snapshot& s, float m) {
   return e;
 }
 
+// Sorted copy of a point set with its cell ranges (a counting sort, as the backends do).
+struct HostGridForTest {
+  std::vector<Vec3> sorted;
+  std::vector<int> start, end;
+  void build(const GridGeom3D& g, const std::vector<Vec3>& p) {
+    const int nc = g.num_cells();
+    std::vector<int> count(static_cast<size_t>(nc) + 1, 0);
+    for (const Vec3& q : p) ++count[size_t(g.cell_of(q)) + 1];
+    for (int k = 0; k < nc; ++k) count[size_t(k) + 1] += count[size_t(k)];
+    start.assign(count.begin(), count.end() - 1);
+    end.assign(count.begin() + 1, count.end());
+    sorted.resize(p.size());
+    std::vector<int> fill = start;
+    for (const Vec3& q : p) sorted[size_t(fill[size_t(g.cell_of(q))]++)] = q;
+  }
+};
+
 // A constants struct for hand-built configurations: the defaults at spacing s, support 2s.
 SimConst stage_const(float s, float scorr_k) {
   Scene sc = box_scene({-1, -1, -1}, {1, 1, 1});
@@ -231,6 +248,63 @@ TEST(PbfStages, CollisionsKeepParticlesOut) {
   EXPECT_FLOAT_EQ(q.x, r);
   EXPECT_FLOAT_EQ(q.y, 1.0f - r);
   EXPECT_FLOAT_EQ(q.z, 1.0f - r);
+}
+
+TEST(PbfStages, RestitutionReflectsTheNormalVelocity) {
+  Scene sc = box_scene({0, 0, 0}, {1, 1, 1});
+  sc.params.collision_restitution = 0.5f;
+  sc.water_3d.push_back(block({0.4f, 0.4f, 0.4f}, {0.5f, 0.5f, 0.5f}));
+  const SimConst c = make_sim_const(sc);
+  // a particle that would pass 1 cm through the floor, projected back onto it
+  const Vec3 x{0.5f, c.r3d + 0.005f, 0.5f}, v_pred{0.3f, -3.0f, 0.0f};
+  const Vec3 p = pbf_collide(c, x + c.dt * v_pred, x);
+  EXPECT_FLOAT_EQ(p.y, c.r3d);
+  const Vec3 v = pbf_velocity(c, x, p, v_pred);
+  EXPECT_NEAR(v.y, 1.5f, 1e-4f);  // -e v_pred . n
+  EXPECT_NEAR(v.x, 0.3f, 1e-5f);  // tangential slip
+  // e = 0 (the default): the velocity is the projection's, (p - x) / dt
+  SimConst c0 = c;
+  c0.restitution = 0.0f;
+  EXPECT_NEAR(pbf_velocity(c0, x, p, v_pred).y, -0.005f / c.dt, 1e-4f);
+}
+
+TEST(PbfStages, GridVisitorMatchesBruteForce) {
+  // PbfGridNeighbors over a sorted grid visits the same pairs as brute force: the same density,
+  // lambda and correction on a jittered block (to float rounding: the sums run in other orders).
+  const float s = 0.05f;
+  const SimConst c = stage_const(s, 0.0f);
+  std::vector<Vec3> p;
+  unsigned seed = 7;
+  auto jitter = [&] {
+    seed = seed * 1664525u + 1013904223u;
+    return (float(seed >> 8) / float(1u << 24) - 0.5f) * 0.4f * s;
+  };
+  for (int a = 0; a < 8; ++a)
+    for (int b = 0; b < 8; ++b)
+      for (int e = 0; e < 8; ++e) {
+        const float qx = a * 0.9f * s + jitter(), qy = b * 0.9f * s + jitter();
+        p.push_back({qx, qy, e * 0.9f * s + jitter()});
+      }
+  const int n = int(p.size());
+  GridGeom3D g{{-0.1f, -0.1f, -0.1f}, c.R3d, 8, 8, 8};
+  HostGridForTest grid;
+  grid.build(g, p);
+  const GridView3D view{g, grid.start.data(), grid.end.data()};
+  const PbfGridNeighbors gn{view, grid.sorted.data(), c.R3d};
+  const AllNeighbors all{n};
+  std::vector<float> l_all(static_cast<size_t>(n)), l_grid(static_cast<size_t>(n));
+  for (int k = 0; k < n; ++k) {
+    const PbfDensityLambda a = pbf_density_lambda(c, grid.sorted.data(), k, all);
+    const PbfDensityLambda b = pbf_density_lambda(c, grid.sorted.data(), k, gn);
+    EXPECT_NEAR(a.rho, b.rho, 1e-5f * a.rho);
+    l_all[size_t(k)] = a.lambda;
+    l_grid[size_t(k)] = b.lambda;
+  }
+  for (int k = 0; k < n; ++k) {
+    const Vec3 a = pbf_correction(c, grid.sorted.data(), l_all.data(), Vec3{0, 0, 0}, k, all);
+    const Vec3 b = pbf_correction(c, grid.sorted.data(), l_grid.data(), Vec3{0, 0, 0}, k, gn);
+    EXPECT_LT(length(a - b), 1e-4f * s);
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -424,9 +498,9 @@ TEST(PbfSolver, DropOnTerrainAndObstacles) {
       const float x = snap.x3[i], y = snap.y3[i], z = snap.z3[i];
       below += y < terrain_height(sc.terrain, x, z);
       outside += x < 0 || x > 1.2f || y < 0 || y > 1.2f || z < 0 || z > 0.8f;
+      const float rx = x - cyl.cx, rz = z - cyl.cz;
       inside += (x > box.min_x && x < box.max_x && z > box.min_z && z < box.max_z && y < box.top) ||
-                ((x - cyl.cx) * (x - cyl.cx) + (z - cyl.cz) * (z - cyl.cz) < cyl.radius * cyl.radius &&
-                 y < cyl.top);
+                (rx * rx + rz * rz < cyl.radius * cyl.radius && y < cyl.top);
     }
   }
   EXPECT_EQ(below, 0);
