@@ -77,8 +77,7 @@ class CpuBackend final : public Backend {
   std::vector<int> nb_start3_, nb_index3_, nb_rows3_, nb_count3_;
   int nb_stride3_ = 48;
   std::vector<Vec3> bgrad3_;  // solids' part of grad C_i, density pass -> correction pass
-  std::vector<Vec3> sort_scratch3_;  // for reordering the 3D arrays by cell
-  std::vector<int> sort_scratch_id3_;
+  std::vector<int> sort_scratch_id3_;  // for reordering the ids by cell
   void build_neighbors_3d();
   // spawning / deletion scratch (coupling stages: cpu_coupling.cpp)
   std::vector<int> spawn_flag_, spawn_slot_;

@@ -28,27 +28,35 @@ void CpuBackend::pbf_predict() {
   }
 }
 
-namespace {
-// a[k] = a[order[k]] for k < n, entries from n on (spare capacity) untouched.
-template <class T>
-void reorder(std::vector<T>& a, const int* order, int n, std::vector<T>& scratch) {
-  if (scratch.size() < size_t(n)) scratch.resize(size_t(n));
-  T* s = scratch.data();
-  const T* src = a.data();
-#pragma omp parallel for schedule(static) if (n >= kParallelMin)
-  for (int k = 0; k < n; ++k) s[k] = src[order[k]];
-  std::copy(s, s + n, a.data());
-}
-}  // namespace
-
 void CpuBackend::build_grid_3d() {
   const int n = n3_;
   grid3_.build(c_.grid3d, p3_.data(), n);
   const int* o = grid3_.order.data();
-  reorder(x3_, o, n, sort_scratch3_);
-  reorder(v3_, o, n, sort_scratch3_);
-  reorder(p3_, o, n, sort_scratch3_);
-  reorder(id3_, o, n, sort_scratch_id3_);
+  // Reorder x, v, p, id by cell in one parallel region, through scratch arrays that are free
+  // here (dp, omega, the boundary gradients; the iterations and finalize overwrite them).
+  if (bgrad3_.size() < x3_.size()) bgrad3_.resize(x3_.size());
+  if (sort_scratch_id3_.size() < size_t(n)) sort_scratch_id3_.resize(size_t(n));
+  Vec3 *x = x3_.data(), *v = v3_.data(), *p = p3_.data();
+  Vec3 *sx = dp3_.data(), *sv = omega3_.data(), *sp = bgrad3_.data();
+  int *id = id3_.data(), *sid = sort_scratch_id3_.data();
+#pragma omp parallel if (n >= kParallelMin)
+  {
+#pragma omp for schedule(static)
+    for (int k = 0; k < n; ++k) {
+      const int j = o[k];
+      sx[k] = x[j];
+      sv[k] = v[j];
+      sp[k] = p[j];
+      sid[k] = id[j];
+    }
+#pragma omp for schedule(static)
+    for (int k = 0; k < n; ++k) {
+      x[k] = sx[k];
+      v[k] = sv[k];
+      p[k] = sp[k];
+      id[k] = sid[k];
+    }
+  }
   build_neighbors_3d();
 }
 
