@@ -1,5 +1,5 @@
-// CPU Screen Space Mesher: loops (OpenMP over grid rows) over the shared math of ssm_math.h.
-
+// CPU Screen Space Mesher: loops (OpenMP over grid rows) over the shared math of ssm_math.h,
+// in the same steps and the same vertex / triangle order as the CUDA mesher (ssm_cuda.cu).
 #include <omp.h>
 
 #include <algorithm>
