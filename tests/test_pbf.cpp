@@ -82,6 +82,17 @@ DensityError density_error(const SimConst& c, const std::vector<Vec3>& p) {
   return {sum / std::max(n, 1), mx};
 }
 
+// Median distance of a particle to its nearest neighbour (brute force).
+float median_nearest(const std::vector<Vec3>& p) {
+  std::vector<float> nn(p.size(), 1e30f);
+#pragma omp parallel for
+  for (int i = 0; i < int(p.size()); ++i)
+    for (size_t j = 0; j < p.size(); ++j)
+      if (j != size_t(i)) nn[size_t(i)] = std::min(nn[size_t(i)], length(p[size_t(i)] - p[j]));
+  std::nth_element(nn.begin(), nn.begin() + long(nn.size() / 2), nn.end());
+  return nn[nn.size() / 2];
+}
+
 double kinetic_energy(const Snapshot& s, float m) {
   double e = 0.0;
   for (size_t i = 0; i < s.vx3.size(); ++i)
@@ -358,6 +369,7 @@ struct TankResult {
   double ke_peak, ke_last;  // J: the largest over the run, the largest over its last 100 steps
   int n;
   bool inside;
+  float nearest;  // median nearest-neighbour distance, m
 };
 
 // 12 x 16 x 12 particles at the default spacing (0.05 m) in a 0.6 x 1 x 0.6 m box, default time
@@ -383,6 +395,7 @@ TankResult run_tank(int iterations, int steps) {
   for (const Vec3& q : p)
     out.inside &= q.x >= 0 && q.x <= 0.6f && q.y >= 0 && q.y <= 1.0f && q.z >= 0 && q.z <= 0.6f;
   out.err = density_error(c, p);
+  out.nearest = median_nearest(p);
   return out;
 }
 
@@ -390,9 +403,9 @@ TEST(PbfSolver, RestingTank) {
   const TankResult t = run_tank(4, 600);
   const double mass = 12 * 16 * 12 * 1000.0 * 0.05 * 0.05 * 0.05;
   std::printf("resting tank (4 iterations, 3 s): density error mean %.3f%% max %.3f%%; KE peak "
-              "%.3g J, last 0.5 s at most %.3g J (rms speed %.3g m/s)\n",
+              "%.3g J, last 0.5 s at most %.3g J (rms speed %.3g m/s); nearest neighbour %.2f s\n",
               100 * t.err.mean, 100 * t.err.max, t.ke_peak, t.ke_last,
-              std::sqrt(2 * t.ke_last / mass));
+              std::sqrt(2 * t.ke_last / mass), t.nearest / 0.05f);
   EXPECT_EQ(t.n, 12 * 16 * 12);
   EXPECT_TRUE(t.inside);
   // The bound on the mean. The maximum sits at the bottom, where the fixed iteration
@@ -404,6 +417,8 @@ TEST(PbfSolver, RestingTank) {
   // fall through one spacing, sqrt(2 g s) = 0.99 m/s.
   EXPECT_LT(t.ke_last, 0.01 * t.ke_peak);
   EXPECT_LT(std::sqrt(2 * t.ke_last / mass), 0.05);
+  // the lattice spacing survives: no clumping, no voids
+  EXPECT_GT(t.nearest, 0.9f * 0.05f);
 }
 
 TEST(PbfSolver, DensityErrorFallsWithIterations) {
@@ -419,9 +434,9 @@ TEST(PbfSolver, DensityErrorFallsWithIterations) {
 }
 
 // Martin & Moyce 1952, a = 2.25 in, REFERENCES.md section 3: the points up to Z = 4.
-// Measured here: +9.4%, +13.8%, +8.9%, +7.1%. The simulated front leads the experiment most at
-// T ~ 1.2, and the lead grows with resolution (s = a/12: about +12% there, a/24: about +15%)
-// and does not shrink with more iterations (16: about +14%) or a smaller time step: it is the
+// Measured here: +9.9%, +12.3%, +9.0%, +7.2%. The simulated front leads the experiment most at
+// T ~ 1.2, and the lead grows with resolution (s = a/12: about +13% there, a/24: about +16%)
+// and does not shrink with more iterations (16: about +13%) or a smaller time step: it is the
 // inviscid, frictionless model against an experiment whose gate took time to lift, not a solver
 // error. The test holds the 10% from T = 1.9 on and 15% before (docs/pbf.md).
 TEST(PbfSolver, DamBreakFollowsMartinMoyce) {
@@ -463,6 +478,11 @@ TEST(PbfSolver, DamBreakFollowsMartinMoyce) {
     Z0 = Z1;
   }
   EXPECT_EQ(solver.counters().n3d, n0);
+  // Spacing stays even (the poly6 gradient, which vanishes at r = 0, lets particles pair up:
+  // median nearest-neighbour distance 0.25 s there; the spiky gradient keeps about 0.8 s).
+  const float nn = median_nearest(positions(solver.snapshot()));
+  std::printf("median nearest-neighbour distance %.2f s\n", nn / s);
+  EXPECT_GT(nn, 0.6f * s);
 }
 
 // A block dropped onto bumpy terrain and onto a box and a cylinder standing on it.
@@ -488,31 +508,30 @@ TEST(PbfSolver, DropOnTerrainAndObstacles) {
   Solver solver(sc, "cpu");
   const long n0 = solver.counters().n3d;
   ASSERT_GE(n0, 1000);
-  int below = 0, inside = 0, outside = 0;
+  int below = 0, inside = 0, outside = 0, on_box_max = 0;
   for (int k = 0; k < 300; ++k) {
     solver.step();
     if (k % 5 != 4) continue;
     const Snapshot snap = solver.snapshot();
     ASSERT_EQ(long(snap.x3.size()), n0);
+    int on_box = 0;
     for (size_t i = 0; i < snap.x3.size(); ++i) {
       const float x = snap.x3[i], y = snap.y3[i], z = snap.z3[i];
+      on_box += x > box.min_x && x < box.max_x && z > box.min_z && z < box.max_z &&
+                y < box.top + 2 * s;
       below += y < terrain_height(sc.terrain, x, z);
       outside += x < 0 || x > 1.2f || y < 0 || y > 1.2f || z < 0 || z > 0.8f;
       const float rx = x - cyl.cx, rz = z - cyl.cz;
       inside += (x > box.min_x && x < box.max_x && z > box.min_z && z < box.max_z && y < box.top) ||
                 (rx * rx + rz * rz < cyl.radius * cyl.radius && y < cyl.top);
     }
+    on_box_max = std::max(on_box_max, on_box);
   }
   EXPECT_EQ(below, 0);
   EXPECT_EQ(inside, 0);
   EXPECT_EQ(outside, 0);
-  // the water came to rest around the obstacles: some of it on the box's top
-  const Snapshot snap = solver.snapshot();
-  int on_box = 0;
-  for (size_t i = 0; i < snap.x3.size(); ++i)
-    on_box += snap.x3[i] > box.min_x && snap.x3[i] < box.max_x && snap.z3[i] > box.min_z &&
-              snap.z3[i] < box.max_z;
-  EXPECT_GT(on_box, 0);
+  // the tops were hit: water landed on the box (it flows off later: the walls are slip)
+  EXPECT_GT(on_box_max, 20);
 }
 
 }  // namespace

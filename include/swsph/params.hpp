@@ -31,12 +31,12 @@ struct Params {
   float spacing_3d = 0.05f;          // m, rest spacing of 3D particles
   float kernel_ratio_3d = 2.0f;      // support radius / spacing_3d
   int pbf_iterations = 4;            // constraint iterations per step
-  PbfGradient pbf_gradient = PbfGradient::Poly6;  // docs/pbf.md: why not Macklin's spiky
+  PbfGradient pbf_gradient = PbfGradient::Spiky;  // Macklin & Mueller; docs/pbf.md
   float pbf_relaxation = 2.0f;       // eps in the lambda denominator / rest sum |grad C|^2
   float scorr_k = 0.0f;              // tensile correction strength (off; docs/pbf.md)
   int scorr_n = 4;                   // tensile correction exponent
   float scorr_dq = 0.2f;             // |dq| / support radius
-  float xsph_c = 0.01f;              // XSPH viscosity coefficient
+  float xsph_c = 0.05f;              // XSPH viscosity coefficient (Macklin & Mueller: 0.01)
   float vorticity_eps = 0.01f;       // m/s, vorticity confinement: a = eps (N x omega)
   float collision_restitution = 0.0f;// normal restitution at walls, terrain, obstacles
   int max_particles_3d = 200000;     // capacity of the 3D particle arrays

@@ -83,9 +83,9 @@ const std::vector<Entry>& entries() {
                         "PBF constraint iterations per step"));
     {
       Entry e;
-      e.info = {"pbf_gradient", "", ParamInfo::Type::Choice, 0, 0, 1, {"poly6", "spiky"},
-                "kernel gradient in the PBF constraint: poly6 (the exact gradient of the poly6 "
-                "density) or spiky (Macklin & Mueller; feeds energy into water at rest)"};
+      e.info = {"pbf_gradient", "", ParamInfo::Type::Choice, 1, 0, 1, {"poly6", "spiky"},
+                "kernel gradient in the PBF constraint: spiky (Macklin & Mueller) or poly6 (the "
+                "exact gradient of the density; lets particles clump, docs/pbf.md)"};
       e.get_choice = [](const Params& p) { return p.pbf_gradient == PbfGradient::Poly6 ? 0 : 1; };
       e.set_choice = [](Params& p, int v) {
         p.pbf_gradient = v == 0 ? PbfGradient::Poly6 : PbfGradient::Spiky;
@@ -102,7 +102,8 @@ const std::vector<Entry>& entries() {
                         "tensile correction exponent n (Macklin & Mueller: 4)"));
     t.push_back(real("scorr_dq", "1", &P::scorr_dq, 0.0, 0.9,
                      "tensile correction |dq| as a fraction of the 3D support radius (0.1 to 0.3)"));
-    t.push_back(real("xsph_c", "1", &P::xsph_c, 0.0, 1.0, "XSPH viscosity coefficient c"));
+    t.push_back(real("xsph_c", "1", &P::xsph_c, 0.0, 1.0,
+                     "XSPH viscosity coefficient c (Macklin & Mueller: 0.01; docs/pbf.md)"));
     t.push_back(real("vorticity_eps", "m/s", &P::vorticity_eps, 0.0, 100.0,
                      "vorticity confinement strength eps: acceleration eps (N x omega)"));
     t.push_back(real("collision_restitution", "1", &P::collision_restitution, 0.0, 1.0,
