@@ -336,24 +336,32 @@ struct PbfDensityLambda {
   Vec3 bgrad;    // the solids' part of grad_{p_i} C_i (pbf_boundary), for pbf_correction
 };
 
+// If `gfac` is given, the gradient factor of every visited neighbour (0 beyond R) is written
+// to it in visiting order, for pbf_correction to reuse (positions do not change in between).
 template <class Nb>
 SWSPH_HD PbfDensityLambda pbf_density_lambda(const SimConst& c, const Vec3* p, int i,
-                                             const Nb& nb) {
+                                             const Nb& nb, float* gfac = nullptr) {
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
   const Vec3 pi = p[i];
   float wsum = K.W(0.0f);
   Vec3 gi{0.0f, 0.0f, 0.0f};
   float g2 = 0.0f;
+  int k = 0;
   nb(i, [&](int j) {
     const Vec3 d = pi - p[j];
     const float r2 = length2(d);
-    if (r2 >= K.R2) return;
-    wsum += K.W(r2);
-    if (r2 <= 0.0f) return;
-    const Vec3 gw = (V * K.gradf(r2)) * d;
-    gi += gw;
-    g2 += length2(gw);
+    float g = 0.0f;
+    if (r2 < K.R2) {
+      wsum += K.W(r2);
+      if (r2 > 0.0f) {
+        g = K.gradf(r2);
+        const Vec3 gw = (V * g) * d;
+        gi += gw;
+        g2 += length2(gw);
+      }
+    }
+    if (gfac) gfac[k++] = g;
   });
   const PbfBoundary b = pbf_boundary(c, pi);
   gi += b.grad;
@@ -377,23 +385,26 @@ SWSPH_HD float pbf_scorr(const SimConst& c, float w) {
 // paper writes 1/rho0 with unit masses, V = m / rho0 here), plus lambda_i times the solids'
 // part of grad_{p_i} C_i. The pair term is antisymmetric in (i, j), so corrections of a pair are
 // equal and opposite.
-// `bgrad_i` is PbfDensityLambda::bgrad of this iteration (positions unchanged since).
+// `bgrad_i` is PbfDensityLambda::bgrad of this iteration (positions unchanged since), `gfac`
+// (optional) the gradient factors pbf_density_lambda wrote for the same visitor.
 template <class Nb>
 SWSPH_HD Vec3 pbf_correction(const SimConst& c, const Vec3* p, const float* lambda, Vec3 bgrad_i,
-                             int i, const Nb& nb) {
+                             int i, const Nb& nb, const float* gfac = nullptr) {
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
   const bool scorr = c.scorr_k > 0.0f;
   const Vec3 pi = p[i];
   const float li = lambda[i];
   Vec3 dp{0.0f, 0.0f, 0.0f};
+  int k = 0;
   nb(i, [&](int j) {
+    const float gc = gfac ? gfac[k++] : 0.0f;
     const Vec3 d = pi - p[j];
     const float r2 = length2(d);
     if (r2 >= K.R2 || r2 <= 0.0f) return;
     float s = li + lambda[j];
     if (scorr) s += pbf_scorr(c, K.W(r2));
-    dp += (s * K.gradf(r2)) * d;
+    dp += (s * (gfac ? gc : K.gradf(r2))) * d;
   });
   // solids: Delta p_i += lambda_i grad_{p_i} C_i (their part; solids carry no constraint)
   return V * dp + li * bgrad_i;
@@ -426,38 +437,52 @@ struct PbfVortXsph {
   Vec3 xsph;   // V sum_j (v_j - v_i) W_ij; XSPH adds c times it to v_i (eq. 17)
 };
 
+// `gfac` as in pbf_density_lambda (for pbf_vorticity_accel).
 template <class Nb>
 SWSPH_HD PbfVortXsph pbf_vorticity_xsph(const SimConst& c, const Vec3* p, const Vec3* v, int i,
-                                        const Nb& nb) {
+                                        const Nb& nb, float* gfac = nullptr) {
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
   const Vec3 pi = p[i], vi = v[i];
   Vec3 w{0.0f, 0.0f, 0.0f}, xs{0.0f, 0.0f, 0.0f};
+  int k = 0;
   nb(i, [&](int j) {
     const Vec3 d = pi - p[j];
     const float r2 = length2(d);
-    if (r2 >= K.R2) return;
-    const Vec3 vij = vi - v[j];
-    xs -= K.W(r2) * vij;
-    if (r2 > 0.0f) w += cross(vij, K.gradf(r2) * d);
+    float g = 0.0f;
+    if (r2 < K.R2) {
+      const Vec3 vij = vi - v[j];
+      xs -= K.W(r2) * vij;
+      if (r2 > 0.0f) {
+        g = K.gradf(r2);
+        w += cross(vij, g * d);
+      }
+    }
+    if (gfac) gfac[k++] = g;
   });
   return {V * w, V * xs};
 }
 
-// Vorticity confinement (eq. 16): eta = grad |omega| = V sum_j (|omega_j| - |omega_i|) grad W_ij,
-// N = eta / |eta|, acceleration a = eps (N x omega_i) (eps in m/s; docs/pbf.md).
+// Vorticity confinement (eq. 16): eta = grad |omega| ~ sum_j (|omega_j| - |omega_i|) grad W_ij
+// (only its direction is used), N = eta / |eta|, acceleration a = eps (N x omega_i) (eps in
+// m/s; docs/pbf.md). Optional: `omega_len` = |omega| per particle, `gfac` the factors
+// pbf_vorticity_xsph wrote (positions unchanged since).
 template <class Nb>
 SWSPH_HD Vec3 pbf_vorticity_accel(const SimConst& c, const Vec3* p, const Vec3* omega, int i,
-                                  const Nb& nb) {
+                                  const Nb& nb, const float* omega_len = nullptr,
+                                  const float* gfac = nullptr) {
   const PbfKernel K(c);
   const Vec3 pi = p[i], wi = omega[i];
-  const float li = length(wi);
+  const float li = omega_len ? omega_len[i] : length(wi);
   Vec3 eta{0.0f, 0.0f, 0.0f};
+  int k = 0;
   nb(i, [&](int j) {
+    const float gc = gfac ? gfac[k++] : 0.0f;
     const Vec3 d = pi - p[j];
     const float r2 = length2(d);
     if (r2 >= K.R2 || r2 <= 0.0f) return;
-    eta += ((length(omega[j]) - li) * K.gradf(r2)) * d;
+    const float lj = omega_len ? omega_len[j] : length(omega[j]);
+    eta += ((lj - li) * (gfac ? gc : K.gradf(r2))) * d;
   });
   const float le = length(eta);
   if (le <= 1e-12f) return {0.0f, 0.0f, 0.0f};  // no gradient of |omega|: no confinement

@@ -75,6 +75,7 @@ class CpuBackend final : public Backend {
   // from the predicted positions and kept for the step's iterations and finalize; the search
   // writes fixed-stride rows into nb_rows3_ first)
   std::vector<int> nb_start3_, nb_index3_, nb_rows3_, nb_count3_;
+  std::vector<float> nb_gfac3_;  // per-pair kernel gradient factors, density -> correction pass
   int nb_stride3_ = 48;
   std::vector<Vec3> bgrad3_;  // solids' part of grad C_i, density pass -> correction pass
   std::vector<int> sort_scratch_id3_;  // for reordering the ids by cell

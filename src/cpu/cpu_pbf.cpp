@@ -115,6 +115,7 @@ void CpuBackend::build_neighbors_3d() {
   start[0] = 0;
   for (int i = 0; i < n; ++i) start[i + 1] = start[i] + count[i];
   if (nb_index3_.size() < size_t(start[n])) nb_index3_.resize(size_t(start[n]));
+  if (nb_gfac3_.size() < size_t(start[n])) nb_gfac3_.resize(size_t(start[n]));
   int* index = nb_index3_.data();
   const int* rows = nb_rows3_.data();
   const size_t stride = size_t(nb_stride3_);
@@ -133,17 +134,20 @@ void CpuBackend::pbf_iterate() {
   Vec3* bgrad = bgrad3_.data();
   float* lambda = lambda3_.data();
   float* rho = rho3_.data();
+  float* gfac = nb_gfac3_.data();
+  const int* start = nb_start3_.data();
 #pragma omp parallel if (n >= kParallelMin)
   {
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
-      const PbfDensityLambda r = pbf_density_lambda(c_, p, i, nb);
+      const PbfDensityLambda r = pbf_density_lambda(c_, p, i, nb, gfac + start[i]);
       rho[i] = r.rho;
       lambda[i] = r.lambda;
       bgrad[i] = r.bgrad;
     }
 #pragma omp for schedule(static)
-    for (int i = 0; i < n; ++i) dp[i] = pbf_correction(c_, p, lambda, bgrad[i], i, nb);
+    for (int i = 0; i < n; ++i)
+      dp[i] = pbf_correction(c_, p, lambda, bgrad[i], i, nb, gfac + start[i]);
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) p[i] = pbf_collide(c_, p[i] + dp[i], x[i]);
   }
@@ -159,20 +163,24 @@ void CpuBackend::pbf_finalize() {
   Vec3* omega = omega3_.data();
   const bool vort = c_.vort_eps > 0.0f;
   const float xc = c_.xsph_c, dt = c_.dt;
+  float* gfac = nb_gfac3_.data();
+  float* wlen = rho3_.data();  // |omega|; the densities are not needed after the iterations
+  const int* start = nb_start3_.data();
 #pragma omp parallel if (n >= kParallelMin)
   {
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) v[i] = pbf_velocity(c_, x[i], p[i], v[i]);
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
-      const PbfVortXsph r = pbf_vorticity_xsph(c_, p, v, i, nb);
+      const PbfVortXsph r = pbf_vorticity_xsph(c_, p, v, i, nb, gfac + start[i]);
       omega[i] = r.omega;
+      wlen[i] = length(r.omega);
       dv[i] = xc * r.xsph;
     }
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
       Vec3 d = dv[i];
-      if (vort) d += dt * pbf_vorticity_accel(c_, p, omega, i, nb);
+      if (vort) d += dt * pbf_vorticity_accel(c_, p, omega, i, nb, wlen, gfac + start[i]);
       v[i] += d;
       x[i] = p[i];
     }
