@@ -99,6 +99,42 @@ inline float pbf_lattice_grad2(float s, float R, int spiky_gradient) {
   return float(g2 / (wsum * wsum));
 }
 
+// Calls f(j, d, r2, g) for the neighbours j with 0 < r2 = |d|^2 < R^2, d = p_i - p_j, and g the
+// gradient factor: read from `gfac` when given (one entry per visited neighbour, as the density
+// and vorticity passes write them), else computed.
+template <class Nb, class F>
+SWSPH_HD void pbf_pairs(const PbfKernel& K, const Vec3* p, int i, const Nb& nb, const float* gfac,
+                        F&& f) {
+  const Vec3 pi = p[i];
+  int k = 0;
+  nb(i, [&](int j) {
+    const float gc = gfac ? gfac[k++] : 0.0f;
+    const Vec3 d = pi - p[j];
+    const float r2 = length2(d);
+    if (r2 >= K.R2 || r2 <= 0.0f) return;
+    f(j, d, r2, gfac ? gc : K.gradf(r2));
+  });
+}
+
+// The writing side: calls f(j, d, r2, g) for the neighbours with r2 < R^2 (g = 0 at r2 = 0) and,
+// when `gfac` is given, records g for every visited neighbour (0 beyond R).
+template <class Nb, class F>
+SWSPH_HD void pbf_pairs_record(const PbfKernel& K, const Vec3* p, int i, const Nb& nb,
+                               float* gfac, F&& f) {
+  const Vec3 pi = p[i];
+  int k = 0;
+  nb(i, [&](int j) {
+    const Vec3 d = pi - p[j];
+    const float r2 = length2(d);
+    float g = 0.0f;
+    if (r2 < K.R2) {
+      if (r2 > 0.0f) g = K.gradf(r2);
+      f(j, d, r2, g);
+    }
+    if (gfac) gfac[k++] = g;
+  });
+}
+
 // ---- predict (Algorithm 1 lines 2-4) ----
 
 // v += dt (gravity + external acceleration); the predicted position p = x + dt v.
@@ -347,21 +383,11 @@ SWSPH_HD PbfDensityLambda pbf_density_lambda(const SimConst& c, const Vec3* p, i
   float wsum = K.W(0.0f);
   Vec3 gi{0.0f, 0.0f, 0.0f};
   float g2 = 0.0f;
-  int k = 0;
-  nb(i, [&](int j) {
-    const Vec3 d = pi - p[j];
-    const float r2 = length2(d);
-    float g = 0.0f;
-    if (r2 < K.R2) {
-      wsum += K.W(r2);
-      if (r2 > 0.0f) {
-        g = K.gradf(r2);
-        const Vec3 gw = (V * g) * d;
-        gi += gw;
-        g2 += length2(gw);
-      }
-    }
-    if (gfac) gfac[k++] = g;
+  pbf_pairs_record(K, p, i, nb, gfac, [&](int, Vec3 d, float r2, float g) {
+    wsum += K.W(r2);
+    const Vec3 gw = (V * g) * d;
+    gi += gw;
+    g2 += length2(gw);
   });
   const PbfBoundary b = pbf_boundary(c, pi);
   gi += b.grad;
@@ -393,18 +419,12 @@ SWSPH_HD Vec3 pbf_correction(const SimConst& c, const Vec3* p, const float* lamb
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
   const bool scorr = c.scorr_k > 0.0f;
-  const Vec3 pi = p[i];
   const float li = lambda[i];
   Vec3 dp{0.0f, 0.0f, 0.0f};
-  int k = 0;
-  nb(i, [&](int j) {
-    const float gc = gfac ? gfac[k++] : 0.0f;
-    const Vec3 d = pi - p[j];
-    const float r2 = length2(d);
-    if (r2 >= K.R2 || r2 <= 0.0f) return;
+  pbf_pairs(K, p, i, nb, gfac, [&](int j, Vec3 d, float r2, float g) {
     float s = li + lambda[j];
     if (scorr) s += pbf_scorr(c, K.W(r2));
-    dp += (s * (gfac ? gc : K.gradf(r2))) * d;
+    dp += (s * g) * d;
   });
   // solids: Delta p_i += lambda_i grad_{p_i} C_i (their part; solids carry no constraint)
   return V * dp + li * bgrad_i;
@@ -443,22 +463,12 @@ SWSPH_HD PbfVortXsph pbf_vorticity_xsph(const SimConst& c, const Vec3* p, const 
                                         const Nb& nb, float* gfac = nullptr) {
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
-  const Vec3 pi = p[i], vi = v[i];
+  const Vec3 vi = v[i];
   Vec3 w{0.0f, 0.0f, 0.0f}, xs{0.0f, 0.0f, 0.0f};
-  int k = 0;
-  nb(i, [&](int j) {
-    const Vec3 d = pi - p[j];
-    const float r2 = length2(d);
-    float g = 0.0f;
-    if (r2 < K.R2) {
-      const Vec3 vij = vi - v[j];
-      xs -= K.W(r2) * vij;
-      if (r2 > 0.0f) {
-        g = K.gradf(r2);
-        w += cross(vij, g * d);
-      }
-    }
-    if (gfac) gfac[k++] = g;
+  pbf_pairs_record(K, p, i, nb, gfac, [&](int j, Vec3 d, float r2, float g) {
+    const Vec3 vij = vi - v[j];
+    xs -= K.W(r2) * vij;
+    w += cross(vij, g * d);
   });
   return {V * w, V * xs};
 }
@@ -472,17 +482,12 @@ SWSPH_HD Vec3 pbf_vorticity_accel(const SimConst& c, const Vec3* p, const Vec3* 
                                   const Nb& nb, const float* omega_len = nullptr,
                                   const float* gfac = nullptr) {
   const PbfKernel K(c);
-  const Vec3 pi = p[i], wi = omega[i];
+  const Vec3 wi = omega[i];
   const float li = omega_len ? omega_len[i] : length(wi);
   Vec3 eta{0.0f, 0.0f, 0.0f};
-  int k = 0;
-  nb(i, [&](int j) {
-    const float gc = gfac ? gfac[k++] : 0.0f;
-    const Vec3 d = pi - p[j];
-    const float r2 = length2(d);
-    if (r2 >= K.R2 || r2 <= 0.0f) return;
+  pbf_pairs(K, p, i, nb, gfac, [&](int j, Vec3 d, float, float g) {
     const float lj = omega_len ? omega_len[j] : length(omega[j]);
-    eta += ((lj - li) * (gfac ? gc : K.gradf(r2))) * d;
+    eta += ((lj - li) * g) * d;
   });
   const float le = length(eta);
   if (le <= 1e-12f) return {0.0f, 0.0f, 0.0f};  // no gradient of |omega|: no confinement
