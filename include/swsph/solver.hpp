@@ -109,7 +109,7 @@ class Solver {
  private:
   Scene scene_;
   std::unique_ptr<Backend> backend_;
-  bool has_coupling_ = true;
+  bool has_2d_ = true;  // the scene has 2D particles
   double time_ = 0.0;
   long steps_ = 0;
 };

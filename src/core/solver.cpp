@@ -51,6 +51,7 @@ std::unique_ptr<Backend> make_backend(const SolverOptions& o) {
 StepPlan plan_for(const Scene& s, bool has_2d) {
   StepPlan p;
   p.pbf = s.params.max_particles_3d > 0;
+  p.layer_2d = has_2d;
   p.coupling = p.pbf && has_2d;
   p.ghosts = s.params.ghosts && has_2d;
   p.pbf_iterations = s.params.pbf_iterations;
@@ -67,7 +68,7 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
   const InitialState init = make_initial_state(scene_, c);
   if (init.x2.empty() && init.x3.empty())
     throw Error("scene '" + scene_.name + "': no water (no 2D or 3D particle was filled)");
-  has_coupling_ = !init.x2.empty();
+  has_2d_ = !init.x2.empty();
   backend_ = make_backend(options);
   backend_->upload(init, c);
   prime(*backend_);
@@ -77,7 +78,7 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
 Solver::~Solver() = default;
 
 void Solver::step() {
-  const StepPlan plan = plan_for(scene_, has_coupling_);
+  const StepPlan plan = plan_for(scene_, has_2d_);
   backend_->run_step([&] { step_sequence(*backend_, plan); });
   time_ += scene_.params.dt;
   ++steps_;

@@ -34,12 +34,14 @@ void prime(Backend& b) {
 
 void step_sequence(Backend& b, const StepPlan& plan) {
   const bool t = plan.timers;
-  timed(b, t, kGrid2D, [&] { b.build_grid_2d(); });
-  timed(b, t, kBoundary2D, [&] { b.boundary_mass_2d(); });
-  timed(b, t, kDensity2D, [&] { b.density_2d(); });
-  timed(b, t, kForces2D, [&] { b.forces_2d(); });
-  if (plan.coupling) timed(b, t, kSpawn, [&] { b.spawn_3d(); });
-  timed(b, t, kIntegrate2D, [&] { b.integrate_2d(); });
+  if (plan.layer_2d) {
+    timed(b, t, kGrid2D, [&] { b.build_grid_2d(); });
+    timed(b, t, kBoundary2D, [&] { b.boundary_mass_2d(); });
+    timed(b, t, kDensity2D, [&] { b.density_2d(); });
+    timed(b, t, kForces2D, [&] { b.forces_2d(); });
+    if (plan.coupling) timed(b, t, kSpawn, [&] { b.spawn_3d(); });
+    timed(b, t, kIntegrate2D, [&] { b.integrate_2d(); });
+  }
   if (plan.pbf) {
     timed(b, t, kPredict3D, [&] { b.pbf_predict(); });
     timed(b, t, kGrid3D, [&] { b.build_grid_3d(); });

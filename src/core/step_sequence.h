@@ -4,6 +4,7 @@
 namespace swsph {
 
 struct StepPlan {
+  bool layer_2d = true;   // the scene has 2D particles (their number never changes)
   bool pbf = true;        // 3D particles can exist (capacity > 0)
   bool coupling = true;   // spawning and deletion (2D layer present and 3D capacity > 0)
   bool ghosts = true;
