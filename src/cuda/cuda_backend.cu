@@ -38,12 +38,6 @@ void CudaBackend::check_launch(const char* kernel) const {
   if (e != cudaSuccess) cuda_fail(e, kernel, "kernel launch", 0);
 }
 
-#define SWSPH_LAUNCH(kernel, n, ...)                                                       \
-  do {                                                                                     \
-    kernel<<<cuda::blocks_for(n), cuda::kBlock, 0, stream_>>>(__VA_ARGS__);                \
-    check_launch("launch of " #kernel);                                                    \
-  } while (0)
-
 // ---------------------------------------------------------------------------------------------
 // kernels of the 2D layer: one thread per particle, each a call of the shared function
 
@@ -323,8 +317,10 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   cs3_.allocate(size_t(nc3));
   ce3_.allocate(size_t(nc3));
   p0_3_.allocate(cap);
+  cell3_.allocate(cap);
   nbr_cnt_.allocate(cap);
   bgrad3_.allocate(cap);
+  gfac3_.allocate(cap * size_t(kListK));
   nbr_idx_.allocate(cap * size_t(kListK));
   list_ready_ = false;
   pswap_[0] = pswap_[1] = 0;

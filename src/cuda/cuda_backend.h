@@ -64,6 +64,7 @@ struct DeviceCounters {
   int n_ghosts;    // ghosts written by the last ghost stage
   int next_id3;    // next persistent 3D id
   int spawn_new;   // spawns of the current step (scratch)
+  int n3_built;    // 3D particles at the last 3D grid build (their cells are cleared next time)
   unsigned long long spawned, refused_spawns, deleted, ghosts_dropped;
 };
 
@@ -229,10 +230,12 @@ class CudaBackend final : public Backend {
   DeviceArray<int> order3_[2];
   DeviceArray<int> cs3_, ce3_;
   DeviceArray<Vec3> p0_3_;  // predicted positions at the grid build (the neighbour search's)
+  DeviceArray<unsigned> cell3_;  // cell of each sorted particle at the last build
   int pswap_[2] = {0, 0};
   static constexpr int kListK = 64;  // neighbours kept per particle in the list (more: grid walk)
   DeviceArray<int> nbr_cnt_, nbr_idx_;
   DeviceArray<Vec3> bgrad3_;  // solids' part of grad C_i, density pass -> correction pass
+  DeviceArray<float> gfac3_;  // kListK gradient factors per particle, density -> correction
   bool list_ready_ = false;  // the list holds this step's neighbours
   int bits3_ = 1;
 

@@ -15,18 +15,6 @@
 
 namespace swsph {
 
-#define SWSPH_LAUNCH(kernel, n, ...)                                                       \
-  do {                                                                                     \
-    kernel<<<cuda::blocks_for(n), cuda::kBlock, 0, stream_>>>(__VA_ARGS__);                \
-    check_launch("launch of " #kernel);                                                    \
-  } while (0)
-// over the capacity of the 3D arrays, of which the live prefix does the work
-#define SWSPH_LAUNCH3(kernel, n, ...)                                                      \
-  do {                                                                                     \
-    kernel<<<cuda::blocks_for(n, cuda::kBlock3), cuda::kBlock3, 0, stream_>>>(__VA_ARGS__); \
-    check_launch("launch of " #kernel);                                                    \
-  } while (0)
-
 namespace {
 
 // ---- spawning ----

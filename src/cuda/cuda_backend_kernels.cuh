@@ -34,3 +34,17 @@ __device__ __forceinline__ void mark_cell_range(const unsigned* keys, int k, int
 
 }  // namespace cuda
 }  // namespace swsph
+
+// Launches over n threads on the backend's stream and checks the launch (inside CudaBackend's
+// member functions); SWSPH_LAUNCH3 is for kernels over the capacity of the 3D arrays, of which
+// only the live prefix works.
+#define SWSPH_LAUNCH(kernel, n, ...)                                                         \
+  do {                                                                                       \
+    kernel<<<cuda::blocks_for(n), cuda::kBlock, 0, stream_>>>(__VA_ARGS__);                  \
+    check_launch("launch of " #kernel);                                                      \
+  } while (0)
+#define SWSPH_LAUNCH3(kernel, n, ...)                                                        \
+  do {                                                                                       \
+    kernel<<<cuda::blocks_for(n, cuda::kBlock3), cuda::kBlock3, 0, stream_>>>(__VA_ARGS__);  \
+    check_launch("launch of " #kernel);                                                      \
+  } while (0)

@@ -20,18 +20,6 @@
 
 namespace swsph {
 
-#define SWSPH_LAUNCH(kernel, n, ...)                                                       \
-  do {                                                                                     \
-    kernel<<<cuda::blocks_for(n), cuda::kBlock, 0, stream_>>>(__VA_ARGS__);                \
-    check_launch("launch of " #kernel);                                                    \
-  } while (0)
-// over the capacity of the 3D arrays, of which the live prefix does the work
-#define SWSPH_LAUNCH3(kernel, n, ...)                                                      \
-  do {                                                                                     \
-    kernel<<<cuda::blocks_for(n, cuda::kBlock3), cuda::kBlock3, 0, stream_>>>(__VA_ARGS__); \
-    check_launch("launch of " #kernel);                                                    \
-  } while (0)
-
 namespace {
 
 struct RecordingNeighbors {
@@ -52,6 +40,7 @@ struct RecordingNeighbors {
 };
 
 struct ListNeighbors {
+  static constexpr int kMax = 64;  // CudaBackend::kListK
   PbfGridNeighbors grid;
   const int* cnt;
   const int* idx;
@@ -63,6 +52,8 @@ struct ListNeighbors {
       grid(i, f);
       return;
     }
+    // unrolled: the loads of several neighbours go out together (the sums keep their order)
+#pragma unroll 4
     for (int k = 0; k < n; ++k) f(idx[k * cap + i]);
   }
 };
@@ -82,26 +73,28 @@ __global__ void k_pbf_predict(const SimConst* __restrict__ cp, Fluid3D f,
 }
 
 // Cell keys of the live particles' predicted positions; free slots get key nc (sorted last).
+// The ranges of the cells the last build filled are cleared here (O(particles), not O(cells)).
 __global__ void k_keys_3d(const SimConst* __restrict__ cp, const Vec3* __restrict__ p, int cap,
-                          const DeviceCounters* __restrict__ kc, unsigned* keys, int* idx, int* cs,
-                          int* ce, int nc) {
+                          const DeviceCounters* __restrict__ kc, unsigned* keys, int* idx,
+                          const unsigned* __restrict__ old_cell, int* cs, int* ce, int nc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i < cap) {
-    keys[i] = i < live3(kc) ? unsigned(cp->grid3d.cell_of(p[i])) : unsigned(nc);
-    idx[i] = i;
-  }
-  if (i < nc) {
-    cs[i] = 0;
-    ce[i] = 0;
+  if (i >= cap) return;
+  keys[i] = i < live3(kc) ? unsigned(cp->grid3d.cell_of(p[i])) : unsigned(nc);
+  idx[i] = i;
+  if (i < kc->n3_built) {
+    const unsigned c = old_cell[i];
+    cs[c] = 0;
+    ce[c] = 0;
   }
 }
 
 // The CPU permutes x, v, p and id (the other arrays are recomputed before they are read).
 __global__ void k_gather_3d(Fluid3D s, Fluid3D d, Vec3* p0, const int* __restrict__ order,
-                            const unsigned* __restrict__ keys, const DeviceCounters* __restrict__ kc,
-                            int* cs, int* ce) {
+                            const unsigned* __restrict__ keys, DeviceCounters* kc, int* cs,
+                            int* ce, unsigned* cell) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   const int n = live3(kc);
+  if (k == 0) kc->n3_built = n;  // read only by the next k_keys_3d
   if (k >= s.capacity || k >= n) return;
   const int o = order[k];
   d.x[k] = s.x[o];
@@ -110,18 +103,24 @@ __global__ void k_gather_3d(Fluid3D s, Fluid3D d, Vec3* p0, const int* __restric
   d.p[k] = p;
   p0[k] = p;
   d.id[k] = s.id[o];
+  cell[k] = keys[k];
   // keys beyond n hold the free-slot key, which differs from every cell's
   cuda::mark_cell_range(keys, k, s.capacity, cs, ce);
 }
 
+// gfac: per particle, kListK slots for the gradient factors of its listed neighbours, written
+// by the density pass and reused by the correction of the same iteration (pbf.h's optional
+// argument; the same values either way). Only for particles whose list holds all neighbours.
 template <class Nb>
 __global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f,
                                      Nb nbv, const DeviceCounters* __restrict__ kc,
-                                     Vec3* bgrad) {
+                                     Vec3* bgrad, float* gfac, const int* __restrict__ cnt) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= f.capacity || i >= live3(kc)) return;
   const Nb nb = nbv;
-  const PbfDensityLambda r = pbf_density_lambda(*cp, f.p, i, nb);
+  float* gf = gfac && cnt[i] <= ListNeighbors::kMax ? gfac + size_t(i) * ListNeighbors::kMax
+                                                    : nullptr;
+  const PbfDensityLambda r = pbf_density_lambda(*cp, f.p, i, nb, gf);
   f.rho[i] = r.rho;
   f.lambda[i] = r.lambda;
   bgrad[i] = r.bgrad;
@@ -132,12 +131,16 @@ __global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f,
 template <class Nb>
 __global__ void k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f, Nb nbv,
                               const DeviceCounters* __restrict__ kc,
-                              const Vec3* __restrict__ bgrad) {
+                              const Vec3* __restrict__ bgrad, const float* __restrict__ gfac,
+                              const int* __restrict__ cnt) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
   const Nb nb = nbv;
-  const Vec3 dp = pbf_correction(c, f.p, f.lambda, bgrad[i], i, nb);
+  const float* gf = gfac && cnt[i] <= ListNeighbors::kMax
+                        ? gfac + size_t(i) * ListNeighbors::kMax
+                        : nullptr;
+  const Vec3 dp = pbf_correction(c, f.p, f.lambda, bgrad[i], i, nb, gf);
   f.dp[i] = pbf_collide(c, f.p[i] + dp, f.x[i]);
 }
 
@@ -196,34 +199,37 @@ void CudaBackend::build_grid_3d() {
   if (cap3_ == 0) return;
   const int nc = c_.grid3d.num_cells();
   const Fluid3D& src = f3_[cur3_];
-  SWSPH_LAUNCH(k_keys_3d, std::max(cap3_, nc), c_d_.get(), src.p, cap3_, counters_d_.get(),
-               keys3_[0].get(), order3_[0].get(), cs3_.get(), ce3_.get(), nc);
+  SWSPH_LAUNCH(k_keys_3d, cap3_, c_d_.get(), src.p, cap3_, counters_d_.get(), keys3_[0].get(),
+               order3_[0].get(), cell3_.get(), cs3_.get(), ce3_.get(), nc);
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(cub_temp_.get(), bytes, keys3_[0].get(),
                                              keys3_[1].get(), order3_[0].get(), order3_[1].get(),
                                              cap3_, 0, bits3_, stream_));
   const Fluid3D& dst = f3_[cur3_ ^ 1];
   SWSPH_LAUNCH3(k_gather_3d, cap3_, src, dst, p0_3_.get(), order3_[1].get(), keys3_[1].get(),
-               counters_d_.get(), cs3_.get(), ce3_.get());
+                counters_d_.get(), cs3_.get(), ce3_.get(), cell3_.get());
   cur3_ ^= 1;
   list_ready_ = false;  // the next neighbour pass records the list of this grid
 }
 
 void CudaBackend::pbf_iterate() {
+  static_assert(ListNeighbors::kMax == kListK, "one list length");
   if (cap3_ == 0) return;
   const PbfGridNeighbors grid{grid3d_view(), p0_3_.get(), c_.R3d};
   const ListNeighbors list{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
+  const RecordingNeighbors rec{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
+  // the first pass records the list (its counts are not known before), so it has no factors
+  float* gfac = list_ready_ ? gfac3_.get() : nullptr;
   if (!list_ready_) {
-    const RecordingNeighbors rec{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
     SWSPH_LAUNCH3(k_pbf_density_lambda<RecordingNeighbors>, cap3_, c_d_.get(), f3_[cur3_], rec,
-                  counters_d_.get(), bgrad3_.get());
+                  counters_d_.get(), bgrad3_.get(), nullptr, nbr_cnt_.get());
     list_ready_ = true;
   } else {
     SWSPH_LAUNCH3(k_pbf_density_lambda<ListNeighbors>, cap3_, c_d_.get(), f3_[cur3_], list,
-                  counters_d_.get(), bgrad3_.get());
+                  counters_d_.get(), bgrad3_.get(), gfac, nbr_cnt_.get());
   }
   SWSPH_LAUNCH3(k_pbf_correct<ListNeighbors>, cap3_, c_d_.get(), f3_[cur3_], list,
-                counters_d_.get(), bgrad3_.get());
+                counters_d_.get(), bgrad3_.get(), gfac, nbr_cnt_.get());
   swap_p_dp(cur3_);
 }
 
