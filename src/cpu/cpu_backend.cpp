@@ -218,7 +218,9 @@ void CpuBackend::density_2d() {
 #pragma omp parallel
   {
     const int t = thread_index();
-    std::vector<int>& list = nb_lists_[size_t(t)];
+    // a thread-local vector while filling: the vectors' headers in nb_lists_ share cache lines
+    std::vector<int> list;
+    list.swap(nb_lists_[size_t(t)]);
     list.clear();
     const RecordingNeighbors2D nb{GridFluidNeighbors2D{g, f.x, c_.R2d}, &list};
 #pragma omp for schedule(static)
@@ -233,6 +235,7 @@ void CpuBackend::density_2d() {
       nb_begin_[size_t(i)] = int(begin);
       nb_count_[size_t(i)] = int(list.size() - begin);
     }
+    list.swap(nb_lists_[size_t(t)]);
   }
 }
 
