@@ -547,11 +547,14 @@ TEST(Run, ConservingModeKeepsTotalMassAndDropSettles) {
 }
 
 TEST(Run, CapacityReachedRunsToTheEnd) {
-  // The drop in arrays of capacity 20 more than its particles: the splash wants more.
-  Scene s = drop_on_pool(1);
-  const SimConst c0 = make_sim_const(s);
-  const int cap = int(make_initial_state(s, c0).x3.size()) + 20;
-  s.params.max_particles_3d = cap;
+  // A collapsing column (scene 1 in small) spawns hundreds of 3D particles; the arrays hold 40.
+  Scene s = pool(3.0f, 0.3f, 0.1f, 40);
+  Water2D column;
+  column.shape = Water2D::Shape::Disc;
+  column.cx = 1.5f; column.cz = 1.5f; column.radius = 0.5f;
+  column.depth = 1.5f;
+  s.water_2d.insert(s.water_2d.begin(), column);  // the first region holding a point fills it
+  const int cap = 40;
   Solver sv(s, "cpu");
   const double m0 = sv.total_mass();
   for (int k = 0; k < 250; ++k) {

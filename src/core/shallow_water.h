@@ -87,20 +87,22 @@ SWSPH_HD Vec3 surface_point(const SimConst& c, Vec2 x, float h) {
 //   grad rho_i = sum_j m_j grad W_ij (fluid and boundary particles). Multiplied by m_i this is
 //   antisymmetric in i, j: it is the symmetric SPH pressure force of the equivalent 2D gas with
 //   p = g rho^2 / (2 rho0), so the fluid-fluid part conserves momentum exactly.
-//   lap u_i = sum_j 2 V_ij (u_i - u_j) (x_ij . grad W_ij) / (r_ij^2 + 0.01 R^2) (Brookshaw),
-//   V_ij = 2 m_j / (rho_i + rho_j), over fluid neighbours (free slip along walls).
+//   lap u_i = sum_j 2 V_ij (u_i - u_j) (x_ij . grad W_ij) / r_ij^2 (Brookshaw),
+//   V_ij = m_j (1/rho_i + 1/rho_j) / 2 (symmetric, so m_i V_ij = m_j V_ji: the viscous forces
+//   are pairwise equal and opposite), over fluid neighbours (free slip along walls).
 template <class FluidNb>
 SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
                               const GridView2D& bnd_grid, const Boundary2D& b, int i) {
   const Vec2 xi = f.x[i], ui = f.u[i];
-  const float rhoi = f.rho[i];
+  const float inv_rhoi = 1.0f / f.rho[i];
   Vec2 grad_rho{0.0f, 0.0f}, lap_u{0.0f, 0.0f};
-  const float eta2 = 0.01f * c.R2d * c.R2d;
   fluid_nb(xi, [&](int j, Vec2 d, float r2) {
     const float gw = sw_gradf(sqrtf(r2), c.R2d);
     grad_rho += (f.m[j] * gw) * d;
-    const float vij = 2.0f * f.m[j] / (rhoi + f.rho[j]);
-    lap_u += (2.0f * vij * gw * r2 / (r2 + eta2)) * (ui - f.u[j]);
+    // Brookshaw's (x_ij . grad W_ij) / r^2 is gw itself for grad W = gw x (bounded at r = 0 for
+    // Wendland C2, so no regularisation is needed)
+    const float vij = 0.5f * f.m[j] * (inv_rhoi + 1.0f / f.rho[j]);
+    lap_u += (2.0f * vij * gw) * (ui - f.u[j]);
   });
   for_each_neighbor(bnd_grid, b.x, xi, c.R2d, [&](int j, Vec2 d, float r2) {
     grad_rho += (b.m[j] * sw_gradf(sqrtf(r2), c.R2d)) * d;

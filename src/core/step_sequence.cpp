@@ -21,15 +21,16 @@ void timed(Backend& b, bool timers, int stage, F&& f) {
 }  // namespace
 
 void prime(Backend& b) {
-  // Depth, boundary masses and surface points of the initial state; run twice so that the
-  // boundary masses see the depths and h_prev, s_prev start equal to h, s (no spawn at step 0).
+  // Depth, boundary masses and surface points of the initial state. Boundary masses follow the
+  // depth next to them and the depth counts the boundary masses: a fixed point, reached by
+  // alternating the two (the wall depth error shrinks about 2.7x a pass, so 12 passes take a
+  // 0.15 m start error under a micrometre). Without it the walls' first steps look like a fast
+  // rise and spawn spurious 3D particles. The last passes leave h_prev, s_prev equal to h, s.
   b.build_grid_2d();
-  for (int k = 0; k < 2; ++k) {
+  for (int k = 0; k < 12; ++k) {
     b.boundary_mass_2d();
     b.density_2d();
   }
-  b.boundary_mass_2d();
-  b.density_2d();
 }
 
 void step_sequence(Backend& b, const StepPlan& plan) {
