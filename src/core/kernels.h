@@ -114,7 +114,7 @@ struct WendlandC2<3> {
 
 template <int D>
 SWSPH_HD float wendland_W(float r, float R) {
-  const float q = r / R;
+  const float q = r * (1.0f / R);  // 1/R is loop-invariant in a neighbour loop: no division per pair
   if (q >= 1.0f) return 0.0f;
   const float a = 1.0f - q;
   return WendlandC2<D>::norm(R) * a * a * a * a * (1.0f + 4.0f * q);
@@ -122,10 +122,10 @@ SWSPH_HD float wendland_W(float r, float R) {
 // Wendland C2 gradient factor: dW/dq = -20 C q (1-q)^3, so grad W = -20 C (1-q)^3 / R^2 * x.
 template <int D>
 SWSPH_HD float wendland_gradf(float r, float R) {
-  const float q = r / R;
+  const float q = r * (1.0f / R);
   if (q >= 1.0f) return 0.0f;
   const float a = 1.0f - q;
-  return -20.0f * WendlandC2<D>::norm(R) * a * a * a / (R * R);
+  return (-20.0f * WendlandC2<D>::norm(R) * (1.0f / (R * R))) * (a * a * a);
 }
 
 }  // namespace swsph
