@@ -196,14 +196,15 @@ LakeResult run_lake(const Scene& s, float level, int steps) {
 }  // namespace
 
 // Lake at rest, flat terrain: the lattice with depth-following boundary particles is an
-// equilibrium. After 1000 steps: speed under 1e-3 sqrt(g h) and surface flat to 0.1% of the depth.
+// equilibrium. After 1000 steps: speed under 1e-4 sqrt(g h) and surface flat to 1e-4 of the
+// depth (measured: 8e-6 m/s and 1.5e-7 m, the float rounding of the start-up's fixed point).
 TEST(LakeAtRest, FlatTerrain) {
   TerrainDesc flat;
   const float level = 0.2f;
   const LakeResult r = run_lake(lake(flat, level), level, 1000);
   const double c = std::sqrt(g * 0.2);
-  EXPECT_LT(r.max_speed, 1e-3 * c);
-  EXPECT_LT(r.max_dev, 1e-3 * 0.2);
+  EXPECT_LT(r.max_speed, 1e-4 * c);
+  EXPECT_LT(r.max_dev, 1e-4 * 0.2);
 }
 
 // Lake at rest on a sloped, bumpy terrain. The initial masses follow the local depth, but eq. 3
