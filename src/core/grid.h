@@ -44,26 +44,6 @@ struct GridView3D {
   const int* cell_end;
 };
 
-// Calls f(j, d, r2) for every particle j with |p - pos[j]|^2 < R^2, d = p - pos[j].
-template <class F>
-SWSPH_HD void for_each_neighbor(const GridView2D& grid, const Vec2* pos, Vec2 p, float R, F&& f) {
-  const int cx = grid.g.cx(p.x), cz = grid.g.cz(p.z);
-  const float R2 = R * R;
-  for (int z = cz - 1; z <= cz + 1; ++z) {
-    if (z < 0 || z >= grid.g.nz) continue;
-    for (int x = cx - 1; x <= cx + 1; ++x) {
-      if (x < 0 || x >= grid.g.nx) continue;
-      const int c = z * grid.g.nx + x;
-      const int end = grid.cell_end[c];
-      for (int j = grid.cell_start[c]; j < end; ++j) {
-        const Vec2 d = p - pos[j];
-        const float r2 = length2(d);
-        if (r2 < R2) f(j, d, r2);
-      }
-    }
-  }
-}
-
 namespace detail {
 // f's result when it returns bool (false: stop the search), else true.
 template <class F>
@@ -75,13 +55,16 @@ SWSPH_HD bool keep_searching(F& f, int j, Vec2 d, float r2) {
     return true;
   }
 }
+// The xz position of a point of the 2D layer: a 2D particle's position, or its surface point
+// s = (x, h + H, z) (which stays in the grid's order until the next rebuild).
+SWSPH_HD Vec2 xz_of(Vec2 p) { return p; }
+SWSPH_HD Vec2 xz_of(Vec3 p) { return {p.x, p.z}; }
 }  // namespace detail
 
-// The same over 3D points of the 2D layer (the surface points s = (x, h + H, z) of the 2D
-// particles, which stay in the grid's order until the next rebuild): distances in the xz plane.
-// f may return bool; false ends the search early.
-template <class F>
-SWSPH_HD void for_each_neighbor(const GridView2D& grid, const Vec3* pos, Vec2 p, float R, F&& f) {
+// Calls f(j, d, r2) for every point j with |p - pos[j]|^2 < R^2 in the xz plane, d = p - pos[j]
+// (pos: Vec2 positions or Vec3 surface points). f may return bool; false ends the search early.
+template <class P, class F>
+SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, float R, F&& f) {
   const int cx = grid.g.cx(p.x), cz = grid.g.cz(p.z);
   const float R2 = R * R;
   for (int z = cz - 1; z <= cz + 1; ++z) {
@@ -91,7 +74,7 @@ SWSPH_HD void for_each_neighbor(const GridView2D& grid, const Vec3* pos, Vec2 p,
       const int c = z * grid.g.nx + x;
       const int end = grid.cell_end[c];
       for (int j = grid.cell_start[c]; j < end; ++j) {
-        const Vec2 d{p.x - pos[j].x, p.z - pos[j].z};
+        const Vec2 d = p - detail::xz_of(pos[j]);
         const float r2 = length2(d);
         if (r2 < R2 && !detail::keep_searching(f, j, d, r2)) return;
       }
