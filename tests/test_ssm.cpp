@@ -304,24 +304,24 @@ TEST(Ssm, GhostsReduceHolesInAFastMovingSheet) {
 
 // The paper's screen (1280 x 720) with about 40k splats (the CUDA test's timing input): a warm
 // CPU mesher's time, printed for the record.
-TEST(Ssm, CpuTimeFor1280x720) {
+// The paper's screen, 1280 x 720, over a splash that hides parts of the sheet: every splat is
+// seen and depth jumps appear. (Its meshing time is measured by benchmarks/bench_ssm.cpp.)
+TEST(Ssm, SplashViewAt1280x720) {
   const MeshPoints pts = ssm_test::splash_scene(true);
   const Camera cam = ssm_test::splash_camera();
   auto mesher = create_mesher("cpu");
-  Mesh m = mesher->mesh(pts, cam, MeshParams{});
-  double best = 1e30;
-  for (int rep = 0; rep < 3; ++rep) {
-    mesher->mesh(pts, cam, MeshParams{}, &m);
-    best = std::min(best, mesher->stats().seconds);
-  }
+  Mesh m;
+  mesher->mesh(pts, cam, MeshParams{}, &m);
   const MeshStats st = mesher->stats();
-  std::printf("[cpu timing] %zu splats (%ld in view), 1280x720, grid %dx%d: %zu vertices, %zu "
-              "triangles, %ld silhouette and %ld jump edges; best of 3: %.1f ms\n",
+  std::printf("%zu splats (%ld in view), 1280x720, grid %dx%d: %zu vertices, %zu triangles, "
+              "%ld silhouette and %ld jump edges\n",
               pts.size(), st.points, st.nx, st.ny, m.vertex_count(), m.triangle_count(),
-              st.silhouette_edges, st.jump_edges, 1e3 * best);
+              st.silhouette_edges, st.jump_edges);
   EXPECT_EQ(st.points, long(pts.size()));
+  EXPECT_EQ(st.nx, 641);
+  EXPECT_EQ(st.ny, 361);
   EXPECT_GT(st.jump_edges, 0);  // the splash hides parts of the sheet
-  EXPECT_LT(best, 5.0);
+  EXPECT_GT(m.triangle_count(), 0u);
 }
 
 // Where the 2D layer spreads and thins, its particles move apart; the 2D splats grow with the

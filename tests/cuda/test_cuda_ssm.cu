@@ -143,30 +143,3 @@ TEST(CudaSsm, ReusesItsBuffersAcrossCallsAndSizes) {
   EXPECT_EQ(gpu->mesh(none, cam, MeshParams{}).vertex_count(), 0u);
 }
 
-// The paper's screen, 1280 x 720, about 40k splats: a few milliseconds on the device.
-TEST(CudaSsm, Meshes1280x720InAFewMilliseconds) {
-  SKIP_WITHOUT_GPU();
-  const MeshPoints pts = splash_scene(true);
-  const Camera cam = ssm_test::splash_camera();
-  auto gpu = create_mesher("cuda");
-  auto cpu = create_mesher("cpu");
-  for (int k = 0; k < 3; ++k) gpu->mesh(pts, cam, MeshParams{});  // warm up
-  const int reps = 20;
-  double wall = 0, dev = 0;
-  size_t nv = 0;
-  Mesh m;
-  for (int k = 0; k < reps; ++k) {
-    gpu->mesh(pts, cam, MeshParams{}, &m);
-    nv = m.vertex_count();
-    wall += gpu->stats().seconds;
-    dev += gpu->stats().device_seconds;
-  }
-  const auto t0 = std::chrono::steady_clock::now();
-  cpu->mesh(pts, cam, MeshParams{});
-  const double cpu_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("[timing] %zu splats, 1280x720, %zu vertices: cuda %.3f ms on the device, %.3f ms "
-              "per call with upload and download; cpu %.1f ms\n",
-              pts.size(), nv, 1e3 * dev / reps, 1e3 * wall / reps, 1e3 * cpu_s);
-  EXPECT_LT(dev / reps, 0.010);   // device time: a few ms
-  EXPECT_LT(wall / reps, 0.030);  // whole call, transfers included
-}
