@@ -104,3 +104,30 @@ TEST(Cli, AutoSaysWhichBackendItChose) {
   EXPECT_NE(r.out.find("backend: "), std::string::npos);
   EXPECT_NE(r.out.find("(auto"), std::string::npos) << r.out;
 }
+
+TEST(Cli, RenderWritesAPictureAndAMeshPerFrame) {
+  const std::string dir = testing::TempDir() + "/cli_render";  // only this test writes it
+  const Result r = run("run " + swsph_test::scene_path("dam_break_2d.json") +
+                       " --backend cpu --steps 10 --export-every 10 --quiet --render " + dir +
+                       " --mesh obj");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* f : {"/frame_000000.png", "/frame_000010.png"}) {
+    std::ifstream png(dir + f, std::ios::binary);
+    ASSERT_TRUE(png) << f;
+    char sig[8] = {};
+    png.read(sig, 8);
+    EXPECT_EQ(std::string(sig + 1, 3), "PNG") << f;
+  }
+  std::ifstream obj(dir + "/frame_000010.obj");
+  ASSERT_TRUE(obj);
+  long v = 0, faces = 0;
+  std::string line;
+  while (std::getline(obj, line)) {
+    v += line.rfind("v ", 0) == 0;
+    faces += line.rfind("f ", 0) == 0;
+  }
+  EXPECT_GT(v, 100) << "the water surface was meshed";
+  EXPECT_GT(faces, 100);
+  EXPECT_NE(run("run " + swsph_test::scene_path("dam_break_2d.json") +
+                " --steps 1 --render " + dir + " --mesh stl").code, 0);
+}
