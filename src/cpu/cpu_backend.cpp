@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <fstream>
 
+#include "../core/snapshot.h"
 #include "swsph/error.hpp"
 #include <thread>
 
@@ -110,26 +111,10 @@ GridView3D CpuBackend::grid3d_view() const {
 }
 
 void CpuBackend::download(Snapshot& o) const {
-  const size_t n2 = x2_.size();
-  o.x2.resize(n2); o.y2.resize(n2); o.z2.resize(n2); o.vx2.resize(n2); o.vz2.resize(n2);
-  o.depth2.resize(n2); o.mass2.resize(n2); o.id2.resize(n2);
-  for (size_t i = 0; i < n2; ++i) {
-    o.x2[i] = x2_[i].x; o.z2[i] = x2_[i].z; o.y2[i] = s2_[i].y;
-    o.vx2[i] = u2_[i].x; o.vz2[i] = u2_[i].z;
-    o.depth2[i] = h2_[i]; o.mass2[i] = m2_[i]; o.id2[i] = id2_[i];
-  }
-  const size_t n3 = size_t(n3_);
-  o.x3.resize(n3); o.y3.resize(n3); o.z3.resize(n3);
-  o.vx3.resize(n3); o.vy3.resize(n3); o.vz3.resize(n3); o.id3.resize(n3);
-  for (size_t i = 0; i < n3; ++i) {
-    o.x3[i] = x3_[i].x; o.y3[i] = x3_[i].y; o.z3[i] = x3_[i].z;
-    o.vx3[i] = v3_[i].x; o.vy3[i] = v3_[i].y; o.vz3[i] = v3_[i].z; o.id3[i] = id3_[i];
-  }
-  const size_t ng = size_t(n_ghosts_);
-  o.xg.resize(ng); o.yg.resize(ng); o.zg.resize(ng);
-  for (size_t i = 0; i < ng; ++i) {
-    o.xg[i] = ghosts_[i].x; o.yg[i] = ghosts_[i].y; o.zg[i] = ghosts_[i].z;
-  }
+  fill_snapshot({x2_.data(), u2_.data(), s2_.data(), h2_.data(), m2_.data(), id2_.data(),
+                 x2_.size(), x3_.data(), v3_.data(), id3_.data(), size_t(n3_), ghosts_.data(),
+                 size_t(n_ghosts_)},
+                o);
 }
 
 Counters CpuBackend::counters() const {

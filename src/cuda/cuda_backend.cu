@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "../core/snapshot.h"
 #include "../cpu/host_grid.h"
 #include "cuda_backend.h"
 #include "cuda_backend_kernels.cuh"
@@ -423,25 +424,9 @@ void CudaBackend::download(Snapshot& o) const {
   auto* xg = static_cast<Vec3*>(stage(ghost_x_.get(), capg * sizeof(Vec3)));
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
 
-  o.x2.resize(n2); o.y2.resize(n2); o.z2.resize(n2); o.vx2.resize(n2); o.vz2.resize(n2);
-  o.depth2.resize(n2); o.mass2.resize(n2); o.id2.resize(n2);
-  for (size_t i = 0; i < n2; ++i) {
-    o.x2[i] = x2[i].x; o.z2[i] = x2[i].z; o.y2[i] = s2[i].y;
-    o.vx2[i] = u2[i].x; o.vz2[i] = u2[i].z;
-    o.depth2[i] = h2[i]; o.mass2[i] = m2[i]; o.id2[i] = id2[i];
-  }
   const size_t n3 = size_t(std::min(std::max(kc->n3, 0), cap3_));
-  o.x3.resize(n3); o.y3.resize(n3); o.z3.resize(n3);
-  o.vx3.resize(n3); o.vy3.resize(n3); o.vz3.resize(n3); o.id3.resize(n3);
-  for (size_t i = 0; i < n3; ++i) {
-    o.x3[i] = x3[i].x; o.y3[i] = x3[i].y; o.z3[i] = x3[i].z;
-    o.vx3[i] = v3[i].x; o.vy3[i] = v3[i].y; o.vz3[i] = v3[i].z; o.id3[i] = id3[i];
-  }
   const size_t ng = size_t(std::min(std::max(kc->n_ghosts, 0), capg_));
-  o.xg.resize(ng); o.yg.resize(ng); o.zg.resize(ng);
-  for (size_t i = 0; i < ng; ++i) {
-    o.xg[i] = xg[i].x; o.yg[i] = xg[i].y; o.zg[i] = xg[i].z;
-  }
+  fill_snapshot({x2, u2, s2, h2, m2, id2, n2, x3, v3, id3, n3, xg, ng}, o);
 }
 
 Counters CudaBackend::counters() const {
