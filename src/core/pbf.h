@@ -17,6 +17,7 @@
 #include "grid.h"
 #include "kernels.h"
 #include "particles3d.h"
+#include "reduce.h"
 #include "sim_const.h"
 
 namespace swsph {
@@ -99,39 +100,41 @@ inline float pbf_lattice_grad2(float s, float R, int spiky_gradient) {
   return float(g2 / (wsum * wsum));
 }
 
-// Calls f(j, d, r2, g) for the neighbours j with 0 < r2 = |d|^2 < R^2, d = p_i - p_j, and g the
-// gradient factor: read from `gfac` when given (one entry per visited neighbour, as the density
-// and vorticity passes write them), else computed.
+// Calls f(k, j, d, r2, g) for the neighbours j with 0 < r2 = |d|^2 < R^2, d = p_i - p_j, k the
+// rank of j in the visitor's sequence (reduce.h), and g the gradient factor: read from `gfac`
+// when given (one entry per visited neighbour, as the density and vorticity passes write them),
+// else computed.
 template <class Nb, class F>
 SWSPH_HD void pbf_pairs(const PbfKernel& K, const Vec3* p, int i, const Nb& nb, const float* gfac,
                         F&& f) {
   const Vec3 pi = p[i];
   int k = 0;
   nb(i, [&](int j) {
-    const float gc = gfac ? gfac[k++] : 0.0f;
+    const int rank = k++;
     const Vec3 d = pi - p[j];
     const float r2 = length2(d);
     if (r2 >= K.R2 || r2 <= 0.0f) return;
-    f(j, d, r2, gfac ? gc : K.gradf(r2));
+    f(rank, j, d, r2, gfac ? gfac[rank] : K.gradf(r2));
   });
 }
 
-// The writing side: calls f(j, d, r2, g) for the neighbours with r2 < R^2 (g = 0 at r2 = 0) and,
-// when `gfac` is given, records g for every visited neighbour (0 beyond R).
+// The writing side: calls f(k, j, d, r2, g) for the neighbours with r2 < R^2 (g = 0 at r2 = 0)
+// and, when `gfac` is given, records g for every visited neighbour (0 beyond R).
 template <class Nb, class F>
 SWSPH_HD void pbf_pairs_record(const PbfKernel& K, const Vec3* p, int i, const Nb& nb,
                                float* gfac, F&& f) {
   const Vec3 pi = p[i];
   int k = 0;
   nb(i, [&](int j) {
+    const int rank = k++;
     const Vec3 d = pi - p[j];
     const float r2 = length2(d);
     float g = 0.0f;
     if (r2 < K.R2) {
       if (r2 > 0.0f) g = K.gradf(r2);
-      f(j, d, r2, g);
+      f(rank, j, d, r2, g);
     }
-    if (gfac) gfac[k++] = g;
+    if (gfac) gfac[rank] = g;
   });
 }
 
@@ -372,28 +375,37 @@ struct PbfDensityLambda {
   Vec3 bgrad;    // the solids' part of grad_{p_i} C_i (pbf_boundary), for pbf_correction
 };
 
+// Neighbour sums of pbf_density_lambda.
+struct PbfDensitySums {
+  float wsum;  // sum_j W(p_i - p_j), self excluded
+  Vec3 gi;     // V sum_j grad W_ij
+  float g2;    // sum_j |V grad W_ij|^2
+};
+
 // If `gfac` is given, the gradient factor of every visited neighbour (0 beyond R) is written
 // to it in visiting order, for pbf_correction to reuse (positions do not change in between).
-template <class Nb>
+// `sum`: the summing policy (reduce.h), as in every function below.
+template <class Nb, class Sum = SerialSum>
 SWSPH_HD PbfDensityLambda pbf_density_lambda(const SimConst& c, const Vec3* p, int i,
-                                             const Nb& nb, float* gfac = nullptr) {
+                                             const Nb& nb, float* gfac = nullptr,
+                                             const Sum& sum = {}) {
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
   const Vec3 pi = p[i];
-  float wsum = K.W(0.0f);
-  Vec3 gi{0.0f, 0.0f, 0.0f};
-  float g2 = 0.0f;
-  pbf_pairs_record(K, p, i, nb, gfac, [&](int, Vec3 d, float r2, float g) {
-    wsum += K.W(r2);
+  auto acc = sum.start(PbfDensitySums{0.0f, {0.0f, 0.0f, 0.0f}, 0.0f});
+  pbf_pairs_record(K, p, i, nb, gfac, [&](int k, int, Vec3 d, float r2, float g) {
+    PbfDensitySums& a = acc.at(k);
+    a.wsum += K.W(r2);
     const Vec3 gw = (V * g) * d;
-    gi += gw;
-    g2 += length2(gw);
+    a.gi += gw;
+    a.g2 += length2(gw);
   });
+  const PbfDensitySums s = acc.total();
   const PbfBoundary b = pbf_boundary(c, pi);
-  gi += b.grad;
+  const Vec3 gi = s.gi + b.grad;
   PbfDensityLambda out;
-  out.rho = c.mass_3d * wsum + b.rho;
-  out.lambda = pbf_lambda(pbf_constraint(out.rho, c.pbf_rho0), gi, g2, c.pbf_eps);
+  out.rho = c.mass_3d * (K.W(0.0f) + s.wsum) + b.rho;
+  out.lambda = pbf_lambda(pbf_constraint(out.rho, c.pbf_rho0), gi, s.g2, c.pbf_eps);
   out.bgrad = b.grad;
   return out;
 }
@@ -413,19 +425,21 @@ SWSPH_HD float pbf_scorr(const SimConst& c, float w) {
 // equal and opposite.
 // `bgrad_i` is PbfDensityLambda::bgrad of this iteration (positions unchanged since), `gfac`
 // (optional) the gradient factors pbf_density_lambda wrote for the same visitor.
-template <class Nb>
+template <class Nb, class Sum = SerialSum>
 SWSPH_HD Vec3 pbf_correction(const SimConst& c, const Vec3* p, const float* lambda, Vec3 bgrad_i,
-                             int i, const Nb& nb, const float* gfac = nullptr) {
+                             int i, const Nb& nb, const float* gfac = nullptr,
+                             const Sum& sum = {}) {
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
   const bool scorr = c.scorr_k > 0.0f;
   const float li = lambda[i];
-  Vec3 dp{0.0f, 0.0f, 0.0f};
-  pbf_pairs(K, p, i, nb, gfac, [&](int j, Vec3 d, float r2, float g) {
+  auto acc = sum.start(Vec3{0.0f, 0.0f, 0.0f});
+  pbf_pairs(K, p, i, nb, gfac, [&](int k, int j, Vec3 d, float r2, float g) {
     float s = li + lambda[j];
     if (scorr) s += pbf_scorr(c, K.W(r2));
-    dp += (s * g) * d;
+    acc.at(k) += (s * g) * d;
   });
+  const Vec3 dp = acc.total();
   // solids: Delta p_i += lambda_i grad_{p_i} C_i (their part; solids carry no constraint)
   return V * dp + li * bgrad_i;
 }
@@ -458,37 +472,41 @@ struct PbfVortXsph {
 };
 
 // `gfac` as in pbf_density_lambda (for pbf_vorticity_accel).
-template <class Nb>
+template <class Nb, class Sum = SerialSum>
 SWSPH_HD PbfVortXsph pbf_vorticity_xsph(const SimConst& c, const Vec3* p, const Vec3* v, int i,
-                                        const Nb& nb, float* gfac = nullptr) {
+                                        const Nb& nb, float* gfac = nullptr,
+                                        const Sum& sum = {}) {
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
   const Vec3 vi = v[i];
-  Vec3 w{0.0f, 0.0f, 0.0f}, xs{0.0f, 0.0f, 0.0f};
-  pbf_pairs_record(K, p, i, nb, gfac, [&](int j, Vec3 d, float r2, float g) {
+  auto acc = sum.start(PbfVortXsph{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}});
+  pbf_pairs_record(K, p, i, nb, gfac, [&](int k, int j, Vec3 d, float r2, float g) {
+    PbfVortXsph& a = acc.at(k);
     const Vec3 vij = vi - v[j];
-    xs -= K.W(r2) * vij;
-    w += cross(vij, g * d);
+    a.xsph -= K.W(r2) * vij;
+    a.omega += cross(vij, g * d);
   });
-  return {V * w, V * xs};
+  const PbfVortXsph s = acc.total();
+  return {V * s.omega, V * s.xsph};
 }
 
 // Vorticity confinement (eq. 16): eta = grad |omega| ~ sum_j (|omega_j| - |omega_i|) grad W_ij
 // (only its direction is used), N = eta / |eta|, acceleration a = eps (N x omega_i) (eps in
 // m/s; docs/pbf.md). Optional: `omega_len` = |omega| per particle, `gfac` the factors
 // pbf_vorticity_xsph wrote (positions unchanged since).
-template <class Nb>
+template <class Nb, class Sum = SerialSum>
 SWSPH_HD Vec3 pbf_vorticity_accel(const SimConst& c, const Vec3* p, const Vec3* omega, int i,
                                   const Nb& nb, const float* omega_len = nullptr,
-                                  const float* gfac = nullptr) {
+                                  const float* gfac = nullptr, const Sum& sum = {}) {
   const PbfKernel K(c);
   const Vec3 wi = omega[i];
   const float li = omega_len ? omega_len[i] : length(wi);
-  Vec3 eta{0.0f, 0.0f, 0.0f};
-  pbf_pairs(K, p, i, nb, gfac, [&](int j, Vec3 d, float, float g) {
+  auto acc = sum.start(Vec3{0.0f, 0.0f, 0.0f});
+  pbf_pairs(K, p, i, nb, gfac, [&](int k, int j, Vec3 d, float, float g) {
     const float lj = omega_len ? omega_len[j] : length(omega[j]);
-    eta += ((lj - li) * g) * d;
+    acc.at(k) += ((lj - li) * g) * d;
   });
+  const Vec3 eta = acc.total();
   const float le = length(eta);
   if (le <= 1e-12f) return {0.0f, 0.0f, 0.0f};  // no gradient of |omega|: no confinement
   return (c.vort_eps / le) * cross(eta, wi);

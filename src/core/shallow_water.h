@@ -3,6 +3,7 @@
 // docs/equations.md for why (the cubic spline clumps at the support radius the dry front needs).
 #pragma once
 #include "kernels.h"
+#include "reduce.h"
 #include "sim_const.h"
 
 namespace swsph {
@@ -35,24 +36,13 @@ struct Boundary2D {
   int n;
 };
 
-// Boundary mass: Shepard average of the neighbouring fluid depth, h_b = sum V_j h_j W / sum V_j W
-// with V_j = m_j / rho_j, then m_b = rho0 h_b A_b.
-SWSPH_HD float boundary_mass(const SimConst& c, const GridView2D& fluid_grid, const Fluid2D& f,
-                             Vec2 xb) {
-  float num = 0.0f, den = 0.0f;
-  for_each_neighbor(fluid_grid, f.x, xb, c.R2d, [&](int j, Vec2, float r2) {
-    const float w = sw_W(sqrtf(r2), c.R2d) * f.m[j] / f.rho[j];
-    num += w * f.h[j];
-    den += w;
-  });
-  return den > 0.0f ? c.rho0 * (num / den) * c.boundary_area : 0.0f;
-}
-
-// Fluid neighbours of a point on the 2D grid: nb(p, f) calls f(j, x_p - x_j, r^2) for every fluid
-// particle j within the support radius. The CPU backend also replays a list it recorded in the
-// density pass (same neighbours, same order, so the same sums to the last bit).
-struct GridFluidNeighbors2D {
-  const GridView2D& grid;
+// Neighbours of a point on a 2D grid: nb(p, f) calls f(j, x_p - x_j, r^2) for every particle j
+// within the support radius (fluid or boundary particles, by the grid and positions given).
+// The CPU backend also replays a list it recorded in the density pass (same neighbours, same
+// order, so the same sums to the last bit).
+// Neighbour sums go through a summing policy (reduce.h).
+struct GridNeighbors2D {
+  GridView2D grid;
   const Vec2* x;
   float R;
   template <class F>
@@ -61,19 +51,38 @@ struct GridFluidNeighbors2D {
   }
 };
 
-// 2D density rho_i = sum_j m_j W2D(x_i - x_j) over fluid and boundary particles (SPEC 1).
-template <class FluidNb>
-SWSPH_HD float density_2d(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
-                          const GridView2D& bnd_grid, const Boundary2D& b, Vec2 xi) {
-  float rho = 0.0f;
-  fluid_nb(xi, [&](int j, Vec2, float r2) { rho += f.m[j] * sw_W(sqrtf(r2), c.R2d); });
-  for_each_neighbor(bnd_grid, b.x, xi, c.R2d,
-                    [&](int j, Vec2, float r2) { rho += b.m[j] * sw_W(sqrtf(r2), c.R2d); });
-  return rho;
+// Boundary mass: Shepard average of the neighbouring fluid depth, h_b = sum V_j h_j W / sum V_j W
+// with V_j = m_j / rho_j, then m_b = rho0 h_b A_b.
+struct BoundaryMassSums {
+  float num, den;
+};
+template <class FluidNb, class Sum = SerialSum>
+SWSPH_HD float boundary_mass(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f, Vec2 xb,
+                             const Sum& sum = {}) {
+  auto acc = sum.start(BoundaryMassSums{0.0f, 0.0f});
+  int k = 0;
+  fluid_nb(xb, [&](int j, Vec2, float r2) {
+    BoundaryMassSums& a = acc.at(k++);
+    const float w = sw_W(sqrtf(r2), c.R2d) * f.m[j] / f.rho[j];
+    a.num += w * f.h[j];
+    a.den += w;
+  });
+  const BoundaryMassSums s = acc.total();
+  return s.den > 0.0f ? c.rho0 * (s.num / s.den) * c.boundary_area : 0.0f;
 }
-SWSPH_HD float density_2d(const SimConst& c, const GridView2D& fluid_grid, const Fluid2D& f,
-                          const GridView2D& bnd_grid, const Boundary2D& b, Vec2 xi) {
-  return density_2d(c, GridFluidNeighbors2D{fluid_grid, f.x, c.R2d}, f, bnd_grid, b, xi);
+
+// 2D density rho_i = sum_j m_j W2D(x_i - x_j) over fluid and boundary particles (SPEC 1).
+// Fluid and boundary neighbours are two sequences (ranks restart at 0 for the boundary).
+template <class FluidNb, class BoundaryNb, class Sum = SerialSum>
+SWSPH_HD float density_2d(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
+                          const BoundaryNb& bnd_nb, const Boundary2D& b, Vec2 xi,
+                          const Sum& sum = {}) {
+  auto acc = sum.start(0.0f);
+  int k = 0;
+  fluid_nb(xi, [&](int j, Vec2, float r2) { acc.at(k++) += f.m[j] * sw_W(sqrtf(r2), c.R2d); });
+  k = 0;
+  bnd_nb(xi, [&](int j, Vec2, float r2) { acc.at(k++) += b.m[j] * sw_W(sqrtf(r2), c.R2d); });
+  return acc.total();
 }
 
 // Depth (eq. 3) and surface point y = h + H(x).
@@ -90,29 +99,33 @@ SWSPH_HD Vec3 surface_point(const SimConst& c, Vec2 x, float h) {
 //   lap u_i = sum_j 2 V_ij (u_i - u_j) (x_ij . grad W_ij) / r_ij^2 (Brookshaw),
 //   V_ij = m_j (1/rho_i + 1/rho_j) / 2 (symmetric, so m_i V_ij = m_j V_ji: the viscous forces
 //   are pairwise equal and opposite), over fluid neighbours (free slip along walls).
-template <class FluidNb>
+struct Accel2DSums {
+  Vec2 grad_rho, lap_u;
+};
+template <class FluidNb, class BoundaryNb, class Sum = SerialSum>
 SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
-                              const GridView2D& bnd_grid, const Boundary2D& b, int i) {
+                              const BoundaryNb& bnd_nb, const Boundary2D& b, int i,
+                              const Sum& sum = {}) {
   const Vec2 xi = f.x[i], ui = f.u[i];
   const float inv_rhoi = 1.0f / f.rho[i];
-  Vec2 grad_rho{0.0f, 0.0f}, lap_u{0.0f, 0.0f};
+  auto acc = sum.start(Accel2DSums{{0.0f, 0.0f}, {0.0f, 0.0f}});
+  int k = 0;
   fluid_nb(xi, [&](int j, Vec2 d, float r2) {
+    Accel2DSums& a = acc.at(k++);
     const float gw = sw_gradf(sqrtf(r2), c.R2d);
-    grad_rho += (f.m[j] * gw) * d;
+    a.grad_rho += (f.m[j] * gw) * d;
     // Brookshaw's (x_ij . grad W_ij) / r^2 is gw itself for grad W = gw x (bounded at r = 0 for
     // Wendland C2, so no regularisation is needed)
     const float vij = 0.5f * f.m[j] * (inv_rhoi + 1.0f / f.rho[j]);
-    lap_u += (2.0f * vij * gw) * (ui - f.u[j]);
+    a.lap_u += (2.0f * vij * gw) * (ui - f.u[j]);
   });
-  for_each_neighbor(bnd_grid, b.x, xi, c.R2d, [&](int j, Vec2 d, float r2) {
-    grad_rho += (b.m[j] * sw_gradf(sqrtf(r2), c.R2d)) * d;
+  k = 0;
+  bnd_nb(xi, [&](int j, Vec2 d, float r2) {
+    acc.at(k++).grad_rho += (b.m[j] * sw_gradf(sqrtf(r2), c.R2d)) * d;
   });
+  const Accel2DSums s = acc.total();
   const Vec2 gH = c.terrain.gradient(xi);
-  return (-c.g / c.rho0) * grad_rho - c.g * gH + c.nu * lap_u + c.ext_accel;
-}
-SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const GridView2D& fluid_grid, const Fluid2D& f,
-                              const GridView2D& bnd_grid, const Boundary2D& b, int i) {
-  return acceleration_2d(c, GridFluidNeighbors2D{fluid_grid, f.x, c.R2d}, f, bnd_grid, b, i);
+  return (-c.g / c.rho0) * s.grad_rho - c.g * gH + c.nu * s.lap_u + c.ext_accel;
 }
 
 // Long-wave speed clamp |u| <= k sqrt(g h) (paper 3.1.2).

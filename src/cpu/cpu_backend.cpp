@@ -142,14 +142,16 @@ void CpuBackend::boundary_mass_2d() {
   const Fluid2D f = fluid2d();
   const GridView2D g = grid2d_view();
   const int nb = int(xb_.size());
+  const GridNeighbors2D nbr{g, f.x, c_.R2d};
 #pragma omp parallel for schedule(static)
-  for (int b = 0; b < nb; ++b) mb_[size_t(b)] = boundary_mass(c_, g, f, xb_[size_t(b)]);
+  for (int b = 0; b < nb; ++b)
+    mb_[size_t(b)] = boundary_mass(c_, nbr, f, xb_[size_t(b)], BackendSum{});
 }
 
 namespace {
 // Fluid neighbours from the grid, appending each neighbour's index to `out` as it is visited.
 struct RecordingNeighbors2D {
-  GridFluidNeighbors2D grid;
+  GridNeighbors2D grid;
   std::vector<int>* out;
   template <class F>
   void operator()(Vec2 p, F&& f) const {
@@ -207,13 +209,14 @@ void CpuBackend::density_2d() {
     std::vector<int> list;
     list.swap(nb_lists_[size_t(t)]);
     list.clear();
-    const RecordingNeighbors2D nb{GridFluidNeighbors2D{g, f.x, c_.R2d}, &list};
+    const RecordingNeighbors2D nb{GridNeighbors2D{g, f.x, c_.R2d}, &list};
+    const GridNeighbors2D bnb{gb, b.x, c_.R2d};
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
       f.h_prev[i] = f.h[i];
       f.s_prev[i] = f.s[i];
       const size_t begin = list.size();
-      f.rho[i] = ::swsph::density_2d(c_, nb, f, gb, b, f.x[i]);
+      f.rho[i] = ::swsph::density_2d(c_, nb, f, bnb, b, f.x[i], BackendSum{});
       f.h[i] = depth_from_density(c_, f.rho[i]);
       f.s[i] = surface_point(c_, f.x[i], f.h[i]);
       nb_thread_[size_t(i)] = t;
@@ -227,13 +230,13 @@ void CpuBackend::density_2d() {
 void CpuBackend::forces_2d() {
   const Fluid2D f = fluid2d();
   const Boundary2D b = boundary2d();
-  const GridView2D gb = boundary_grid_view();
+  const GridNeighbors2D bnb{boundary_grid_view(), b.x, c_.R2d};
   const int n = f.n;
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {
     const std::vector<int>& list = nb_lists_[size_t(nb_thread_[size_t(i)])];
     const ListNeighbors2D nb{list.data() + nb_begin_[size_t(i)], nb_count_[size_t(i)], f.x};
-    f.a[i] = acceleration_2d(c_, nb, f, gb, b, i);
+    f.a[i] = acceleration_2d(c_, nb, f, bnb, b, i, BackendSum{});
   }
 }
 

@@ -140,14 +140,14 @@ void CpuBackend::pbf_iterate() {
   {
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
-      const PbfDensityLambda r = pbf_density_lambda(c_, p, i, nb, gfac + start[i]);
+      const PbfDensityLambda r = pbf_density_lambda(c_, p, i, nb, gfac + start[i], BackendSum{});
       rho[i] = r.rho;
       lambda[i] = r.lambda;
       bgrad[i] = r.bgrad;
     }
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i)
-      dp[i] = pbf_correction(c_, p, lambda, bgrad[i], i, nb, gfac + start[i]);
+      dp[i] = pbf_correction(c_, p, lambda, bgrad[i], i, nb, gfac + start[i], BackendSum{});
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) p[i] = pbf_collide(c_, p[i] + dp[i], x[i]);
   }
@@ -172,7 +172,7 @@ void CpuBackend::pbf_finalize() {
     for (int i = 0; i < n; ++i) v[i] = pbf_velocity(c_, x[i], p[i], v[i]);
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
-      const PbfVortXsph r = pbf_vorticity_xsph(c_, p, v, i, nb, gfac + start[i]);
+      const PbfVortXsph r = pbf_vorticity_xsph(c_, p, v, i, nb, gfac + start[i], BackendSum{});
       omega[i] = r.omega;
       wlen[i] = length(r.omega);
       dv[i] = xc * r.xsph;
@@ -180,7 +180,8 @@ void CpuBackend::pbf_finalize() {
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
       Vec3 d = dv[i];
-      if (vort) d += dt * pbf_vorticity_accel(c_, p, omega, i, nb, wlen, gfac + start[i]);
+      if (vort)
+        d += dt * pbf_vorticity_accel(c_, p, omega, i, nb, wlen, gfac + start[i], BackendSum{});
       v[i] += d;
       x[i] = p[i];
     }

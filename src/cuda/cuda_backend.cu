@@ -13,6 +13,7 @@
 #include "../cpu/host_grid.h"
 #include "cuda_backend.h"
 #include "cuda_backend_kernels.cuh"
+#include "cuda_group.cuh"
 #include "swsph/error.hpp"
 
 namespace swsph {
@@ -69,28 +70,35 @@ __global__ void k_gather_2d(Fluid2D s, Fluid2D d, const int* __restrict__ order,
   cuda::mark_cell_range(keys, k, n, cs, ce);
 }
 
+// The neighbour stages: a group of kSumLanes threads per particle (cuda_group.cuh), summing in
+// the order of src/core/reduce.h; the group's first thread writes.
+constexpr int G = kSumLanes;
+
 __global__ void k_boundary_mass(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
                                 Boundary2D b) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= b.n) return;
+  const cuda::GroupIndex t = cuda::group_index<G>();
+  if (t.item >= b.n) return;  // whole groups leave together
   const SimConst& c = *cp;
   const Fluid2D f = fv;
-  const GridView2D gl = g;
-  b.m[i] = boundary_mass(c, gl, f, b.x[i]);
+  const cuda::GroupNeighbors2D<G> nb{g, f.x, c.R2d, t};
+  const float m = boundary_mass(c, nb, f, b.x[t.item], cuda::GroupSum<G>{t.mask});
+  if (t.lane == 0) b.m[t.item] = m;
 }
 
 __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
                              GridView2D gb, Boundary2D bv) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  const cuda::GroupIndex t = cuda::group_index<G>();
   const Fluid2D f = fv;
+  const int i = t.item;
   if (i >= f.n) return;
   const SimConst& c = *cp;
-  const GridView2D gl = g, gbl = gb;
   const Boundary2D b = bv;
+  const Vec2 xi = f.x[i];
+  const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.R2d, t}, bnb{gb, b.x, c.R2d, t};
+  const float rho = ::swsph::density_2d(c, fnb, f, bnb, b, xi, cuda::GroupSum<G>{t.mask});
+  if (t.lane != 0) return;
   f.h_prev[i] = f.h[i];
   f.s_prev[i] = f.s[i];
-  const Vec2 xi = f.x[i];
-  const float rho = ::swsph::density_2d(c, gl, f, gbl, b, xi);
   const float h = depth_from_density(c, rho);
   f.rho[i] = rho;
   f.h[i] = h;
@@ -99,12 +107,14 @@ __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Flui
 
 __global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
                             GridView2D gb, Boundary2D bv) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  const cuda::GroupIndex t = cuda::group_index<G>();
   const Fluid2D f = fv;
-  if (i >= f.n) return;
-  const GridView2D gl = g, gbl = gb;
+  if (t.item >= f.n) return;
+  const SimConst& c = *cp;
   const Boundary2D b = bv;
-  f.a[i] = acceleration_2d(*cp, gl, f, gbl, b, i);
+  const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.R2d, t}, bnb{gb, b.x, c.R2d, t};
+  const Vec2 a = acceleration_2d(c, fnb, f, bnb, b, t.item, cuda::GroupSum<G>{t.mask});
+  if (t.lane == 0) f.a[t.item] = a;
 }
 
 __global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f) {
@@ -321,7 +331,6 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   cell3_.allocate(cap);
   nbr_cnt_.allocate(cap);
   bgrad3_.allocate(cap);
-  gfac3_.allocate(cap * size_t(kListK));
   nbr_idx_.allocate(cap * size_t(kListK));
   list_ready_ = false;
   pswap_[0] = pswap_[1] = 0;
@@ -518,20 +527,21 @@ void CudaBackend::build_grid_2d() {
 
 void CudaBackend::boundary_mass_2d() {
   if (nb_ == 0) return;
-  SWSPH_LAUNCH(k_boundary_mass, nb_, c_d_.get(), grid2d_view(), f2_[cur2_], boundary_view());
+  SWSPH_LAUNCH_GROUP(k_boundary_mass, nb_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                     boundary_view());
 }
 
 void CudaBackend::density_2d() {
   if (n2_ == 0) return;
-  SWSPH_LAUNCH(k_density_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_], boundary_grid_view(),
-               boundary_view());
+  SWSPH_LAUNCH_GROUP(k_density_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                     boundary_grid_view(), boundary_view());
   if (side_on_) SWSPH_CUDA(cudaEventRecord(ev_density_, stream_));  // the ghosts' fork point
 }
 
 void CudaBackend::forces_2d() {
   if (n2_ == 0) return;
-  SWSPH_LAUNCH(k_forces_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_], boundary_grid_view(),
-               boundary_view());
+  SWSPH_LAUNCH_GROUP(k_forces_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                     boundary_grid_view(), boundary_view());
 }
 
 void CudaBackend::integrate_2d() {

@@ -235,7 +235,6 @@ class CudaBackend final : public Backend {
   static constexpr int kListK = 64;  // neighbours kept per particle in the list (more: grid walk)
   DeviceArray<int> nbr_cnt_, nbr_idx_;
   DeviceArray<Vec3> bgrad3_;  // solids' part of grad C_i, density pass -> correction pass
-  DeviceArray<float> gfac3_;  // kListK gradient factors per particle, density -> correction
   bool list_ready_ = false;  // the list holds this step's neighbours
   int bits3_ = 1;
 

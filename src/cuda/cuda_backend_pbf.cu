@@ -1,13 +1,14 @@
 // CUDA PBF stages (SPEC 2) over the shared functions of src/core/pbf.h.
 //
 // Neighbours: the CPU builds a CSR list from the predicted positions at the grid build. The GPU
-// walks the sorted grid (PbfGridNeighbors) over a copy p0 of those same positions, which gives
-// exactly the CPU list's candidates in its order (cells in z, y, x order, ascending index within
-// a cell, |p0_i - p0_j| < R); every pbf.h function re-tests the distance on the current p. The
-// first pass of a step that needs neighbours records them while it walks (RecordingNeighbors)
-// into a column-major list of up to kListK per particle; later passes read the list
-// (ListNeighbors). A particle with more neighbours than kListK walks the grid again in every pass
-// (same candidates, same order): slower, never wrong, nothing overflows.
+// walks the sorted grid over a copy p0 of those same positions, which gives exactly the CPU
+// list's candidates in its order (cells in z, y, x order, ascending index within a cell,
+// |p0_i - p0_j| < R); every pbf.h function re-tests the distance on the current p. The first
+// pass of a step that needs neighbours records them while it walks (RecordingNeighbors) into a
+// row-major list of up to kListK per particle; later passes read the list (ListNeighbors). A
+// particle with more neighbours than kListK walks the grid again in every pass: slower, never
+// wrong, nothing overflows. Each neighbour kernel gives a particle a group of G threads
+// (cuda_group.cuh) that split its neighbours and sum with warp shuffles.
 //
 // Kernels run over the capacity and read the live count from device memory.
 #include <cub/device/device_radix_sort.cuh>
@@ -17,44 +18,75 @@
 #include "../core/pbf.h"
 #include "cuda_backend.h"
 #include "cuda_backend_kernels.cuh"
+#include "cuda_group.cuh"
 
 namespace swsph {
 
 namespace {
 
+constexpr int G = kSumLanes;
+
+// The group's walk over the 27 cells around p0_i: own(j, rank) on lane rank mod G for the
+// neighbours j != i with |p0_i - p0_j| < R, ranked in the CPU list's order. Returns their count.
+template <class Own>
+__device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3* pos, float R,
+                                              int i, const cuda::GroupIndex& t, Own&& own) {
+  const Vec3 p = pos[i];
+  const float R2 = R * R;
+  const GridGeom3D& g = grid.g;
+  const int cx = g.cx(p.x), cy = g.cy(p.y), cz = g.cz(p.z);
+  cuda::GroupRanker<G> rank{t.lane, t.mask};
+  for (int z = max(cz - 1, 0); z <= min(cz + 1, g.nz - 1); ++z)
+    for (int y = max(cy - 1, 0); y <= min(cy + 1, g.ny - 1); ++y)
+      for (int x = max(cx - 1, 0); x <= min(cx + 1, g.nx - 1); ++x) {
+        const int c = (z * g.ny + y) * g.nx + x;
+        rank.range(
+            grid.cell_start[c], grid.cell_end[c],
+            [&](int j) { return j != i && length2(p - pos[j]) < R2; }, own);
+      }
+  return rank.n;
+}
+
+// The first neighbour pass of a step walks the cells and records the neighbours: the lane
+// that owns rank k writes slot k of particle i's row (up to kListK, row-major idx[i * K + k]);
+// the count is always the true one.
 struct RecordingNeighbors {
-  PbfGridNeighbors grid;
+  GridView3D grid;
+  const Vec3* pos;  // p0
+  float R;
   int* cnt;
   int* idx;
-  int cap, K;
+  int K;
+  cuda::GroupIndex t;
   template <class F>
   __device__ void operator()(int i, F&& f) const {
-    int n = 0;
-    grid(i, [&](int j) {
-      if (n < K) idx[n * cap + i] = j;
-      ++n;
+    const int n = walk_cells_3d(grid, pos, R, i, t, [&](int j, int k) {
+      if (k < K) idx[size_t(i) * K + k] = j;
       f(j);
     });
-    cnt[i] = n;
+    if (t.lane == 0) cnt[i] = n;
   }
 };
 
+// Later passes: entries lane, lane + G, ... of the recorded row; a particle with more than K
+// neighbours walks the cells again (the same ranks): slower, never wrong.
 struct ListNeighbors {
-  static constexpr int kMax = 64;  // CudaBackend::kListK
-  PbfGridNeighbors grid;
+  GridView3D grid;
+  const Vec3* pos;  // p0
+  float R;
   const int* cnt;
   const int* idx;
-  int cap, K;
+  int K;
+  cuda::GroupIndex t;
   template <class F>
   __device__ void operator()(int i, F&& f) const {
     const int n = cnt[i];
     if (n > K) {
-      grid(i, f);
+      walk_cells_3d(grid, pos, R, i, t, [&](int j, int) { f(j); });
       return;
     }
-    // unrolled: the loads of several neighbours go out together (the sums keep their order)
-#pragma unroll 4
-    for (int k = 0; k < n; ++k) f(idx[k * cap + i]);
+    const int* row = idx + size_t(i) * K;
+    for (int k = t.lane; k < n; k += G) f(row[k]);
   }
 };
 
@@ -108,19 +140,37 @@ __global__ void k_gather_3d(Fluid3D s, Fluid3D d, Vec3* p0, const int* __restric
   cuda::mark_cell_range(keys, k, s.capacity, cs, ce);
 }
 
-// gfac: per particle, kListK slots for the gradient factors of its listed neighbours, written
-// by the density pass and reused by the correction of the same iteration (pbf.h's optional
-// argument; the same values either way). Only for particles whose list holds all neighbours.
-template <class Nb>
-__global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f,
-                                     Nb nbv, const DeviceCounters* __restrict__ kc,
-                                     Vec3* bgrad, float* gfac, const int* __restrict__ cnt) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+// What the neighbour visitors of a pass need (the step's grid over p0 and its list).
+struct PbfListArgs {
+  GridView3D grid;
+  const Vec3* p0;
+  float R;
+  int* cnt;
+  int* idx;
+  int K;
+};
+__device__ __forceinline__ ListNeighbors list_nb(const PbfListArgs& a, const cuda::GroupIndex& t) {
+  return {a.grid, a.p0, a.R, a.cnt, a.idx, a.K, t};
+}
+__device__ __forceinline__ RecordingNeighbors recording_nb(const PbfListArgs& a,
+                                                           const cuda::GroupIndex& t) {
+  return {a.grid, a.p0, a.R, a.cnt, a.idx, a.K, t};
+}
+
+// Density and lambda; the step's first neighbour pass records the list on the way.
+template <bool kRecord>
+__global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
+                                     const DeviceCounters* __restrict__ kc, Vec3* bgrad) {
+  const cuda::GroupIndex t = cuda::group_index<G>();
+  const int i = t.item;
   if (i >= f.capacity || i >= live3(kc)) return;
-  const Nb nb = nbv;
-  float* gf = gfac && cnt[i] <= ListNeighbors::kMax ? gfac + size_t(i) * ListNeighbors::kMax
-                                                    : nullptr;
-  const PbfDensityLambda r = pbf_density_lambda(*cp, f.p, i, nb, gf);
+  const cuda::GroupSum<G> sum{t.mask};
+  PbfDensityLambda r;
+  if (kRecord)
+    r = pbf_density_lambda(*cp, f.p, i, recording_nb(la, t), nullptr, sum);
+  else
+    r = pbf_density_lambda(*cp, f.p, i, list_nb(la, t), nullptr, sum);
+  if (t.lane != 0) return;
   f.rho[i] = r.rho;
   f.lambda[i] = r.lambda;
   bgrad[i] = r.bgrad;
@@ -128,20 +178,16 @@ __global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f,
 
 // Correction and collision in one pass: the corrected position goes to the dp buffer (the CPU's
 // dp_i then p_i = collide(p_i + dp_i)), and the host swaps the p and dp views afterwards.
-template <class Nb>
-__global__ void k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f, Nb nbv,
+__global__ void k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                               const DeviceCounters* __restrict__ kc,
-                              const Vec3* __restrict__ bgrad, const float* __restrict__ gfac,
-                              const int* __restrict__ cnt) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+                              const Vec3* __restrict__ bgrad) {
+  const cuda::GroupIndex t = cuda::group_index<G>();
+  const int i = t.item;
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
-  const Nb nb = nbv;
-  const float* gf = gfac && cnt[i] <= ListNeighbors::kMax
-                        ? gfac + size_t(i) * ListNeighbors::kMax
-                        : nullptr;
-  const Vec3 dp = pbf_correction(c, f.p, f.lambda, bgrad[i], i, nb, gf);
-  f.dp[i] = pbf_collide(c, f.p[i] + dp, f.x[i]);
+  const Vec3 dp = pbf_correction(c, f.p, f.lambda, bgrad[i], i, list_nb(la, t), nullptr,
+                                 cuda::GroupSum<G>{t.mask});
+  if (t.lane == 0) f.dp[i] = pbf_collide(c, f.p[i] + dp, f.x[i]);
 }
 
 __global__ void k_pbf_velocity(const SimConst* __restrict__ cp, Fluid3D f,
@@ -151,27 +197,35 @@ __global__ void k_pbf_velocity(const SimConst* __restrict__ cp, Fluid3D f,
   f.v[i] = pbf_velocity(*cp, f.x[i], f.p[i], f.v[i]);
 }
 
-template <class Nb>
-__global__ void k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f, Nb nbv,
+template <bool kRecord>
+__global__ void k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                                 const DeviceCounters* __restrict__ kc) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  const cuda::GroupIndex t = cuda::group_index<G>();
+  const int i = t.item;
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
-  const Nb nb = nbv;
-  const PbfVortXsph r = pbf_vorticity_xsph(c, f.p, f.v, i, nb);
+  const cuda::GroupSum<G> sum{t.mask};
+  PbfVortXsph r;
+  if (kRecord)
+    r = pbf_vorticity_xsph(c, f.p, f.v, i, recording_nb(la, t), nullptr, sum);
+  else
+    r = pbf_vorticity_xsph(c, f.p, f.v, i, list_nb(la, t), nullptr, sum);
+  if (t.lane != 0) return;
   f.omega[i] = r.omega;
   f.dp[i] = c.xsph_c * r.xsph;  // dv, as on the CPU
 }
 
-template <class Nb>
-__global__ void k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f, Nb nbv,
+__global__ void k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                             const DeviceCounters* __restrict__ kc) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  const cuda::GroupIndex t = cuda::group_index<G>();
+  const int i = t.item;
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
-  const Nb nb = nbv;
   Vec3 d = f.dp[i];
-  if (c.vort_eps > 0.0f) d += c.dt * pbf_vorticity_accel(c, f.p, f.omega, i, nb);
+  if (c.vort_eps > 0.0f)  // uniform: the whole group walks or none
+    d += c.dt * pbf_vorticity_accel(c, f.p, f.omega, i, list_nb(la, t), nullptr, nullptr,
+                                    cuda::GroupSum<G>{t.mask});
+  if (t.lane != 0) return;
   f.v[i] += d;
   f.x[i] = f.p[i];
 }
@@ -213,42 +267,33 @@ void CudaBackend::build_grid_3d() {
 }
 
 void CudaBackend::pbf_iterate() {
-  static_assert(ListNeighbors::kMax == kListK, "one list length");
   if (cap3_ == 0) return;
-  const PbfGridNeighbors grid{grid3d_view(), p0_3_.get(), c_.R3d};
-  const ListNeighbors list{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
-  const RecordingNeighbors rec{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
-  // the first pass records the list (its counts are not known before), so it has no factors
-  float* gfac = list_ready_ ? gfac3_.get() : nullptr;
-  if (!list_ready_) {
-    SWSPH_LAUNCH3(k_pbf_density_lambda<RecordingNeighbors>, cap3_, c_d_.get(), f3_[cur3_], rec,
-                  counters_d_.get(), bgrad3_.get(), nullptr, nbr_cnt_.get());
-    list_ready_ = true;
-  } else {
-    SWSPH_LAUNCH3(k_pbf_density_lambda<ListNeighbors>, cap3_, c_d_.get(), f3_[cur3_], list,
-                  counters_d_.get(), bgrad3_.get(), gfac, nbr_cnt_.get());
-  }
-  SWSPH_LAUNCH3(k_pbf_correct<ListNeighbors>, cap3_, c_d_.get(), f3_[cur3_], list,
-                counters_d_.get(), bgrad3_.get(), gfac, nbr_cnt_.get());
+  const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.R3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
+  // the first neighbour pass of the step records the list
+  if (!list_ready_)
+    SWSPH_LAUNCH_GROUP(k_pbf_density_lambda<true>, cap3_, c_d_.get(), f3_[cur3_], la,
+                       counters_d_.get(), bgrad3_.get());
+  else
+    SWSPH_LAUNCH_GROUP(k_pbf_density_lambda<false>, cap3_, c_d_.get(), f3_[cur3_], la,
+                       counters_d_.get(), bgrad3_.get());
+  list_ready_ = true;
+  SWSPH_LAUNCH_GROUP(k_pbf_correct, cap3_, c_d_.get(), f3_[cur3_], la, counters_d_.get(),
+                     bgrad3_.get());
   swap_p_dp(cur3_);
 }
 
 void CudaBackend::pbf_finalize() {
   if (cap3_ == 0) return;
-  const PbfGridNeighbors grid{grid3d_view(), p0_3_.get(), c_.R3d};
-  const ListNeighbors list{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
+  const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.R3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
   SWSPH_LAUNCH3(k_pbf_velocity, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
-  if (!list_ready_) {
-    const RecordingNeighbors rec{grid, nbr_cnt_.get(), nbr_idx_.get(), cap3_, kListK};
-    SWSPH_LAUNCH3(k_pbf_vort_xsph<RecordingNeighbors>, cap3_, c_d_.get(), f3_[cur3_], rec,
-                 counters_d_.get());
-    list_ready_ = true;
-  } else {
-    SWSPH_LAUNCH3(k_pbf_vort_xsph<ListNeighbors>, cap3_, c_d_.get(), f3_[cur3_], list,
-                 counters_d_.get());
-  }
-  SWSPH_LAUNCH3(k_pbf_apply<ListNeighbors>, cap3_, c_d_.get(), f3_[cur3_], list,
-               counters_d_.get());
+  if (!list_ready_)
+    SWSPH_LAUNCH_GROUP(k_pbf_vort_xsph<true>, cap3_, c_d_.get(), f3_[cur3_], la,
+                       counters_d_.get());
+  else
+    SWSPH_LAUNCH_GROUP(k_pbf_vort_xsph<false>, cap3_, c_d_.get(), f3_[cur3_], la,
+                       counters_d_.get());
+  list_ready_ = true;
+  SWSPH_LAUNCH_GROUP(k_pbf_apply, cap3_, c_d_.get(), f3_[cur3_], la, counters_d_.get());
 }
 
 std::vector<Vec3> CudaBackend::debug_p_3d() const {
