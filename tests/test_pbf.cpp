@@ -434,15 +434,16 @@ TEST(PbfSolver, DensityErrorFallsWithIterations) {
   }
 }
 
-// Martin & Moyce 1952, a = 2.25 in, REFERENCES.md section 3: the points up to Z = 4.
-// Measured here: +9.9%, +12.3%, +9.0%, +7.2%. The simulated front leads the experiment most at
-// T ~ 1.2, and the lead grows with resolution (s = a/12: about +13% there, a/24: about +16%)
-// and does not shrink with more iterations (16: about +13%) or a smaller time step: it is the
-// inviscid, frictionless model against an experiment whose gate took time to lift, not a solver
-// error. The test holds the 10% from T = 1.9 on and 15% before (docs/pbf.md).
+// Martin & Moyce 1952, a = 2.25 in, REFERENCES.md section 3: the points up to Z = 4 (and the
+// next, Z = 4.134). With a frictionless floor the simulated front leads the experiment by up to
+// 12% (+9.9%, +12.3%, +9.2%, +7.7%, +5.9%), and the lead grows with resolution: PBF has no
+// resistance in the thin tongue at the front, where the real flow's is largest (Dressler 1952's
+// frictional dam break; the experiment's gate lift adds to the early lag). With Coulomb floor
+// friction mu = 0.5 (collision_friction, docs/pbf.md) the front stays within the 10%
+// (measured +6.7%, +8.3%, +4.9%, +3.9%, +1.6%).
 TEST(PbfSolver, DamBreakFollowsMartinMoyce) {
-  const double T_mm[] = {0.832, 1.219, 1.997, 2.547};
-  const double Z_mm[] = {1.217, 1.474, 2.292, 2.995};
+  const double T_mm[] = {0.832, 1.219, 1.997, 2.547, 3.345};
+  const double Z_mm[] = {1.217, 1.474, 2.292, 2.995, 4.134};
   // Column a = 0.2 m wide and 2a high, 16 x 32 x 4 particles (s = a / 16), in a tank 6a long
   // with slip walls; dt = 1 ms keeps the front below a third of a spacing per step.
   const float a = 0.2f, s = a / 16;
@@ -451,6 +452,7 @@ TEST(PbfSolver, DamBreakFollowsMartinMoyce) {
   sc.params.spacing_3d = s;
   sc.params.dt = 0.001f;
   sc.params.max_particles_3d = 4000;
+  sc.params.collision_friction = 0.5f;
   sc.water_3d.push_back(block({0, 0, 0}, {a, 2 * a, 4 * s}));
   Solver solver(sc, "cpu");
   const long n0 = solver.counters().n3d;
@@ -461,7 +463,7 @@ TEST(PbfSolver, DamBreakFollowsMartinMoyce) {
     return (*std::max_element(snap.x3.begin(), snap.x3.end()) + 0.5f * s) / a;
   };
   double T0 = 0.0, Z0 = front();
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0; k < 5; ++k) {
     double T1 = T0, Z1 = Z0;
     while (T1 < T_mm[k]) {
       T0 = T1;
@@ -473,8 +475,7 @@ TEST(PbfSolver, DamBreakFollowsMartinMoyce) {
     const double Z = Z0 + (Z1 - Z0) * (T_mm[k] - T0) / (T1 - T0);  // at T_mm exactly
     std::printf("T = %.3f: Z = %.3f, Martin & Moyce %.3f (%+.1f%%)\n", T_mm[k], Z, Z_mm[k],
                 100 * (Z / Z_mm[k] - 1));
-    EXPECT_NEAR(Z / Z_mm[k], 1.0, T_mm[k] < 1.9 ? 0.15 : 0.10) << "T = " << T_mm[k];
-    EXPECT_GT(Z / Z_mm[k], 1.0) << "T = " << T_mm[k];  // never behind the experiment
+    EXPECT_NEAR(Z / Z_mm[k], 1.0, 0.10) << "T = " << T_mm[k];
     T0 = T1;
     Z0 = Z1;
   }
@@ -484,6 +485,37 @@ TEST(PbfSolver, DamBreakFollowsMartinMoyce) {
   const float nn = median_nearest(positions(solver.snapshot()));
   std::printf("median nearest-neighbour distance %.2f s\n", nn / s);
   EXPECT_GT(nn, 0.6f * s);
+}
+
+// Coulomb floor friction: a lone particle sliding on the floor at v0 decelerates at mu g
+// (v = v0 - mu g t) until it stops, and never turns back; without friction it keeps v0.
+TEST(PbfSolver, FloorFrictionDeceleratesAtMuG) {
+  for (const float mu : {0.0f, 0.5f}) {
+    const float s = 0.05f, v0 = 2.0f;
+    Scene sc = box_scene({0, 0, 0}, {4, 1, 4 * s});
+    sc.params.spacing_3d = s;
+    sc.params.dt = 0.001f;
+    sc.params.max_particles_3d = 10;
+    sc.params.collision_friction = mu;
+    sc.water_3d.push_back(block({0.5f, 0, s}, {0.5f + s, s, 2 * s}, {v0, 0, 0}));
+    Solver solver(sc, "cpu");
+    ASSERT_EQ(solver.counters().n3d, 1);
+    for (int k = 0; k < 200; ++k) solver.step();
+    const double t = solver.time();
+    const Snapshot a = solver.snapshot();
+    const double expect = v0 - mu * 9.81 * t;
+    std::printf("mu = %.1f: v after %.3f s = %.4f m/s (v0 - mu g t = %.4f)\n", mu, t, a.vx3[0],
+                expect);
+    EXPECT_NEAR(a.vx3[0], expect, 0.01 * v0);
+    for (int k = 0; k < 300; ++k) solver.step();  // past the stop at v0 / (mu g) = 0.41 s
+    const Snapshot b = solver.snapshot();
+    if (mu > 0.0f) {
+      EXPECT_NEAR(b.vx3[0], 0.0f, 1e-6f);
+      EXPECT_NEAR(b.x3[0], a.x3[0] + expect * expect / (2 * mu * 9.81), 0.02 * s + 1e-3);
+    } else {
+      EXPECT_NEAR(b.vx3[0], v0, 1e-4f);
+    }
+  }
 }
 
 // A block dropped onto bumpy terrain and onto a box and a cylinder standing on it.

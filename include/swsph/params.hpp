@@ -39,6 +39,7 @@ struct Params {
   float xsph_c = 0.05f;              // XSPH viscosity coefficient (Macklin & Mueller: 0.01)
   float vorticity_eps = 0.01f;       // m/s, vorticity confinement: a = eps (N x omega)
   float collision_restitution = 0.0f;// normal restitution at walls, terrain, obstacles
+  float collision_friction = 0.0f;   // Coulomb friction of 3D particles at solid contacts
   int max_particles_3d = 200000;     // capacity of the 3D particle arrays
 
   // --- spawning (SPEC 3, Table 1) ---

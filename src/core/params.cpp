@@ -108,6 +108,8 @@ const std::vector<Entry>& entries() {
                      "vorticity confinement strength eps: acceleration eps (N x omega)"));
     t.push_back(real("collision_restitution", "1", &P::collision_restitution, 0.0, 1.0,
                      "normal restitution of 3D particles at walls, terrain and obstacles"));
+    t.push_back(real("collision_friction", "1", &P::collision_friction, 0.0, 2.0,
+                     "Coulomb friction of 3D particles at walls, terrain and obstacles"));
     t.push_back(integer("max_particles_3d", "1", &P::max_particles_3d, 0, 1 << 28,
                         "capacity of the 3D particle arrays; spawns beyond it are refused"));
 

@@ -446,21 +446,30 @@ SWSPH_HD Vec3 pbf_correction(const SimConst& c, const Vec3* p, const float* lamb
 
 // ---- finalize (Algorithm 1 lines 21-24) ----
 
-// v_i = (p_i - x_i) / dt, then normal restitution at active contacts: where the predicted
-// velocity v_pred approached a solid (v_pred . n < 0), the normal velocity becomes at least
-// -e v_pred . n. With e = 0 (the default) nothing changes: the projection already removed the
-// approach velocity.
+// v_i = (p_i - x_i) / dt, then the contact rules at active contacts, where the predicted
+// velocity v_pred approached a solid (v_pred . n < 0):
+//   restitution e: the normal velocity becomes at least -e v_pred . n;
+//   Coulomb friction mu: the tangential velocity loses mu times the normal velocity change
+//   (dv_n = v . n - v_pred . n), at most all of it (a particle at rest on the floor under gravity
+//   slides with deceleration mu g).
+// With e = 0 and mu = 0 (the defaults) nothing changes: the projection already removed the
+// approach velocity and slip is free.
 SWSPH_HD Vec3 pbf_velocity(const SimConst& c, Vec3 x, Vec3 p, Vec3 v_pred) {
   Vec3 v = (1.0f / c.dt) * (p - x);
-  if (c.restitution > 0.0f) {
+  if (c.restitution > 0.0f || c.friction > 0.0f) {
     Vec3 n{0.0f, 0.0f, 0.0f};
     pbf_collide(c, p, x, &n, 1e-4f * c.r3d);
     const float l = length(n);
-    if (l > 0.0f) {
+    const float vin = l > 0.0f ? dot(v_pred, (1.0f / l) * n) : 0.0f;
+    if (vin < 0.0f) {
       n = (1.0f / l) * n;
-      const float vin = dot(v_pred, n);
       const float vn = dot(v, n);
-      if (vin < 0.0f && vn < -c.restitution * vin) v += (-c.restitution * vin - vn) * n;
+      if (vn < -c.restitution * vin) v += (-c.restitution * vin - vn) * n;
+      const float dvn = dot(v, n) - vin;
+      const Vec3 vt = v - dot(v, n) * n;
+      const float lt = length(vt);
+      if (c.friction > 0.0f && lt > 0.0f)
+        v -= (fminf(c.friction * dvn, lt) / lt) * vt;
     }
   }
   return v;

@@ -54,17 +54,13 @@ template <class T, int G>
 struct LaneAccumulator {
   T part[G];
   SWSPH_HD T& at(int k) { return part[k & (G - 1)]; }
+  // The butterfly's result on lane 0: after the stage of offset `off`, s_l (l < off) holds
+  // s_l + s_(l + off) = s_l + s_(l xor off), and only those lanes feed lane 0 later.
   SWSPH_HD T total() const {
     T s[G];
     for (int l = 0; l < G; ++l) s[l] = part[l];
-    for (int off = G / 2; off > 0; off /= 2) {
-      T t[G];
-      for (int l = 0; l < G; ++l) {
-        t[l] = s[l];
-        add_floats(t[l], s[l ^ off]);
-      }
-      for (int l = 0; l < G; ++l) s[l] = t[l];
-    }
+    for (int off = G / 2; off > 0; off /= 2)
+      for (int l = 0; l < off; ++l) add_floats(s[l], s[l + off]);
     return s[0];
   }
 };

@@ -115,6 +115,7 @@ SimConst make_sim_const(const Scene& s) {
   c.xsph_c = p.xsph_c;
   c.vort_eps = p.vorticity_eps;
   c.restitution = p.collision_restitution;
+  c.friction = p.collision_friction;
   c.r3d = 0.5f * p.spacing_3d;
   c.max_particles_3d = p.max_particles_3d;
 

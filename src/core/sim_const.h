@@ -21,7 +21,7 @@ struct SimConst {
   float boundary_area;     // area a boundary particle stands for
   // 3D layer
   float spacing_3d, R3d, mass_3d, pbf_rho0;  // pbf_rho0: poly6 density of the rest lattice
-  float pbf_eps, scorr_k, scorr_w_dq, xsph_c, vort_eps, restitution;
+  float pbf_eps, scorr_k, scorr_w_dq, xsph_c, vort_eps, restitution, friction;
   int scorr_n;
   int pbf_spiky;           // 1: spiky gradient in the constraint, 0: poly6 gradient (pbf.h)
   float r3d;               // 3D particle radius (collision distance)
