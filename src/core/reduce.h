@@ -11,6 +11,10 @@
 //     after which every lane holds the same total (IEEE addition is commutative).
 // The shared functions collect their sums through an accumulator made by a summing policy:
 //   acc.at(k) is the partial sum that the term of rank k goes to, acc.total() the combined sum.
+// They count ranks as their visitor calls back (every call is the next rank, including a
+// neighbour whose term turns out to be zero), so a visitor calls back once per neighbour, in
+// the walk's order; a GPU thread's visitor calls back only for its own lane's ranks, and its
+// accumulator ignores k.
 // SerialSum (one partial, the plain sequential sum) serves the unit tests of the formulas;
 // LaneSum<G> is the CPU backend's, GroupSum<G> (src/cuda/cuda_group.cuh) the GPU's, where each
 // thread's visitor hands it only the ranks of its own lane.

@@ -39,8 +39,8 @@ struct Boundary2D {
 // Neighbours of a point on a 2D grid: nb(p, f) calls f(j, x_p - x_j, r^2) for every particle j
 // within the support radius (fluid or boundary particles, by the grid and positions given).
 // The CPU backend also replays a list it recorded in the density pass (same neighbours, same
-// order, so the same sums to the last bit).
-// Neighbour sums go through a summing policy (reduce.h).
+// order, so the same sums to the last bit); a CUDA group thread's visitor calls back only for
+// its own ranks (reduce.h).
 struct GridNeighbors2D {
   GridView2D grid;
   const Vec2* x;
