@@ -460,17 +460,18 @@ SWSPH_HD Vec3 pbf_velocity(const SimConst& c, Vec3 x, Vec3 p, Vec3 v_pred) {
     Vec3 n{0.0f, 0.0f, 0.0f};
     pbf_collide(c, p, x, &n, 1e-4f * c.r3d);
     const float l = length(n);
-    const float vin = l > 0.0f ? dot(v_pred, (1.0f / l) * n) : 0.0f;
-    if (vin < 0.0f) {
-      n = (1.0f / l) * n;
-      const float vn = dot(v, n);
-      if (vn < -c.restitution * vin) v += (-c.restitution * vin - vn) * n;
-      const float dvn = dot(v, n) - vin;
-      const Vec3 vt = v - dot(v, n) * n;
-      const float lt = length(vt);
-      if (c.friction > 0.0f && lt > 0.0f)
-        v -= (fminf(c.friction * dvn, lt) / lt) * vt;
+    if (l <= 0.0f) return v;
+    n = (1.0f / l) * n;
+    const float vin = dot(v_pred, n);
+    if (vin >= 0.0f) return v;
+    float vn = dot(v, n);
+    if (vn < -c.restitution * vin) {
+      v += (-c.restitution * vin - vn) * n;
+      vn = dot(v, n);
     }
+    const Vec3 vt = v - vn * n;
+    const float lt = length(vt);
+    if (c.friction > 0.0f && lt > 0.0f) v -= (fminf(c.friction * (vn - vin), lt) / lt) * vt;
   }
   return v;
 }
