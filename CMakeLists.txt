@@ -7,11 +7,19 @@ project(swsph VERSION 0.1.0 LANGUAGES CXX)
 option(SWSPH_ENABLE_CUDA "Build the CUDA backend (on where nvcc is found)" ON)
 option(SWSPH_BUILD_TESTS "Build the tests" ON)
 option(SWSPH_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+set(SWSPH_SANITIZE "" CACHE STRING "Host sanitizers for the C++ code, e.g. address,undefined (empty: none)")
 option(SWSPH_CUDA_FMAD "Let nvcc contract a*b+c into FMA (faster; OFF keeps CPU/GPU parity near bitwise)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(SWSPH_SANITIZE)
+  # host code only (nvcc does not take -fsanitize); the GPU has compute-sanitizer (docs/cuda.md)
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fsanitize=${SWSPH_SANITIZE}>
+                      $<$<COMPILE_LANGUAGE:CXX>:-fno-omit-frame-pointer>
+                      $<$<COMPILE_LANGUAGE:CXX>:-fno-sanitize-recover=all>)
+  add_link_options(-fsanitize=${SWSPH_SANITIZE})
+endif()
 
 # CUDA is optional: enabled when asked for and a compiler is found.
 set(SWSPH_HAVE_CUDA OFF)
