@@ -1,4 +1,5 @@
 // swsph: the command-line program. `swsph --help` lists the commands.
+#include <cctype>
 #include <cstdio>
 #include <iostream>
 #include <stdexcept>
@@ -23,7 +24,7 @@ long Args::get_long(const std::string& n, long def, long lo, long hi) const {
   const std::string v = get(n);
   char* end = nullptr;
   const long x = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || *end)
+  if (v.empty() || *end || !(std::isdigit((unsigned char)v[0]) || v[0] == '-'))
     throw std::runtime_error("--" + n + ": expected an integer, got '" + v + "'");
   if (x < lo || x > hi)
     throw std::runtime_error("--" + n + ": " + v + " is out of range [" + std::to_string(lo) +
@@ -49,6 +50,8 @@ Args parse_args(int argc, char** argv, int first, const std::vector<std::string>
       for (const auto& v : valued) is_valued |= v == name;
       for (const auto& f : flags) is_flag |= f == name;
       if (!is_valued && !is_flag) throw std::runtime_error("unknown option --" + name);
+      if (is_flag && inline_value)
+        throw std::runtime_error("--" + name + " takes no value (got '" + value + "')");
       if (is_valued && !inline_value) {
         if (i + 1 >= argc) throw std::runtime_error("--" + name + " needs a value");
         value = argv[++i];

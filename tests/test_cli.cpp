@@ -93,6 +93,13 @@ TEST(Cli, UsageErrorsAndHelp) {
   EXPECT_NE(run("run " + swsph_test::scene_path("dam_break_2d.json") + " --steps x").code, 0);
   EXPECT_NE(run("run " + swsph_test::scene_path("dam_break_2d.json") + " --backend metal").code, 0);
   EXPECT_NE(run("frobnicate").code, 0);
+  // a flag given a value, or a number with leading blanks, is refused by name
+  const Result flag = run("run " + swsph_test::scene_path("dam_break_2d.json") + " --steps 1 --quiet=1");
+  EXPECT_NE(flag.code, 0);
+  EXPECT_NE(flag.err.find("--quiet takes no value"), std::string::npos) << flag.err;
+  const Result blank = run("run " + swsph_test::scene_path("dam_break_2d.json") + " '--steps= 5'");
+  EXPECT_NE(blank.code, 0);
+  EXPECT_NE(blank.err.find("--steps: expected an integer"), std::string::npos) << blank.err;
   const Result p = run("params");
   EXPECT_EQ(p.code, 0);
   EXPECT_NE(p.out.find("spacing_2d"), std::string::npos);

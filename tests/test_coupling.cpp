@@ -429,6 +429,10 @@ TEST(Ghosts, CountAndSegment) {
   for (int m = 1; m <= 8; ++m)
     expect_vec3_near(ghost_position(c, cur, o, m), cur.x - 0.6 * 0.025 * m, o.y,
                      cur.z + 0.8 * 0.025 * m, 1e-6);
+  // a surface point thrown far in one step (or to inf) gets at most kMaxGhostsPerParticle
+  EXPECT_EQ(ghost_count(c, o + Vec3{0.0f, 1e4f, 0.0f}, o), kMaxGhostsPerParticle);
+  EXPECT_EQ(ghost_count(c, Vec3{0.0f, INFINITY, 0.0f}, o), kMaxGhostsPerParticle);
+  EXPECT_EQ(ghost_count(c, Vec3{0.0f, NAN, 0.0f}, o), 0);
 }
 
 TEST(GhostStage, OnlyWhereTheSurfaceMovedFar) {

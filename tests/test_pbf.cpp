@@ -162,6 +162,9 @@ TEST(PbfStages, TwoParticles) {
   // lambda has the opposite sign of C (eq. 11).
   EXPECT_LT(pbf_lambda(0.1f, {1, 0, 0}, 2.0f, c.pbf_eps), 0.0f);
   EXPECT_EQ(pbf_lambda(0.0f, {1, 0, 0}, 2.0f, c.pbf_eps), 0.0f);
+  // an isolated particle without relaxation (pbf_relaxation = 0): no gradient, no correction
+  EXPECT_EQ(pbf_lambda(0.0f, {0, 0, 0}, 0.0f, 0.0f), 0.0f);
+  EXPECT_EQ(pbf_lambda(0.5f, {0, 0, 0}, 0.0f, 0.0f), 0.0f);
   // With negative lambdas (compression) the pair is pushed apart along the line of centres;
   // the corrections are equal and opposite (eq. 12 is antisymmetric in i, j).
   std::vector<float> lambda{-1e-3f, -3e-3f};

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 #include <png.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -79,6 +82,59 @@ TEST(Scene, ValueOutOfRange) {
 TEST(Scene, NaNAndInfinity) {
   expect_refused(edit("\"depth\": 0.2", "\"depth\": NaN"), {"JSON syntax error"});
   expect_refused(edit("\"depth\": 0.2", "\"depth\": 1e999"), {"number overflow", "1e999"});
+}
+TEST(Scene, MagnitudesOutsideTheSupportedRange) {
+  // finite doubles that are no float, or no length a scene can mean, are refused by name
+  expect_refused(edit("\"depth\": 0.2", "\"depth\": 1e39"), {"water_2d[0].depth", "larger in magnitude"});
+  expect_refused(edit("\"max\": [2, 2, 1]", "\"max\": [1.8e19, 2, 1]"), {"domain.max[0]", "larger in magnitude"});
+  expect_refused(edit("\"velocity\": [0, -1, 0]", "\"velocity\": [0, -1e30, 0]"),
+                 {"water_3d[0].velocity[1]", "larger in magnitude"});
+  expect_refused(edit("\"depth\": 0.2", "\"depth\": 1e-45"), {"water_2d[0].depth", "at least 1e-06"});
+  // an unsigned integer above the range of long long must not wrap into the range
+  expect_refused(edit("\"name\": \"good\"", "\"steps\": 18446744073709551615"),
+                 {"steps", "18446744073709551615", "out of range"});
+}
+TEST(Scene, DocumentedParameterBoundsAreAccepted) {
+  // real parameters are stored as floats: float(0.1) > 0.1 must still pass the check against 0.1
+  for (const char* v : {"\"dt\": 0.1", "\"dt\": 1e-5", "\"spacing_3d\": 1e-4", "\"spacing_3d\": 100"}) {
+    const Scene s = parse_scene(edit("\"ghosts\": false", std::string("\"ghosts\": false, ") + v), "test.json");
+    EXPECT_NO_THROW(validate(s.params)) << v;
+  }
+  expect_refused(edit("\"ghosts\": false", "\"dt\": 0.1001"), {"params.dt", "out of range"});
+}
+TEST(Scene, CameraNeedsAViewDirection) {
+  const std::string cam = "\"camera\": {\"position\": [1, 1, 1], \"target\": [1, 1, 1]},\n  \"params\"";
+  expect_refused(edit("\"params\"", cam), {"camera.target", "must differ"});
+  expect_refused(edit("\"params\"", "\"camera\": {\"position\": [1, 1, 4], \"target\": [1, 0, 0], "
+                                       "\"width\": 16384},\n  \"params\""),
+                 {"camera.width", "out of range"});
+}
+TEST(Scene, DirectoriesAndPipesAreNoFiles) {
+  try {
+    load_scene(swsph_test::source_dir() + "/scenes");
+    FAIL() << "a directory was read as a scene";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+  // a FIFO as the height map would block the reader forever
+  const std::string fifo = ::testing::TempDir() + "swsph_map_fifo.csv";
+  std::remove(fifo.c_str());
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  expect_refused(edit("\"type\": \"flat\", \"height\": 0",
+                      "\"type\": \"heightmap\", \"file\": \"" + fifo + "\", \"min\": [0, 0], \"max\": [2, 1]"),
+                 {"terrain.file", "not a regular file"});
+  std::remove(fifo.c_str());
+}
+TEST(Scene, HeightMapExtentAndValues) {
+  const std::string csv = ::testing::TempDir() + "swsph_map_huge.csv";
+  { std::ofstream f(csv); f << "0,0,0\n0,-1e30,0\n0,0,0\n"; }
+  const std::string map = "\"type\": \"heightmap\", \"file\": \"" + csv + "\", ";
+  // a map of no extent would divide by zero when sampled
+  expect_refused(edit("\"type\": \"flat\", \"height\": 0", map + "\"min\": [0, 0], \"max\": [1e-45, 1]"),
+                 {"terrain.max", "1 mm"});
+  expect_refused(edit("\"type\": \"flat\", \"height\": 0", map + "\"min\": [0, 0], \"max\": [2, 1]"),
+                 {"terrain.file", "larger in magnitude"});
+  std::remove(csv.c_str());
 }
 TEST(Scene, NoWater) {
   expect_refused(R"({"domain": {"min": [0, -1, 0], "max": [2, 2, 1]}, "water_2d": []})", {"no water"});
@@ -199,4 +255,36 @@ TEST(Solver, CudaBackendRefusedWithAReasonWhereUnavailable) {
     EXPECT_EQ(automatic.backend_name(), "cpu");
   }
   EXPECT_THROW(Solver(s, "opencl"), Error);
+}
+
+// Expects the solver's setup to throw an Error whose message holds every one of `parts`.
+void expect_setup_refused(const Scene& s, std::initializer_list<std::string> parts) {
+  try {
+    Solver solver(s, "cpu");
+    FAIL() << "scene was set up";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    for (const auto& p : parts) EXPECT_NE(m.find(p), std::string::npos) << "message: " << m;
+  }
+}
+
+TEST(Solver, SizesAreRefusedBeforeAnythingIsFilled) {
+  // 43 million lattice points of 3D water against room for 10,000: refused from the lattice size
+  Scene s = parse_scene(kGood, "test.json");
+  s.water_3d[0].shape = Water3D::Shape::Block;
+  s.water_3d[0].min = {0.1f, 0.5f, 0.1f};
+  s.water_3d[0].max = {1.3f, 1.7f, 0.9f};
+  s.params.spacing_3d = 0.003f;
+  s.params.max_particles_3d = 10000;
+  expect_setup_refused(s, {"water_3d", "max_particles_3d = 10000"});
+  // a 2D lattice of 2e8 points
+  Scene t = parse_scene(kGood, "test.json");
+  t.params.spacing_2d = 1e-4f;
+  expect_setup_refused(t, {"2D lattice", "spacing_2d"});
+  // a capacity no machine holds: 2^28 3D particles, about 20 GB, are refused before allocation
+  // where the machine has less than 40 GB
+  Scene u = parse_scene(kGood, "test.json");
+  u.params.max_particles_3d = 1 << 28;
+  const double ram = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGESIZE));
+  if (ram < 40e9) expect_setup_refused(u, {"max_particles_3d", "GB"});
 }

@@ -201,6 +201,20 @@ TEST(Ssm, BallOfParticlesMeshesItsSurface) {
   EXPECT_EQ(count_holes(mesher->depth_grid()).hole_nodes, 0);
 }
 
+// Nothing in view (no points, or a ball behind the camera) meshes to an empty mesh.
+TEST(Ssm, NothingInViewGivesAnEmptyMesh) {
+  auto mesher = create_mesher("cpu");
+  const Camera cam = make_camera({0, 1.0f, 3.5f}, {0, 0, 0});
+  const Mesh none = mesher->mesh(MeshPoints{}, cam, MeshParams{});
+  EXPECT_EQ(none.vertex_count(), 0u);
+  EXPECT_TRUE(none.indices.empty());
+  MeshPoints behind;
+  for (int k = 0; k < 50; ++k) behind.add(0.01f * k, 1.0f, 6.0f, 0.05f);
+  const Mesh away = mesher->mesh(behind, cam, MeshParams{});
+  EXPECT_EQ(away.vertex_count(), 0u);
+  EXPECT_TRUE(away.indices.empty());
+}
+
 // A flat sheet of 2D surface points: flat mesh, no holes, normals up.
 TEST(Ssm, FlatSheetIsFlatClosedAndFacesUp) {
   Params prm;

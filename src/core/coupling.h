@@ -166,12 +166,22 @@ SWSPH_HD void absorb_deletion(float& m, Vec2& u, Vec2 P, float M) {
 // ---------------------------------------------------------------------------------------------
 // Ghost particles (SPEC 5, eq. 15)
 
+// The ghosts of one 2D particle and step are capped, and so is the 2D particle count (checked at
+// setup), so that the ghost scans of both backends, in int offsets, cannot overflow:
+// kMaxGhostsPerParticle * kMax2DParticles < 2^31. A surface point that moved 255 ghost spacings
+// in one step has left the method's range anyway.
+constexpr int kMaxGhostsPerParticle = 255;
+constexpr int kMax2DParticles = 1 << 23;
+static_assert(double(kMaxGhostsPerParticle) * kMax2DParticles < 2147483648.0, "int ghost offsets");
+
 // Number of ghosts of a 2D particle whose surface point moved from s_prev to s: none unless
-// |s - s_prev| > gamma_ghost, else floor(k_ghost |s - s_prev| / spacing).
+// |s - s_prev| > gamma_ghost, else floor(k_ghost |s - s_prev| / spacing), at most
+// kMaxGhostsPerParticle.
 SWSPH_HD int ghost_count(const SimConst& c, Vec3 s, Vec3 s_prev) {
   const float d = length(s - s_prev);
   if (!(d > c.gamma_ghost) || !(c.ghost_spacing > 0.0f)) return 0;
-  return int(floorf(c.k_ghost * d / c.ghost_spacing));
+  const float n = floorf(c.k_ghost * d / c.ghost_spacing);
+  return n < float(kMaxGhostsPerParticle) ? int(n) : kMaxGhostsPerParticle;
 }
 
 // Ghost m (1 <= m <= ghost_count) on the segment of eq. 15. The paper orders the two points:

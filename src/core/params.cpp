@@ -259,7 +259,10 @@ void validate(const Params& p) {
     if (i.type != ParamInfo::Type::Real && i.type != ParamInfo::Type::Int) continue;
     const double v = get_param(p, i.name);
     if (!std::isfinite(v)) throw Error("parameter '" + i.name + "': value is not a finite number");
-    if (v < i.min || v > i.max) {
+    // a real parameter is stored as a float: its documented bounds are too (0.1f > 0.1)
+    const bool real = i.type == ParamInfo::Type::Real;
+    const double lo = real ? double(float(i.min)) : i.min, hi = real ? double(float(i.max)) : i.max;
+    if (v < lo || v > hi) {
       std::ostringstream s;
       s << "parameter '" << i.name << "': " << v << " is out of range " << range_text(i);
       throw Error(s.str());

@@ -366,7 +366,9 @@ SWSPH_HD float pbf_constraint(float rho, float rho0) {
 // lambda_i = -C_i / (sum_k |grad_{p_k} C_i|^2 + eps)  (eq. 11), with
 //   grad_{p_i} C_i = V sum_j grad W_ij,  grad_{p_j} C_i = -V grad W_ij  (eq. 8).
 SWSPH_HD float pbf_lambda(float C, Vec3 grad_i, float sum_grad_j2, float eps) {
-  return -C / (length2(grad_i) + sum_grad_j2 + eps);
+  // an isolated particle with eps = 0 has no gradient to move along: no correction
+  const float d = length2(grad_i) + sum_grad_j2 + eps;
+  return d > 0.0f ? -C / d : 0.0f;
 }
 
 struct PbfDensityLambda {

@@ -3,6 +3,7 @@
 #include "swsph/scene.hpp"
 
 #include <png.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <fstream>
@@ -17,6 +18,12 @@ namespace swsph {
 using nlohmann::json;
 
 namespace {
+
+// Scene numbers are SI (metres, m/s): magnitudes above this are refused, so that every product of
+// coordinates the setup forms stays well inside float range.
+constexpr double kMaxSceneMagnitude = 1e6;
+// Smallest accepted positive length (depths, radii): squares stay normal floats.
+constexpr double kMinSceneLength = 1e-6;
 
 struct Reader {
   std::string origin;  // file name for messages
@@ -46,6 +53,12 @@ struct Reader {
     if (!j.is_number()) fail(path, std::string("expected a number, got ") + j.type_name());
     const double v = j.get<double>();
     if (!std::isfinite(v)) fail(path, "not a finite number");
+    if (std::fabs(v) > kMaxSceneMagnitude) {
+      std::ostringstream s;
+      s << v << " is larger in magnitude than " << kMaxSceneMagnitude
+        << " (scene values are in metres and m/s)";
+      fail(path, s.str());
+    }
     return float(v);
   }
   float number_in(const json& j, const std::string& path, double lo, double hi) const {
@@ -59,16 +72,21 @@ struct Reader {
   }
   float positive(const json& j, const std::string& path) const {
     const float v = number(j, path);
-    if (!(v > 0.0f)) fail(path, "must be positive, got " + std::to_string(v));
+    if (!(v >= kMinSceneLength)) {
+      std::ostringstream s;
+      s << "must be positive (at least " << kMinSceneLength << "), got " << j.dump();
+      fail(path, s.str());
+    }
     return v;
   }
   int integer(const json& j, const std::string& path, int lo, int hi) const {
     if (!j.is_number_integer()) fail(path, std::string("expected an integer, got ") + j.type_name());
-    const long long v = j.get<long long>();
+    // compared as a double: an unsigned value above the range of long long must not wrap
+    const double v = j.get<double>();
     if (v < lo || v > hi)
-      fail(path, std::to_string(v) + " is out of range [" + std::to_string(lo) + ", " +
+      fail(path, j.dump() + " is out of range [" + std::to_string(lo) + ", " +
                      std::to_string(hi) + "]");
-    return int(v);
+    return int(j.get<long long>());
   }
   std::string string(const json& j, const std::string& path) const {
     if (!j.is_string()) fail(path, std::string("expected a string, got ") + j.type_name());
@@ -84,7 +102,16 @@ struct Reader {
   }
 };
 
+// A FIFO or a device would block or never end; a directory reads as empty.
+void require_regular_file(const std::string& path, const std::string& what) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return;  // the open that follows reports it
+  if (S_ISDIR(st.st_mode)) throw Error(what + "'" + path + "' is a directory, not a file");
+  if (!S_ISREG(st.st_mode)) throw Error(what + "'" + path + "' is not a regular file");
+}
+
 std::string read_file(const std::string& path) {
+  require_regular_file(path, "");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw Error(path + ": cannot open the file");
   std::ostringstream s;
@@ -100,6 +127,7 @@ std::string resolve(const std::string& origin, const std::string& file) {
 
 // 16-bit (or 8-bit) grey PNG: rows are z, columns x; values scaled to [0, 1].
 void load_png(const std::string& path, TerrainDesc& t, const Reader& r) {
+  require_regular_file(path, r.origin + ": terrain.file: height map ");
   FILE* fp = std::fopen(path.c_str(), "rb");
   if (!fp) r.fail("terrain.file", "cannot open height map '" + path + "'");
   png_byte sig[8];
@@ -154,6 +182,7 @@ void load_png(const std::string& path, TerrainDesc& t, const Reader& r) {
 
 // CSV grid: one row of comma-separated heights per z sample.
 void load_csv(const std::string& path, TerrainDesc& t, const Reader& r) {
+  require_regular_file(path, r.origin + ": terrain.file: height map ");
   std::ifstream f(path);
   if (!f) r.fail("terrain.file", "cannot open height map '" + path + "'");
   std::string line;
@@ -221,7 +250,8 @@ void parse_terrain(const json& j, TerrainDesc& t, const Reader& r) {
     t.file = resolve(r.origin, r.string(r.need(j, "terrain", "file"), "terrain.file"));
     const auto mn = r.vec<2>(r.need(j, "terrain", "min"), "terrain.min");
     const auto mx = r.vec<2>(r.need(j, "terrain", "max"), "terrain.max");
-    if (!(mx[0] > mn[0] && mx[1] > mn[1])) r.fail("terrain.max", "must exceed terrain.min");
+    if (!(mx[0] - mn[0] >= 1e-3f && mx[1] - mn[1] >= 1e-3f))
+      r.fail("terrain.max", "must exceed terrain.min by at least 1 mm on both axes");
     t.map_min_x = mn[0];
     t.map_min_z = mn[1];
     t.map_max_x = mx[0];
@@ -236,7 +266,15 @@ void parse_terrain(const json& j, TerrainDesc& t, const Reader& r) {
     r.fail("terrain.type", "'" + type + "' is not one of flat, slope, bumps, heightmap");
   }
   if (j.contains("height")) t.height = r.number(j["height"], "terrain.height");
-  for (float& v : t.heights) v = t.height + t.height_scale * v;
+  for (float& v : t.heights) {
+    v = t.height + t.height_scale * v;
+    if (!(std::fabs(v) <= kMaxSceneMagnitude)) {
+      std::ostringstream m;
+      m << "'" << t.file << "' holds a height of " << v
+        << " (after height and height_scale), larger in magnitude than " << kMaxSceneMagnitude;
+      r.fail("terrain.file", m.str());
+    }
+  }
 }
 
 }  // namespace
@@ -245,8 +283,10 @@ float terrain_height(const TerrainDesc& t, float x, float z) {
   if (t.type == TerrainDesc::Type::HeightMap) {
     const float dx = (t.map_max_x - t.map_min_x) / float(t.nx - 1);
     const float dz = (t.map_max_z - t.map_min_z) / float(t.nz - 1);
-    float fx = std::min(std::max((x - t.map_min_x) / dx, 0.0f), float(t.nx - 1));
-    float fz = std::min(std::max((z - t.map_min_z) / dz, 0.0f), float(t.nz - 1));
+    // clamped so that a NaN position reads the map's corner, never outside it
+    auto clamp_index = [](float f, int n) { return f >= 0.0f ? std::min(f, float(n - 1)) : 0.0f; };
+    const float fx = clamp_index((x - t.map_min_x) / dx, t.nx);
+    const float fz = clamp_index((z - t.map_min_z) / dz, t.nz);
     const int i = std::min(int(fx), t.nx - 2), j = std::min(int(fz), t.nz - 2);
     const float tx = fx - float(i), tz = fz - float(j);
     auto H = [&](int a, int b) { return t.heights[size_t(b) * size_t(t.nx) + size_t(a)]; };
@@ -422,9 +462,14 @@ Scene parse_scene(const std::string& text, const std::string& origin) {
     s.camera.given = true;
     s.camera.position = r.vec<3>(r.need(c, "camera", "position"), "camera.position");
     s.camera.target = r.vec<3>(r.need(c, "camera", "target"), "camera.target");
+    const float dx = s.camera.target[0] - s.camera.position[0],
+                dy = s.camera.target[1] - s.camera.position[1],
+                dz = s.camera.target[2] - s.camera.position[2];
+    if (!(dx * dx + dy * dy + dz * dz > 1e-8f))
+      r.fail("camera.target", "must differ from camera.position (the view direction)");
     if (c.contains("fov")) s.camera.fov_deg = r.number_in(c["fov"], "camera.fov", 1.0, 179.0);
-    if (c.contains("width")) s.camera.width = r.integer(c["width"], "camera.width", 16, 16384);
-    if (c.contains("height")) s.camera.height = r.integer(c["height"], "camera.height", 16, 16384);
+    if (c.contains("width")) s.camera.width = r.integer(c["width"], "camera.width", 16, 8192);
+    if (c.contains("height")) s.camera.height = r.integer(c["height"], "camera.height", 16, 8192);
   }
 
   try {

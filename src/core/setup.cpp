@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 
+#include "coupling.h"
 #include "kernels.h"
 #include "pbf.h"
 #include "shallow_water.h"
@@ -141,25 +144,55 @@ SimConst make_sim_const(const Scene& s) {
   const float cell2 = c.R2d;
   c.grid2d.origin = {c.domain_min.x - margin, c.domain_min.z - margin};
   c.grid2d.cell = cell2;
-  c.grid2d.nx = int(std::ceil((c.domain_max.x - c.domain_min.x + 2 * margin) / cell2));
-  c.grid2d.nz = int(std::ceil((c.domain_max.z - c.domain_min.z + 2 * margin) / cell2));
+  // cell counts in double first: a large domain must be refused, not overflow an int
+  auto cells_along = [](float lo, float hi, float cell) {
+    return std::max(1.0, std::ceil((double(hi) - double(lo)) / double(cell)));
+  };
+  const double nx2 = cells_along(c.domain_min.x - margin, c.domain_max.x + margin, cell2);
+  const double nz2 = cells_along(c.domain_min.z - margin, c.domain_max.z + margin, cell2);
   // 3D grid: the domain box; 3D particles are kept inside it.
   const float cell3 = c.R3d;
+  const double nx3 = cells_along(c.domain_min.x, c.domain_max.x, cell3);
+  const double ny3 = cells_along(c.domain_min.y, c.domain_max.y, cell3);
+  const double nz3 = cells_along(c.domain_min.z, c.domain_max.z, cell3);
+  auto count_text = [](double n) {
+    std::ostringstream s;
+    s << std::setprecision(3) << n;
+    return s.str();
+  };
+  if (nx2 * nz2 > 1e8)
+    throw Error("domain: the 2D grid would have " + count_text(nx2 * nz2) +
+                " cells (at most 1e8); raise spacing_2d or shrink the domain");
+  if (nx3 * ny3 * nz3 > 2e8)
+    throw Error("domain: the 3D grid would have " + count_text(nx3 * ny3 * nz3) +
+                " cells (at most 2e8); raise spacing_3d or shrink the domain");
+  c.grid2d.nx = int(nx2);
+  c.grid2d.nz = int(nz2);
   c.grid3d.origin = c.domain_min;
   c.grid3d.cell = cell3;
-  c.grid3d.nx = std::max(1, int(std::ceil((c.domain_max.x - c.domain_min.x) / cell3)));
-  c.grid3d.ny = std::max(1, int(std::ceil((c.domain_max.y - c.domain_min.y) / cell3)));
-  c.grid3d.nz = std::max(1, int(std::ceil((c.domain_max.z - c.domain_min.z) / cell3)));
-  const double cells2 = double(c.grid2d.nx) * c.grid2d.nz;
-  const double cells3 = double(c.grid3d.nx) * c.grid3d.ny * c.grid3d.nz;
-  if (cells2 > 1e8)
-    throw Error("domain: the 2D grid would have " + std::to_string(long(cells2)) +
-                " cells; raise spacing_2d or shrink the domain");
-  if (cells3 > 2e8)
-    throw Error("domain: the 3D grid would have " + std::to_string(long(cells3)) +
-                " cells; raise spacing_3d or shrink the domain");
+  c.grid3d.nx = int(nx3);
+  c.grid3d.ny = int(ny3);
+  c.grid3d.nz = int(nz3);
+  // the 2D lattice is walked point by point at setup
+  const double layers = 2.0 * boundary_layers(c);
+  const double lattice2 =
+      (std::floor(double(c.domain_max.x - c.domain_min.x) / c.spacing_2d) + layers) *
+      (std::floor(double(c.domain_max.z - c.domain_min.z) / c.spacing_2d) + layers);
+  if (lattice2 > 4.0 * kMax2DParticles)
+    throw Error("domain: the 2D lattice would have " + count_text(lattice2) + " points (at most " +
+                std::to_string(4 * kMax2DParticles) + "); raise spacing_2d or shrink the domain");
   return c;
 }
+
+namespace {
+[[noreturn]] void throw_too_many_3d(double estimate, int cap) {
+  std::ostringstream s;
+  s << "water_3d: the bodies hold more than max_particles_3d = " << cap << " 3D particles";
+  if (estimate > 0) s << " (about " << std::setprecision(3) << estimate << ")";
+  s << "; raise max_particles_3d or spacing_3d";
+  throw Error(s.str());
+}
+}  // namespace
 
 InitialState make_initial_state(const Scene& scene, const SimConst& c) {
   InitialState st;
@@ -205,6 +238,9 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
         if (!inside) continue;
         const float depth = w.has_surface ? w.surface - terrain.height(p) : w.depth;
         if (depth > 0.0f) {
+          if (st.x2.size() >= size_t(kMax2DParticles))
+            throw Error("water_2d: more than " + std::to_string(kMax2DParticles) +
+                        " 2D particles; raise spacing_2d or shrink the water regions");
           st.x2.push_back(p);
           st.u2.push_back({w.vx, w.vz});
           st.m2.push_back(mass_per_depth * depth);
@@ -224,9 +260,16 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
       lo = {w.center[0] - w.radius, w.center[1] - w.radius, w.center[2] - w.radius};
       hi = {w.center[0] + w.radius, w.center[1] + w.radius, w.center[2] + w.radius};
     }
-    const int mx = int(std::floor((hi.x - lo.x) / s3 + 1e-3f));
-    const int my = int(std::floor((hi.y - lo.y) / s3 + 1e-3f));
-    const int mz = int(std::floor((hi.z - lo.z) / s3 + 1e-3f));
+    const double fx = std::floor((hi.x - lo.x) / s3 + 1e-3f);
+    const double fy = std::floor((hi.y - lo.y) / s3 + 1e-3f);
+    const double fz = std::floor((hi.z - lo.z) / s3 + 1e-3f);
+    // refused before filling: a block's lattice is its particle count (a sphere's is about
+    // twice its count, and is refused while filling)
+    const double cap = double(c.max_particles_3d);
+    if (w.shape == Water3D::Shape::Block && double(st.x3.size()) + fx * fy * fz > cap)
+      throw_too_many_3d(double(st.x3.size()) + fx * fy * fz, c.max_particles_3d);
+    if (fx * fy * fz > 2.0 * cap + 8.0) throw_too_many_3d(fx * fy * fz * 0.5236, c.max_particles_3d);
+    const int mx = int(fx), my = int(fy), mz = int(fz);
     for (int k = 0; k < mz; ++k)
       for (int j = 0; j < my; ++j)
         for (int i = 0; i < mx; ++i) {
@@ -236,6 +279,8 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
             const Vec3 d = p - Vec3{w.center[0], w.center[1], w.center[2]};
             if (length2(d) > w.radius * w.radius) continue;
           }
+          if (st.x3.size() >= size_t(c.max_particles_3d))
+            throw_too_many_3d(0, c.max_particles_3d);
           st.x3.push_back(p);
           st.v3.push_back({w.velocity[0], w.velocity[1], w.velocity[2]});
         }

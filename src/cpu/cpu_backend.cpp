@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <unistd.h>
 
 #include "../core/snapshot.h"
 #include "swsph/error.hpp"
@@ -42,6 +45,25 @@ void CpuBackend::permute(std::vector<T>& a, const std::vector<int>& order, size_
   std::copy(scratch.begin(), scratch.begin() + std::ptrdiff_t(n), a.begin());
 }
 
+namespace {
+// The 3D and ghost arrays are allocated at their capacities up front; a capacity the machine
+// cannot hold is refused here rather than by the allocator (or the kernel's OOM killer).
+void check_host_memory(size_t cap3, size_t cap_ghosts) {
+  const double per_3d = 5 * sizeof(Vec3) + 2 * sizeof(float) + 2 * sizeof(int);
+  const double need = double(cap3) * per_3d + double(cap_ghosts) * sizeof(Vec3);
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  if (pages <= 0 || page <= 0) return;
+  const double have = double(pages) * double(page);
+  if (need > 0.5 * have) {
+    std::ostringstream m;
+    m << std::setprecision(3) << "params: max_particles_3d = " << cap3 << " and max_ghosts = " << cap_ghosts
+      << " need " << need / 1e9 << " GB up front, more than half of this machine's "
+      << have / 1e9 << " GB; lower them";
+    throw Error(m.str());
+  }
+}
+}  // namespace
+
 void CpuBackend::upload(const InitialState& s, const SimConst& c) {
   c_ = c;
   height_map_ = s.height_map;
@@ -67,6 +89,7 @@ void CpuBackend::upload(const InitialState& s, const SimConst& c) {
   mb_.assign(xb_.size(), 0.0f);
 
   const size_t cap = size_t(c_.max_particles_3d);
+  check_host_memory(cap, size_t(c_.max_ghosts));
   if (s.x3.size() > cap)
     throw Error("scene holds " + std::to_string(s.x3.size()) +
                 " 3D particles, more than max_particles_3d = " + std::to_string(cap));

@@ -129,7 +129,7 @@ class CpuMesher final : public Mesher {
       for (int i = 0; i < g.nx - 1; ++i) {
         const int c = j * (g.nx - 1) + i;
         emit_cell_triangles(g, i, j, table[codes_[size_t(c)]], node_vid, edge_vid, depth_.data(),
-                            zmax, &m.indices[3 * size_t(tri_start_[size_t(c)])]);
+                            zmax, m.indices.data() + 3 * size_t(tri_start_[size_t(c)]));
       }
 
     // 5. silhouette smoothing (screen positions of edge vertices)
