@@ -53,6 +53,7 @@ int cmd_run(const Args& a) {
   // --render DIR: a shaded PNG per exported frame (and frame 0); --mesh obj|ply: the mesh too.
   const std::string render_dir = a.get("render");
   const std::string mesh_format = a.get("mesh");
+  if (a.has("out") && out.empty()) throw std::runtime_error("--out: needs a directory");
   if (a.has("render") && render_dir.empty())
     throw std::runtime_error("--render: needs a directory");
   if (!mesh_format.empty() && mesh_format != "obj" && mesh_format != "ply")

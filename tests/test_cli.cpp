@@ -100,6 +100,9 @@ TEST(Cli, UsageErrorsAndHelp) {
   const Result blank = run("run " + swsph_test::scene_path("dam_break_2d.json") + " '--steps= 5'");
   EXPECT_NE(blank.code, 0);
   EXPECT_NE(blank.err.find("--steps: expected an integer"), std::string::npos) << blank.err;
+  const Result no_dir = run("run " + swsph_test::scene_path("dam_break_2d.json") + " --steps 1 --out ''");
+  EXPECT_NE(no_dir.code, 0);
+  EXPECT_NE(no_dir.err.find("--out: needs a directory"), std::string::npos) << no_dir.err;
   const Result p = run("params");
   EXPECT_EQ(p.code, 0);
   EXPECT_NE(p.out.find("spacing_2d"), std::string::npos);
