@@ -90,6 +90,7 @@ TEST(Scene, MagnitudesOutsideTheSupportedRange) {
   expect_refused(edit("\"velocity\": [0, -1, 0]", "\"velocity\": [0, -1e30, 0]"),
                  {"water_3d[0].velocity[1]", "larger in magnitude"});
   expect_refused(edit("\"depth\": 0.2", "\"depth\": 1e-45"), {"water_2d[0].depth", "at least 1e-06"});
+  EXPECT_NO_THROW(parse_scene(edit("\"radius\": 0.1", "\"radius\": 1e-6"), "test.json"));  // the bound itself
   // an unsigned integer above the range of long long must not wrap into the range
   expect_refused(edit("\"name\": \"good\"", "\"steps\": 18446744073709551615"),
                  {"steps", "18446744073709551615", "out of range"});

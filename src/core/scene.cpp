@@ -72,7 +72,7 @@ struct Reader {
   }
   float positive(const json& j, const std::string& path) const {
     const float v = number(j, path);
-    if (!(v >= kMinSceneLength)) {
+    if (!(v >= float(kMinSceneLength))) {  // float(1e-6) < 1e-6: 1e-6 itself is accepted
       std::ostringstream s;
       s << "must be positive (at least " << kMinSceneLength << "), got " << j.dump();
       fail(path, s.str());
