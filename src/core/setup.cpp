@@ -268,7 +268,8 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
     const double cap = double(c.max_particles_3d);
     if (w.shape == Water3D::Shape::Block && double(st.x3.size()) + fx * fy * fz > cap)
       throw_too_many_3d(double(st.x3.size()) + fx * fy * fz, c.max_particles_3d);
-    if (fx * fy * fz > 2.0 * cap + 8.0) throw_too_many_3d(fx * fy * fz * 0.5236, c.max_particles_3d);
+    if (fx * fy * fz > 2.0 * cap + 8.0)  // a sphere fills pi/6 of its cube
+      throw_too_many_3d(fx * fy * fz * (kPi / 6.0), c.max_particles_3d);
     const int mx = int(fx), my = int(fy), mz = int(fz);
     for (int k = 0; k < mz; ++k)
       for (int j = 0; j < my; ++j)
