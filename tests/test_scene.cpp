@@ -269,6 +269,21 @@ void expect_setup_refused(const Scene& s, std::initializer_list<std::string> par
   }
 }
 
+TEST(Solver, UnstableTimeStepIsRefusedWithTheStableOne) {
+  // waves in water 20 m deep run at sqrt(g d) = 14 m/s: 1.4 spacings of 0.05 m per 5 ms step
+  Scene deep = parse_scene(kGood, "test.json");
+  deep.water_2d[0].depth = 20.0f;
+  expect_setup_refused(deep, {"water_2d", "unstable", "20 m deep", "lower dt to 0.00357 s"});
+  // the step it names is accepted
+  deep.params.dt = 0.0035f;
+  EXPECT_NO_THROW(Solver(deep, "cpu"));
+  // flow speed counts as well: 0.2 m deep (1.4 m/s waves) flowing at 10 m/s
+  Scene fast = parse_scene(kGood, "test.json");
+  fast.water_2d[0].vx = 6.0f;
+  fast.water_2d[0].vz = 8.0f;
+  expect_setup_refused(fast, {"water_2d", "unstable", "moving at 10 m/s"});
+}
+
 TEST(Solver, SizesAreRefusedBeforeAnythingIsFilled) {
   // 43 million lattice points of 3D water against room for 10,000: refused from the lattice size
   Scene s = parse_scene(kGood, "test.json");

@@ -185,6 +185,36 @@ SimConst make_sim_const(const Scene& s) {
 }
 
 namespace {
+// Courant condition of the explicit 2D step (SPEC §1, eq. 5 integrated with dt): a disturbance
+// travels at the shallow-water wave speed sqrt(g d) plus the flow speed |u|, and must not cross
+// more than one lattice spacing per step. Beyond that the 2D layer grows unstable (measured on a
+// pool with a raised disc: stable at Courant 1.1, oscillations growing at 1.6, blow-up at 2.3).
+constexpr double kMaxCourant2D = 1.0;
+
+struct CourantCheck {
+  double max_speed = 0.0, depth = 0.0, flow = 0.0;
+  void add(const SimConst& c, float depth_m, float vx, float vz) {
+    const double flow_speed = std::sqrt(double(vx) * vx + double(vz) * vz);
+    const double speed = std::sqrt(double(c.g) * depth_m) + flow_speed;
+    if (speed > max_speed) {
+      max_speed = speed;
+      depth = depth_m;
+      flow = flow_speed;
+    }
+  }
+  void require_stable(const SimConst& c) const {
+    const double courant = max_speed * c.dt / c.spacing_2d;
+    if (courant <= kMaxCourant2D) return;
+    std::ostringstream m;
+    m << std::setprecision(3) << "water_2d: the 2D step is unstable: water " << depth
+      << " m deep moving at " << flow << " m/s carries waves at " << max_speed
+      << " m/s, " << courant << " spacings per step (at most " << kMaxCourant2D
+      << "); lower dt to " << kMaxCourant2D * c.spacing_2d / max_speed
+      << " s or less, raise spacing_2d, or make the water shallower";
+    throw Error(m.str());
+  }
+};
+
 [[noreturn]] void throw_too_many_3d(double estimate, int cap) {
   std::ostringstream s;
   s << "water_3d: the bodies hold more than max_particles_3d = " << cap << " 3D particles";
@@ -211,6 +241,7 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
     return lo + (float(k) + 0.5f) * s;
   };
   const float mass_per_depth = c.rho0 * c.boundary_area;
+  CourantCheck courant;
   for (int j = -L; j < nz + L; ++j) {
     for (int i = -L; i < nx + L; ++i) {
       const Vec2 p{coord(i, nx, c.domain_min.x, c.domain_max.x),
@@ -244,11 +275,14 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
           st.x2.push_back(p);
           st.u2.push_back({w.vx, w.vz});
           st.m2.push_back(mass_per_depth * depth);
+          courant.add(c, depth, w.vx, w.vz);
         }
         break;  // the first region holding a lattice point fills it
       }
     }
   }
+
+  courant.require_stable(c);
 
   const float s3 = c.spacing_3d;
   for (const Water3D& w : scene.water_3d) {
