@@ -49,7 +49,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
-file(GLOB SWSPH_CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp src/cpu/*.cpp src/render/*.cpp)
+file(GLOB SWSPH_CORE_SOURCES CONFIGURE_DEPENDS src/*.cpp src/core/*.cpp src/cpu/*.cpp src/render/*.cpp)
 add_library(swsph ${SWSPH_CORE_SOURCES})
 add_library(swsph::swsph ALIAS swsph)
 target_include_directories(swsph PUBLIC

@@ -11,7 +11,8 @@
 #include "core/setup.h"
 #include "core/step_sequence.h"
 #include "cpu/cpu_backend.h"
-#include "cpu/host_grid.h"
+#include "core/host_grid.h"
+#include "test_util.h"
 #include "swsph/swsph.hpp"
 
 using namespace swsph;
@@ -37,13 +38,13 @@ Scene pool(float size, float depth, float spacing, int capacity) {
 // Table 1, scene 1 column, and the paper's dt.
 SimConst table1_const() {
   SimConst c = make_sim_const(pool(1.0f, 0.2f, 0.05f, 100));
-  c.dt = 0.005f;
-  c.alpha_height = 0.3f;
-  c.gamma_3d = 3.0f;
-  c.gamma_top = 0.10f;
-  c.gamma_steep = 0.15f;
-  c.k_top = 0.3f;
-  c.k_steep = 0.2f;
+  c.params.dt = 0.005f;
+  c.params.alpha_height = 0.3f;
+  c.params.gamma_3d = 3.0f;
+  c.params.gamma_top = 0.10f;
+  c.params.gamma_steep = 0.15f;
+  c.params.k_top = 0.3f;
+  c.params.k_steep = 0.2f;
   return c;
 }
 
@@ -109,14 +110,14 @@ void expect_vec3_near(Vec3 got, double ex, double ey, double ez, double tol) {
 TEST(Spawn, ClassificationAtAndAroundThresholds) {
   SimConst c = table1_const();  // gamma_top 0.10, gamma_steep 0.15
   EXPECT_EQ(classify_spawn(c, 0.0f), kSpawnTop);
-  EXPECT_EQ(classify_spawn(c, c.gamma_top), kSpawnTop);  // hdiff <= gamma_top
-  EXPECT_EQ(classify_spawn(c, std::nextafter(c.gamma_top, 1.0f)), kSpawnSplash);
+  EXPECT_EQ(classify_spawn(c, c.params.gamma_top), kSpawnTop);  // hdiff <= gamma_top
+  EXPECT_EQ(classify_spawn(c, std::nextafter(c.params.gamma_top, 1.0f)), kSpawnSplash);
   EXPECT_EQ(classify_spawn(c, 0.125f), kSpawnSplash);
-  EXPECT_EQ(classify_spawn(c, std::nextafter(c.gamma_steep, 0.0f)), kSpawnSplash);
-  EXPECT_EQ(classify_spawn(c, c.gamma_steep), kSpawnSteep);  // gamma_steep <= hdiff
+  EXPECT_EQ(classify_spawn(c, std::nextafter(c.params.gamma_steep, 0.0f)), kSpawnSplash);
+  EXPECT_EQ(classify_spawn(c, c.params.gamma_steep), kSpawnSteep);  // gamma_steep <= hdiff
   EXPECT_EQ(classify_spawn(c, 1.0f), kSpawnSteep);
   // Equal thresholds: no Splash band; the value itself is Top (tested first).
-  c.gamma_top = c.gamma_steep = 0.15f;
+  c.params.gamma_top = c.params.gamma_steep = 0.15f;
   EXPECT_EQ(classify_spawn(c, 0.15f), kSpawnTop);
   EXPECT_EQ(classify_spawn(c, std::nextafter(0.15f, 1.0f)), kSpawnSteep);
   // alpha_splash runs from 0 at gamma_top to 1 at gamma_steep
@@ -143,14 +144,14 @@ TEST(Spawn, InitialPositionAndVelocityOfEachKind) {
   const double rate = (double(h) - double(hp)) / 0.005;
   const Vec2 a{3.0f, -4.0f};        // direction (0.6, -0.8)
   const Vec2 p0{0.5f, 0.5f};
-  const double g = c.g;
+  const double g = c.params.gravity;
   struct Case { float hdiff; int kind; };
   for (const Case cs : {Case{0.05f, kSpawnTop}, Case{0.095f, kSpawnTop}, Case{0.12f, kSpawnSplash},
                         Case{0.14f, kSpawnSplash}, Case{0.155f, kSpawnSteep}, Case{0.30f, kSpawnSteep}}) {
     // ring heights: one neighbour at h + hdiff, one at h - 0 (flat), the rest at h
     std::vector<float> y(8, h);
     y[3] = h + cs.hdiff;
-    Hood hd = make_hood(c, p0, h, hp, a, 0.5f * c.R2d, y);
+    Hood hd = make_hood(c, p0, h, hp, a, 0.5f * c.support_2d, y);
     SpawnCandidate sc;
     ASSERT_TRUE(spawn_candidate(c, hd.grid_view(c), hd.view(), hd.self, &sc));
     const double hdiff = double(h + cs.hdiff) - double(h);
@@ -191,10 +192,10 @@ TEST(Spawn, SteepWithoutAccelerationLeavesVertically) {
 
 TEST(Spawn, ConservingModeNeedsTheMass) {
   SimConst c = table1_const();
-  c.conserve_mass = 1;
+  c.params.mass_mode = MassMode::Conserve;
   EXPECT_FALSE(has_mass_to_spawn(c, 1.99f * c.mass_3d));
   EXPECT_TRUE(has_mass_to_spawn(c, 2.0f * c.mass_3d));
-  c.conserve_mass = 0;
+  c.params.mass_mode = MassMode::Paper;
   EXPECT_TRUE(has_mass_to_spawn(c, 0.0f));
 }
 
@@ -409,7 +410,7 @@ TEST(SpawnStage, PaperModeAddsWater) {
 
 TEST(Ghosts, CountAndSegment) {
   SimConst c = table1_const();
-  c.k_ghost = 2.0f;
+  c.params.k_ghost = 2.0f;
   c.ghost_spacing = 0.025f;
   c.gamma_ghost = 0.0125f;
   const Vec3 o{0.3f, 0.2f, 0.4f};
@@ -461,7 +462,7 @@ TEST(GhostStage, OnlyWhereTheSurfaceMovedFar) {
     const double dx = s1.x2[i] - s0.x2[i], dy = s1.y2[i] - s0.y2[i], dz = s1.z2[i] - s0.z2[i];
     const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
     if (!(d > c.gamma_ghost)) continue;
-    const int n = int(std::floor(c.k_ghost * d / c.ghost_spacing));
+    const int n = int(std::floor(c.params.k_ghost * d / c.ghost_spacing));
     const bool rising = s0.y2[i] <= s1.y2[i];
     for (int m = 1; m <= n; ++m) {
       const double t = m * c.ghost_spacing / d * (rising ? -1 : 1);
@@ -521,7 +522,7 @@ Scene drop_on_pool(int capacity) {
 
 TEST(Run, ConservingModeKeepsTotalMassAndDropSettles) {
   Solver sv(drop_on_pool(20000), "cpu");
-  const double m0 = sv.total_mass();
+  const double m0 = swsph_test::total_mass(sv);
   const long n0 = sv.counters().n3d;
   ASSERT_GT(n0, 500);
   long spawned_before_impact = 0;
@@ -534,13 +535,13 @@ TEST(Run, ConservingModeKeepsTotalMassAndDropSettles) {
       EXPECT_EQ(std::count_if(sn.id3.begin(), sn.id3.end(), [&](int id) { return id < n0; }), n0)
           << "the drop was meant to be still in the air";
     }
-    if (k % 50 == 0) EXPECT_NEAR(sv.total_mass(), m0, 2e-5 * m0) << "step " << k;
+    if (k % 50 == 0) EXPECT_NEAR(swsph_test::total_mass(sv), m0, 2e-5 * m0) << "step " << k;
   }
   const Counters c = sv.counters();
   EXPECT_GT(c.spawned - spawned_before_impact, 20) << "the impact spawned no splash";
   EXPECT_GE(c.deleted, n0) << "the drop was not absorbed";
   EXPECT_LT(c.n3d, n0 / 20) << "3D particles left after settling";
-  EXPECT_NEAR(sv.total_mass(), m0, 2e-5 * m0);
+  EXPECT_NEAR(swsph_test::total_mass(sv), m0, 2e-5 * m0);
   // the water is back in the 2D layer
   const Snapshot s = sv.snapshot();
   double m2 = 0;
@@ -560,14 +561,14 @@ TEST(Run, CapacityReachedRunsToTheEnd) {
   s.water_2d.insert(s.water_2d.begin(), column);  // the first region holding a point fills it
   const int cap = 40;
   Solver sv(s, "cpu");
-  const double m0 = sv.total_mass();
+  const double m0 = swsph_test::total_mass(sv);
   for (int k = 0; k < 250; ++k) {
     sv.step();
     ASSERT_LE(sv.counters().n3d, cap);
   }
   const Counters c = sv.counters();
   EXPECT_GT(c.refused_spawns, 0);
-  EXPECT_NEAR(sv.total_mass(), m0, 2e-5 * m0);
+  EXPECT_NEAR(swsph_test::total_mass(sv), m0, 2e-5 * m0);
   const Snapshot sn = sv.snapshot();
   std::vector<int> ids = sn.id3;
   std::sort(ids.begin(), ids.end());

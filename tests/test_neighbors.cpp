@@ -7,7 +7,7 @@
 #include <set>
 #include <vector>
 
-#include "cpu/host_grid.h"
+#include "core/host_grid.h"
 
 using namespace swsph;
 

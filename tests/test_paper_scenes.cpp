@@ -49,7 +49,7 @@ TEST_P(PaperScene, MatchesTablesAndRunsFinite) {
   } else {
     EXPECT_EQ(c0.n3d, 0);
   }
-  const double m0 = sv.total_mass();
+  const double m0 = swsph_test::total_mass(sv);
   sv.run(20);
   const Snapshot sn = sv.snapshot();
   ASSERT_EQ(long(sn.x2.size()), c0.n2d);
@@ -61,7 +61,7 @@ TEST_P(PaperScene, MatchesTablesAndRunsFinite) {
     ASSERT_TRUE(std::isfinite(sn.x3[k]) && std::isfinite(sn.y3[k]) && std::isfinite(sn.z3[k]))
         << "3D particle " << k;
   EXPECT_LE(long(sn.x3.size()), long(s.params.max_particles_3d));
-  EXPECT_NEAR(sv.total_mass(), m0, 1e-5 * m0);
+  EXPECT_NEAR(swsph_test::total_mass(sv), m0, 1e-5 * m0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Paper, PaperScene, ::testing::ValuesIn(kColumns),

@@ -139,7 +139,7 @@ TEST(PbfStages, RestLatticeHasZeroConstraint) {
     for (int b = -3; b <= 3; ++b)
       for (int e = -3; e <= 3; ++e) p.push_back({a * s, b * s, e * s});
   const int centre = int(p.size()) / 2;
-  const PbfDensityLambda r = pbf_density_lambda(c, p.data(), centre, AllNeighbors{int(p.size())});
+  const PbfDensityLambda r = pbf_density_lambda(c, p.data(), centre, AllNeighbors{int(p.size())}, nullptr, SerialSum{});
   EXPECT_NEAR(r.rho / c.pbf_rho0, 1.0f, 1e-5f);  // float sums of ~30 terms
   EXPECT_EQ(r.lambda, 0.0f);
   // pbf_rho0 close to the physical rest density (the lattice sum approximates the integral)
@@ -149,13 +149,13 @@ TEST(PbfStages, RestLatticeHasZeroConstraint) {
 TEST(PbfStages, TwoParticles) {
   const float s = 0.05f;
   const SimConst c = stage_const(s, 0.0f);
-  const float R = c.R3d;
+  const float R = c.support_3d;
   std::vector<Vec3> p{{0, 0, 0}, {0.4f * R, 0.1f * R, -0.05f * R}};
   const AllNeighbors nb{2};
   // Two particles are far below rest density: the unilateral constraint is inactive, lambda = 0
   // (no attraction at a free surface).
-  const PbfDensityLambda r0 = pbf_density_lambda(c, p.data(), 0, nb);
-  const PbfDensityLambda r1 = pbf_density_lambda(c, p.data(), 1, nb);
+  const PbfDensityLambda r0 = pbf_density_lambda(c, p.data(), 0, nb, nullptr, SerialSum{});
+  const PbfDensityLambda r1 = pbf_density_lambda(c, p.data(), 1, nb, nullptr, SerialSum{});
   EXPECT_LT(r0.rho, c.pbf_rho0);
   EXPECT_FLOAT_EQ(r0.rho, r1.rho);
   EXPECT_EQ(r0.lambda, 0.0f);
@@ -168,8 +168,8 @@ TEST(PbfStages, TwoParticles) {
   // With negative lambdas (compression) the pair is pushed apart along the line of centres;
   // the corrections are equal and opposite (eq. 12 is antisymmetric in i, j).
   std::vector<float> lambda{-1e-3f, -3e-3f};
-  const Vec3 d0 = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, 0, nb);
-  const Vec3 d1 = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, 1, nb);
+  const Vec3 d0 = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, 0, nb, nullptr, SerialSum{});
+  const Vec3 d1 = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, 1, nb, nullptr, SerialSum{});
   const Vec3 sum = d0 + d1;
   EXPECT_LT(length(sum), 1e-6f * length(d0));
   const Vec3 u = p[0] - p[1];
@@ -177,17 +177,17 @@ TEST(PbfStages, TwoParticles) {
   EXPECT_NEAR(length(cross(d0, u)), 0.0f, 1e-5f * length(d0) * length(u));  // along the line
   // Positive lambdas (a stretched constraint, if one were allowed) pull the pair together.
   std::vector<float> pos{1e-3f, 1e-3f};
-  EXPECT_LT(dot(pbf_correction(c, p.data(), pos.data(), Vec3{0, 0, 0}, 0, nb), u), 0.0f);
+  EXPECT_LT(dot(pbf_correction(c, p.data(), pos.data(), Vec3{0, 0, 0}, 0, nb, nullptr, SerialSum{}), u), 0.0f);
 }
 
 TEST(PbfStages, ScorrIsRepulsiveAndSymmetric) {
   const float s = 0.05f;
   const SimConst c = stage_const(s, 0.1f);
-  std::vector<Vec3> p{{0, 0, 0}, {0.25f * c.R3d, 0, 0}};
+  std::vector<Vec3> p{{0, 0, 0}, {0.25f * c.support_3d, 0, 0}};
   std::vector<float> lambda{0.0f, 0.0f};
   const AllNeighbors nb{2};
-  const Vec3 d0 = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, 0, nb);
-  const Vec3 d1 = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, 1, nb);
+  const Vec3 d0 = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, 0, nb, nullptr, SerialSum{});
+  const Vec3 d1 = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, 1, nb, nullptr, SerialSum{});
   EXPECT_LT(d0.x, 0.0f);  // pushed apart: 0 towards -x, 1 towards +x
   EXPECT_GT(d1.x, 0.0f);
   EXPECT_NEAR(d0.x, -d1.x, 1e-6f * std::fabs(d0.x));
@@ -211,7 +211,7 @@ TEST(PbfStages, CompressedLattice) {
   const AllNeighbors nb{n};
   std::vector<float> lambda(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
-    const PbfDensityLambda r = pbf_density_lambda(c, p.data(), i, nb);
+    const PbfDensityLambda r = pbf_density_lambda(c, p.data(), i, nb, nullptr, SerialSum{});
     EXPECT_GT(r.rho, c.pbf_rho0) << i;
     EXPECT_LT(r.lambda, 0.0f) << i;
     lambda[size_t(i)] = r.lambda;
@@ -220,7 +220,7 @@ TEST(PbfStages, CompressedLattice) {
   Vec3 total{0, 0, 0};
   float scale = 0.0f;
   for (int i = 0; i < n; ++i) {
-    dp[size_t(i)] = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, i, nb);
+    dp[size_t(i)] = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, i, nb, nullptr, SerialSum{});
     total += dp[size_t(i)];
     scale = std::max(scale, length(dp[size_t(i)]));
   }
@@ -246,7 +246,7 @@ TEST(PbfStages, CollisionsKeepParticlesOut) {
   sc.obstacles.push_back(o);
   sc.water_3d.push_back(block({0.4f, 0.6f, 0.4f}, {0.5f, 0.7f, 0.5f}));
   const SimConst c = make_sim_const(sc);
-  const float r = c.r3d;
+  const float r = c.radius_3d;
   // below the bump: lifted above it
   Vec3 q = pbf_collide(c, {0.3f, 0.05f, 0.3f}, {0.3f, 0.5f, 0.3f});
   EXPECT_GE(q.y, terrain_height(sc.terrain, q.x, q.z) + 0.5f * r);
@@ -270,16 +270,16 @@ TEST(PbfStages, RestitutionReflectsTheNormalVelocity) {
   sc.water_3d.push_back(block({0.4f, 0.4f, 0.4f}, {0.5f, 0.5f, 0.5f}));
   const SimConst c = make_sim_const(sc);
   // a particle that would pass 1 cm through the floor, projected back onto it
-  const Vec3 x{0.5f, c.r3d + 0.005f, 0.5f}, v_pred{0.3f, -3.0f, 0.0f};
-  const Vec3 p = pbf_collide(c, x + c.dt * v_pred, x);
-  EXPECT_FLOAT_EQ(p.y, c.r3d);
+  const Vec3 x{0.5f, c.radius_3d + 0.005f, 0.5f}, v_pred{0.3f, -3.0f, 0.0f};
+  const Vec3 p = pbf_collide(c, x + c.params.dt * v_pred, x);
+  EXPECT_FLOAT_EQ(p.y, c.radius_3d);
   const Vec3 v = pbf_velocity(c, x, p, v_pred);
   EXPECT_NEAR(v.y, 1.5f, 1e-4f);  // -e v_pred . n
   EXPECT_NEAR(v.x, 0.3f, 1e-5f);  // tangential slip
   // e = 0 (the default): the velocity is the projection's, (p - x) / dt
   SimConst c0 = c;
-  c0.restitution = 0.0f;
-  EXPECT_NEAR(pbf_velocity(c0, x, p, v_pred).y, -0.005f / c.dt, 1e-4f);
+  c0.params.collision_restitution = 0.0f;
+  EXPECT_NEAR(pbf_velocity(c0, x, p, v_pred).y, -0.005f / c.params.dt, 1e-4f);
 }
 
 TEST(PbfStages, GridVisitorMatchesBruteForce) {
@@ -300,23 +300,23 @@ TEST(PbfStages, GridVisitorMatchesBruteForce) {
         p.push_back({qx, qy, e * 0.9f * s + jitter()});
       }
   const int n = int(p.size());
-  GridGeom3D g{{-0.1f, -0.1f, -0.1f}, c.R3d, 8, 8, 8};
+  GridGeom3D g{{-0.1f, -0.1f, -0.1f}, c.support_3d, 8, 8, 8};
   HostGridForTest grid;
   grid.build(g, p);
   const GridView3D view{g, grid.start.data(), grid.end.data()};
-  const PbfGridNeighbors gn{view, grid.sorted.data(), c.R3d};
+  const PbfGridNeighbors gn{view, grid.sorted.data(), c.support_3d};
   const AllNeighbors all{n};
   std::vector<float> l_all(static_cast<size_t>(n)), l_grid(static_cast<size_t>(n));
   for (int k = 0; k < n; ++k) {
-    const PbfDensityLambda a = pbf_density_lambda(c, grid.sorted.data(), k, all);
-    const PbfDensityLambda b = pbf_density_lambda(c, grid.sorted.data(), k, gn);
+    const PbfDensityLambda a = pbf_density_lambda(c, grid.sorted.data(), k, all, nullptr, SerialSum{});
+    const PbfDensityLambda b = pbf_density_lambda(c, grid.sorted.data(), k, gn, nullptr, SerialSum{});
     EXPECT_NEAR(a.rho, b.rho, 1e-5f * a.rho);
     l_all[size_t(k)] = a.lambda;
     l_grid[size_t(k)] = b.lambda;
   }
   for (int k = 0; k < n; ++k) {
-    const Vec3 a = pbf_correction(c, grid.sorted.data(), l_all.data(), Vec3{0, 0, 0}, k, all);
-    const Vec3 b = pbf_correction(c, grid.sorted.data(), l_grid.data(), Vec3{0, 0, 0}, k, gn);
+    const Vec3 a = pbf_correction(c, grid.sorted.data(), l_all.data(), Vec3{0, 0, 0}, k, all, nullptr, SerialSum{});
+    const Vec3 b = pbf_correction(c, grid.sorted.data(), l_grid.data(), Vec3{0, 0, 0}, k, gn, nullptr, SerialSum{});
     EXPECT_LT(length(a - b), 1e-4f * s);
   }
 }

@@ -100,7 +100,7 @@ TEST(SummationOrder, PbfDensityAgreesAcrossPolicies) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> jitter(-0.1f, 0.1f);
   std::vector<Vec3> p;
-  const float s = 0.9f * c.spacing_3d;  // compressed, so lambda is active
+  const float s = 0.9f * c.params.spacing_3d;  // compressed, so lambda is active
   for (int a = -3; a <= 3; ++a)
     for (int b = -3; b <= 3; ++b)
       for (int e = -3; e <= 3; ++e)

@@ -280,7 +280,7 @@ TEST(Ssm, GhostsReduceHolesInAFastMovingSheet) {
   const float s = prm.spacing_2d, r2d = prm.radius_2d();
   const float r = splat_radius_2d(prm);
   SimConst c{};
-  c.k_ghost = prm.k_ghost;
+  c.params.k_ghost = prm.k_ghost;
   c.gamma_ghost = prm.gamma_ghost_ratio * r2d;
   c.ghost_spacing = r2d;
   MeshPoints no_ghosts, with_ghosts;

@@ -3,6 +3,8 @@
 #include <cstdlib>
 #include <string>
 
+#include "swsph/solver.hpp"
+
 namespace swsph_test {
 // The source tree (scenes/, docs/): $SWSPH_SOURCE_DIR when set (a copied tree, e.g. on a GPU
 // machine), else the tree the tests were configured from.
@@ -11,4 +13,12 @@ inline std::string source_dir() {
   return env && *env ? std::string(env) : std::string(SWSPH_SOURCE_DIR);
 }
 inline std::string scene_path(const std::string& name) { return source_dir() + "/scenes/" + name; }
+
+// Water mass over the 2D and 3D particles of a solver's state (a host copy).
+inline double total_mass(const swsph::Solver& solver) {
+  const swsph::Snapshot s = solver.snapshot();
+  double m = 0.0;
+  for (float v : s.mass2) m += v;
+  return m + double(s.x3.size()) * double(solver.scene().params.mass_3d());
+}
 }  // namespace swsph_test

@@ -44,6 +44,7 @@ std::vector<std::string> available_backends();
 std::string cuda_unavailable_reason();
 
 class Backend;
+struct StepPlan;
 
 // How a solver is built (for embedding; Solver(scene, backend) is the short form).
 struct SolverOptions {
@@ -97,11 +98,11 @@ class Solver {
   long steps() const { return steps_; }
   Counters counters() const;
   Snapshot snapshot() const;
+  // Seconds per stage since the last reset. Unavailable (all zero) where the backend runs a step
+  // as one captured CUDA graph: build with SolverOptions::cuda_graph = false to time stages.
+  bool stage_timers_available() const;
   std::vector<StageTime> stage_times() const;
   void reset_stage_times();
-
-  // Totals over 2D and 3D particles (host copies; for tests and diagnostics).
-  double total_mass() const;
 
   // The CUDA backend's device arrays (DeviceArrays above; all null on the CPU backend).
   DeviceArrays device_arrays() const;
@@ -109,7 +110,7 @@ class Solver {
  private:
   Scene scene_;
   std::unique_ptr<Backend> backend_;
-  bool has_2d_ = true;  // the scene has 2D particles
+  std::unique_ptr<StepPlan> plan_;  // the stages a step runs (src/core/step_sequence.h)
   double time_ = 0.0;
   long steps_ = 0;
 };

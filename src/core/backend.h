@@ -1,22 +1,27 @@
-// The one kernel interface both backends implement. Each method is a stage of the step; the step
-// sequence that calls them is written once (step_sequence.cpp). A backend owns the particle
-// arrays in its memory (host vectors or device buffers) and runs the shared per-particle
-// functions of src/core over them.
+// The one kernel interface both backends implement. Each stage method is a stage of the step;
+// the step sequence that calls them, and what of it may overlap on a GPU, is written once
+// (step_sequence.h). A backend owns the particle arrays in its memory (host vectors or device
+// buffers, laid out by the field table of fields.h) and runs the shared per-particle functions of
+// src/core over them. The core knows the backends only through the factory table (src/backends.cpp).
 #pragma once
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "sim_const.h"
+#include "state.h"
 #include "swsph/solver.hpp"
 
 namespace swsph {
 
-// Host-side initial state, built from the scene by initial_state.cpp.
+// Host-side initial state, built from the scene by make_initial_state (setup.cpp).
 struct InitialState {
   std::vector<Vec2> x2, u2;
   std::vector<float> m2;
-  std::vector<Vec2> boundary;
+  std::vector<Vec2> boundary;                 // sorted by 2D cell
+  std::vector<int> boundary_cell_start;       // its cell ranges (grid.h), one per 2D cell
+  std::vector<int> boundary_cell_end;
   std::vector<Vec3> x3, v3;
   std::vector<float> height_map;  // samples the TerrainView of SimConst refers to
 };
@@ -33,41 +38,67 @@ class Backend {
   virtual std::string name() const = 0;
   virtual std::string device_name() const = 0;
 
-  // Takes the initial particles and constants; sizes every buffer once (3D and ghost arrays at
-  // their capacities): nothing is allocated per step.
+  // Takes the constants and sizes every buffer once (3D and ghost arrays at their capacities:
+  // nothing is allocated per step), then writes initial_particle_state(s).
   virtual void upload(const InitialState& s, const SimConst& c) = 0;
-  // Host copy of the particle arrays.
-  virtual void download(Snapshot& out) const = 0;
+  // Host copy of the parts of the particle state asked for (state.h).
+  virtual void read_state(ParticleState& out, const StateParts& parts) const = 0;
+  // Sets the whole particle state (every field, boundary masses, ghosts, counters): a saved
+  // state, or another backend's. The 2D and boundary counts must be this backend's; the 3D
+  // count at most its capacity. Throws swsph::Error naming what does not fit.
+  virtual void write_state(const ParticleState& s) = 0;
   // Live counts and cumulative counters (may synchronise with a device).
-  virtual Counters counters() const = 0;
+  virtual LiveCounters live_counters() const = 0;
+  virtual long count_2d() const = 0;
+  virtual long count_boundary() const = 0;
 
-  // 2D shallow-water layer (SPEC 1)
+  // The public snapshot (kSnapshotParts of read_state) and counters, for every backend.
+  void download(Snapshot& out) const;
+  Counters counters() const { return public_counters(live_counters(), count_2d(), count_boundary()); }
+
+  // 2D shallow-water layer (docs/paper.md §1)
   virtual void build_grid_2d() = 0;     // sort 2D particles by cell, find cell ranges
   virtual void boundary_mass_2d() = 0;  // boundary particle masses from the water near them
   virtual void density_2d() = 0;        // h_prev = h, s_prev = s; density, depth (eq. 3), surface
   virtual void forces_2d() = 0;         // acceleration (eq. 5)
   virtual void integrate_2d() = 0;      // velocity, speed clamp, position, wall contact
 
-  // 2D -> 3D (SPEC 3) and 3D -> 2D (SPEC 4)
+  // 2D -> 3D (§3) and 3D -> 2D (§4)
   virtual void spawn_3d() = 0;          // eq. 6 to 13, appended in 2D-particle order
   virtual void delete_and_couple() = 0; // deletion test, eq. 14, stable compaction
 
-  // Position Based Fluids (SPEC 2)
+  // Position Based Fluids (§2)
   virtual void pbf_predict() = 0;       // v += dt g, p = x + dt v
   virtual void build_grid_3d() = 0;     // sort 3D particles by the cell of p
   virtual void pbf_iterate() = 0;       // one iteration: density, lambda, correction, collisions
   virtual void pbf_finalize() = 0;      // v = (p - x)/dt, vorticity confinement, XSPH, x = p
 
-  // Rendering support (SPEC 5)
+  // Rendering support (§5)
   virtual void ghosts() = 0;            // eq. 15 into the ghost array
 
+  // Called by the step sequence after each stage it ran (the GPU forks its side branch here,
+  // step_sequence.h).
+  virtual void stage_done(int /*stage*/) {}
   // Runs one step's sequence. The CUDA backend may capture it once as a graph and replay it.
   virtual void run_step(const std::function<void()>& sequence) { sequence(); }
   // Stage timers, accumulated seconds per stage (host clock on the CPU, events on a GPU).
+  // Unavailable (and reading zero) where a step runs as one captured graph.
+  virtual bool stage_timers_available() const { return true; }
   virtual void timer_begin(int stage) = 0;
   virtual void timer_end(int stage) = 0;
   virtual std::vector<double> stage_seconds() const = 0;
   virtual void reset_timers() = 0;
+
+  // Raw device pointers for embedding (false and nothing filled on a host backend).
+  virtual bool device_arrays(DeviceArrays* /*out*/) const { return false; }
 };
+
+// The backends this build holds, in the order "auto" prefers them (src/backends.cpp).
+struct BackendFactory {
+  const char* name;
+  std::string (*unavailable_reason)();  // "" where usable on this machine
+  std::unique_ptr<Backend> (*make)(const SolverOptions& options);
+};
+const std::vector<BackendFactory>& backend_factories();
 
 }  // namespace swsph

@@ -8,7 +8,6 @@
 // Neighbour queries of the 2D layer use the surface points s, which match the 2D grid of the
 // step (the 2D positions x move in integrate_2d after the grid was built).
 #pragma once
-#include "particles3d.h"
 #include "shallow_water.h"
 
 namespace swsph {
@@ -19,36 +18,36 @@ namespace swsph {
 enum SpawnKind : int { kSpawnTop = 0, kSpawnSplash = 1, kSpawnSteep = 2 };
 
 // Eq. 6: the depth's rise rate (h_i - hprev_i) / dt, and the spawn test rate > gamma_3d.
-SWSPH_HD float rise_rate(const SimConst& c, float h, float h_prev) { return (h - h_prev) / c.dt; }
-SWSPH_HD bool rises_fast(const SimConst& c, float rate) { return rate > c.gamma_3d; }
+SWSPH_HD float rise_rate(const SimConst& c, float h, float h_prev) { return (h - h_prev) / c.params.dt; }
+SWSPH_HD bool rises_fast(const SimConst& c, float rate) { return rate > c.params.gamma_3d; }
 
 // Classification by hdiff = max_j y_j - min_j y_j: Top for hdiff <= gamma_top, Steep for
 // hdiff >= gamma_steep, Splash strictly between. Where gamma_top = gamma_steep = hdiff both
 // rules hold; Top is tested first and wins.
 SWSPH_HD int classify_spawn(const SimConst& c, float hdiff) {
-  if (hdiff <= c.gamma_top) return kSpawnTop;
-  if (hdiff >= c.gamma_steep) return kSpawnSteep;
+  if (hdiff <= c.params.gamma_top) return kSpawnTop;
+  if (hdiff >= c.params.gamma_steep) return kSpawnSteep;
   return kSpawnSplash;
 }
 
 // Eq. 13's interpolation weight alpha_splash = (hdiff - gamma_top) / (gamma_steep - gamma_top),
 // clamped to [0, 1] (it lies inside for a Splash particle, where gamma_top < gamma_steep).
 SWSPH_HD float splash_weight(const SimConst& c, float hdiff) {
-  const float w = c.gamma_steep - c.gamma_top;
-  return w > 0.0f ? clampf((hdiff - c.gamma_top) / w, 0.0f, 1.0f) : 1.0f;
+  const float w = c.params.gamma_steep - c.params.gamma_top;
+  return w > 0.0f ? clampf((hdiff - c.params.gamma_top) / w, 0.0f, 1.0f) : 1.0f;
 }
 
 // Eq. 9 and 10: Top particles rise vertically, u = (0, k_top rate, 0).
-SWSPH_HD Vec3 velocity_top(const SimConst& c, float rate) { return {0.0f, c.k_top * rate, 0.0f}; }
+SWSPH_HD Vec3 velocity_top(const SimConst& c, float rate) { return {0.0f, c.params.k_top * rate, 0.0f}; }
 
 // Eq. 11 and 12: Steep particles leave along the 2D acceleration at the long-wave speed,
 // u_xz = a_xz / |a_xz| sqrt(g h_i), u_y = k_steep rate. Where a_xz = 0 the direction is undefined
 // and u_xz = 0.
 SWSPH_HD Vec3 velocity_steep(const SimConst& c, float rate, Vec2 a_xz, float h) {
   const float la = length(a_xz);
-  const float speed = sqrtf(c.g * fmaxf(h, 0.0f));
+  const float speed = sqrtf(c.params.gravity * fmaxf(h, 0.0f));
   const Vec2 u = la > 0.0f ? (speed / la) * a_xz : Vec2{0.0f, 0.0f};
-  return {u.x, c.k_steep * rate, u.z};
+  return {u.x, c.params.k_steep * rate, u.z};
 }
 
 // Initial velocity of each kind; Splash is eq. 13, u = a u_steep + (1 - a) u_top.
@@ -63,7 +62,7 @@ SWSPH_HD Vec3 spawn_velocity(const SimConst& c, int kind, float hdiff, float rat
 
 // Eq. 7 and 8: x_xz = x2D_xz, y = (1 - alpha_height) y_i + alpha_height max_j y_j.
 SWSPH_HD Vec3 spawn_position(const SimConst& c, Vec3 s_i, float max_y) {
-  return {s_i.x, (1.0f - c.alpha_height) * s_i.y + c.alpha_height * max_y, s_i.z};
+  return {s_i.x, (1.0f - c.params.alpha_height) * s_i.y + c.params.alpha_height * max_y, s_i.z};
 }
 
 // Lowest and highest surface height over the 2D neighbours j of point p within the 2D support
@@ -75,7 +74,7 @@ struct HeightRange {
 SWSPH_HD HeightRange neighbour_heights(const SimConst& c, const GridView2D& grid, const Vec3* s,
                                        Vec2 p) {
   HeightRange r{3.0e38f, -3.0e38f, 0};
-  for_each_neighbor(grid, s, p, c.R2d, [&](int j, Vec2, float) {
+  for_each_neighbor(grid, s, p, c.support_2d, [&](int j, Vec2, float) {
     r.min_y = fminf(r.min_y, s[j].y);
     r.max_y = fmaxf(r.max_y, s[j].y);
     ++r.count;
@@ -87,7 +86,7 @@ SWSPH_HD HeightRange neighbour_heights(const SimConst& c, const GridView2D& grid
 // mass, so that after giving m3D it keeps at least m3D (its mass stays positive and its depth
 // meaningful). A particle with less water does not spawn at all (this is no capacity refusal).
 SWSPH_HD bool has_mass_to_spawn(const SimConst& c, float m2) {
-  return !c.conserve_mass || m2 >= 2.0f * c.mass_3d;
+  return !conserves_mass(c) || m2 >= 2.0f * c.mass_3d;
 }
 
 struct SpawnCandidate {
@@ -140,7 +139,7 @@ SWSPH_HD Vec2 deletion_momentum_share(float m3, int n_neigh, Vec3 v3, Vec2 r_xz)
 
 // Mass each neighbour absorbs: m3D / N in the conserving mode, 0 in the paper's mode.
 SWSPH_HD float deletion_mass_share(const SimConst& c, int n_neigh) {
-  return c.conserve_mass ? c.mass_3d / float(n_neigh) : 0.0f;
+  return conserves_mass(c) ? c.mass_3d / float(n_neigh) : 0.0f;
 }
 
 // Calls f(j, dp, dm) for each 2D neighbour j of a deleted 3D particle (x, v) with N neighbours:
@@ -180,7 +179,7 @@ static_assert(double(kMaxGhostsPerParticle) * kMax2DParticles < 2147483648.0, "i
 SWSPH_HD int ghost_count(const SimConst& c, Vec3 s, Vec3 s_prev) {
   const float d = length(s - s_prev);
   if (!(d > c.gamma_ghost) || !(c.ghost_spacing > 0.0f)) return 0;
-  const float n = floorf(c.k_ghost * d / c.ghost_spacing);
+  const float n = floorf(c.params.k_ghost * d / c.ghost_spacing);
   return n < float(kMaxGhostsPerParticle) ? int(n) : kMaxGhostsPerParticle;
 }
 

@@ -1,4 +1,4 @@
-// Uniform-grid neighbour search shared by both backends (sort-by-cell, REFERENCES.md section 6).
+// Uniform-grid neighbour search shared by both backends (sort-by-cell, docs/references.md section 6).
 // Particles are reordered by cell index, so the particles of cell c are the index range
 // [cell_start[c], cell_end[c]). The grid covers the simulation domain (plus a margin for the
 // boundary particles); positions outside are clamped to the border cells, so every particle has
@@ -44,17 +44,72 @@ struct GridView3D {
   const int* cell_end;
 };
 
+// ---- the cell order of every neighbour walk (both backends, every stage) ----
+// A point's neighbours lie in the block of cells around its own, clamped to the grid. Cells are
+// visited z outermost, then y (3D), then x innermost, and within a cell in ascending index: the
+// order in which the summing rule of reduce.h ranks the neighbours, so every walk that must agree
+// bitwise across backends visits cells through these functions. The walkers' callbacks may
+// return bool; false ends the walk.
+struct CellBlock2D {
+  int x0, x1, z0, z1;  // inclusive
+};
+struct CellBlock3D {
+  int x0, x1, y0, y1, z0, z1;
+};
+SWSPH_HD CellBlock2D neighbor_block(const GridGeom2D& g, Vec2 p) {
+  const int cx = g.cx(p.x), cz = g.cz(p.z);
+  return {cx > 0 ? cx - 1 : 0, cx < g.nx - 1 ? cx + 1 : g.nx - 1, cz > 0 ? cz - 1 : 0,
+          cz < g.nz - 1 ? cz + 1 : g.nz - 1};
+}
+SWSPH_HD CellBlock3D neighbor_block(const GridGeom3D& g, Vec3 p) {
+  const int cx = g.cx(p.x), cy = g.cy(p.y), cz = g.cz(p.z);
+  return {cx > 0 ? cx - 1 : 0, cx < g.nx - 1 ? cx + 1 : g.nx - 1,
+          cy > 0 ? cy - 1 : 0, cy < g.ny - 1 ? cy + 1 : g.ny - 1,
+          cz > 0 ? cz - 1 : 0, cz < g.nz - 1 ? cz + 1 : g.nz - 1};
+}
+
 namespace detail {
-// f's result when it returns bool (false: stop the search), else true.
-template <class F>
-SWSPH_HD bool keep_searching(F& f, int j, Vec2 d, float r2) {
-  if constexpr (std::is_same<decltype(f(j, d, r2)), bool>::value) {
-    return f(j, d, r2);
+// f's result when it returns bool (false: stop), else true.
+template <class F, class... A>
+SWSPH_HD bool keep_going(F& f, A... a) {
+  if constexpr (std::is_same<decltype(f(a...)), bool>::value) {
+    return f(a...);
   } else {
-    f(j, d, r2);
+    f(a...);
     return true;
   }
 }
+}  // namespace detail
+
+// row(first, last) for each run of x-adjacent cells of the block (cell indices first..last, in
+// order). A grid whose empty cells have empty ranges at their place in the order (the host
+// counting sort) holds a run's particles in one index range [cell_start[first], cell_end[last]).
+template <class F>
+SWSPH_HD bool for_each_cell_row(const GridGeom2D& g, const CellBlock2D& b, F&& row) {
+  for (int z = b.z0; z <= b.z1; ++z)
+    if (!detail::keep_going(row, z * g.nx + b.x0, z * g.nx + b.x1)) return false;
+  return true;
+}
+template <class F>
+SWSPH_HD bool for_each_cell_row(const GridGeom3D& g, const CellBlock3D& b, F&& row) {
+  for (int z = b.z0; z <= b.z1; ++z)
+    for (int y = b.y0; y <= b.y1; ++y) {
+      const int r = (z * g.ny + y) * g.nx;
+      if (!detail::keep_going(row, r + b.x0, r + b.x1)) return false;
+    }
+  return true;
+}
+// cell(c) for each cell of the block, in the order above.
+template <class Geom, class Block, class F>
+SWSPH_HD bool for_each_cell(const Geom& g, const Block& b, F&& cell) {
+  return for_each_cell_row(g, b, [&](int first, int last) {
+    for (int c = first; c <= last; ++c)
+      if (!detail::keep_going(cell, c)) return false;
+    return true;
+  });
+}
+
+namespace detail {
 // The xz position of a point of the 2D layer: a 2D particle's position, or its surface point
 // s = (x, h + H, z) (which stays in the grid's order until the next rebuild).
 SWSPH_HD Vec2 xz_of(Vec2 p) { return p; }
@@ -65,43 +120,29 @@ SWSPH_HD Vec2 xz_of(Vec3 p) { return {p.x, p.z}; }
 // (pos: Vec2 positions or Vec3 surface points). f may return bool; false ends the search early.
 template <class P, class F>
 SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, float R, F&& f) {
-  const int cx = grid.g.cx(p.x), cz = grid.g.cz(p.z);
   const float R2 = R * R;
-  for (int z = cz - 1; z <= cz + 1; ++z) {
-    if (z < 0 || z >= grid.g.nz) continue;
-    for (int x = cx - 1; x <= cx + 1; ++x) {
-      if (x < 0 || x >= grid.g.nx) continue;
-      const int c = z * grid.g.nx + x;
-      const int end = grid.cell_end[c];
-      for (int j = grid.cell_start[c]; j < end; ++j) {
-        const Vec2 d = p - detail::xz_of(pos[j]);
-        const float r2 = length2(d);
-        if (r2 < R2 && !detail::keep_searching(f, j, d, r2)) return;
-      }
+  for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
+    const int end = grid.cell_end[c];
+    for (int j = grid.cell_start[c]; j < end; ++j) {
+      const Vec2 d = p - detail::xz_of(pos[j]);
+      const float r2 = length2(d);
+      if (r2 < R2 && !detail::keep_going(f, j, d, r2)) return false;
     }
-  }
+    return true;
+  });
 }
 
 template <class F>
 SWSPH_HD void for_each_neighbor(const GridView3D& grid, const Vec3* pos, Vec3 p, float R, F&& f) {
-  const int cx = grid.g.cx(p.x), cy = grid.g.cy(p.y), cz = grid.g.cz(p.z);
   const float R2 = R * R;
-  for (int z = cz - 1; z <= cz + 1; ++z) {
-    if (z < 0 || z >= grid.g.nz) continue;
-    for (int y = cy - 1; y <= cy + 1; ++y) {
-      if (y < 0 || y >= grid.g.ny) continue;
-      for (int x = cx - 1; x <= cx + 1; ++x) {
-        if (x < 0 || x >= grid.g.nx) continue;
-        const int c = (z * grid.g.ny + y) * grid.g.nx + x;
-        const int end = grid.cell_end[c];
-        for (int j = grid.cell_start[c]; j < end; ++j) {
-          const Vec3 d = p - pos[j];
-          const float r2 = length2(d);
-          if (r2 < R2) f(j, d, r2);
-        }
-      }
+  for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
+    const int end = grid.cell_end[c];
+    for (int j = grid.cell_start[c]; j < end; ++j) {
+      const Vec3 d = p - pos[j];
+      const float r2 = length2(d);
+      if (r2 < R2) f(j, d, r2);
     }
-  }
+  });
 }
 
 }  // namespace swsph

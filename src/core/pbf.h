@@ -16,7 +16,7 @@
 #pragma once
 #include "grid.h"
 #include "kernels.h"
-#include "particles3d.h"
+#include "fields.h"
 #include "reduce.h"
 #include "sim_const.h"
 
@@ -51,8 +51,9 @@ struct PbfGridNeighbors {
 // ---- constants ----
 
 // Per-call kernel constants (avoids recomputing the normalisations per pair). The density is
-// always poly6; the gradient in the constraint (eq. 8, 12) is the poly6 gradient (the exact
-// gradient of the density, the default) or Macklin's spiky gradient (pbf_gradient = "spiky").
+// always poly6; the gradient in the constraint is Macklin & Mueller's spiky gradient (the
+// default, pbf_gradient = "spiky") or the poly6 gradient, the exact gradient of the density
+// (pbf_gradient = "poly6"; docs/pbf.md says why it is not the default).
 struct PbfKernel {
   float R, R2, poly6_norm, grad_norm;
   int spiky;
@@ -61,7 +62,7 @@ struct PbfKernel {
         grad_norm(spiky_gradient ? 3.0f * Spiky<3>::norm(support)
                                  : 6.0f * Poly6<3>::norm(support)),
         spiky(spiky_gradient) {}
-  SWSPH_HD explicit PbfKernel(const SimConst& c) : PbfKernel(c.R3d, c.pbf_spiky) {}
+  SWSPH_HD explicit PbfKernel(const SimConst& c) : PbfKernel(c.support_3d, pbf_spiky_gradient(c) ? 1 : 0) {}
   SWSPH_HD float W(float r2) const {
     const float d = R2 - r2;
     return poly6_norm * d * d * d;  // caller guarantees r2 < R2
@@ -141,7 +142,7 @@ SWSPH_HD void pbf_pairs_record(const PbfKernel& K, const Vec3* p, int i, const N
 // ---- predict (Algorithm 1 lines 2-4) ----
 
 // v += dt (gravity + external acceleration); the predicted position p = x + dt v.
-SWSPH_HD Vec3 pbf_external_accel(const SimConst& c) { return {c.ext_accel.x, -c.g, c.ext_accel.z}; }
+SWSPH_HD Vec3 pbf_external_accel(const SimConst& c) { return {c.ext_accel.x, -c.params.gravity, c.ext_accel.z}; }
 
 // ---- collisions (Algorithm 1 line 13) ----
 
@@ -153,7 +154,7 @@ SWSPH_HD Vec3 pbf_external_accel(const SimConst& c) { return {c.ext_accel.x, -c.
 // active at the result (within `tol` of their limit) are added to it (for restitution).
 SWSPH_HD Vec3 pbf_collide(const SimConst& c, Vec3 p, Vec3 x, Vec3* contact = nullptr,
                           float tol = 0.0f) {
-  const float r = c.r3d;
+  const float r = c.radius_3d;
   const Vec3 lo{c.domain_min.x + r, c.domain_min.y + r, c.domain_min.z + r};
   const Vec3 hi{c.domain_max.x - r, c.domain_max.y - r, c.domain_max.z - r};
   Vec3 n_acc{0.0f, 0.0f, 0.0f};
@@ -236,7 +237,7 @@ struct PbfWallDensity {
   float rho, drho_dd;
 };
 SWSPH_HD PbfWallDensity pbf_wall_density(const SimConst& c, float d) {
-  const float R = c.R3d, R2 = R * R, s = c.spacing_3d;
+  const float R = c.support_3d, R2 = R * R, s = c.params.spacing_3d;
   const float k = c.mass_3d * kPi * Poly6<3>::norm(R) / (4.0f * s * s);
   PbfWallDensity out{0.0f, 0.0f};
   for (float z = d + 0.5f * s; z < R; z += s) {
@@ -252,7 +253,7 @@ struct PbfEdgeDensity {
   float rho, d1, d2;
 };
 SWSPH_HD PbfEdgeDensity pbf_edge_density(const SimConst& c, float d1, float d2) {
-  const float R = c.R3d, R2 = R * R, s = c.spacing_3d;
+  const float R = c.support_3d, R2 = R * R, s = c.params.spacing_3d;
   const float k = c.mass_3d * (32.0f / 35.0f) * Poly6<3>::norm(R) / s;
   PbfEdgeDensity out{0.0f, 0.0f, 0.0f};
   for (float x = d1 + 0.5f * s; x < R; x += s)
@@ -297,7 +298,7 @@ struct PbfBoundary {
 // subtract their overlap; opposite ones do not overlap.
 SWSPH_HD PbfBoundary pbf_boundary(const SimConst& c, Vec3 p) {
   constexpr int kMax = 8;
-  const float R = c.R3d;
+  const float R = c.support_3d;
   float d[kMax];
   Vec3 n[kMax];
   int m = 0;
@@ -387,10 +388,10 @@ struct PbfDensitySums {
 // If `gfac` is given, the gradient factor of every visited neighbour (0 beyond R) is written
 // to it in visiting order, for pbf_correction to reuse (positions do not change in between).
 // `sum`: the summing policy (reduce.h), as in every function below.
-template <class Nb, class Sum = SerialSum>
+template <class Nb, class Sum>
 SWSPH_HD PbfDensityLambda pbf_density_lambda(const SimConst& c, const Vec3* p, int i,
-                                             const Nb& nb, float* gfac = nullptr,
-                                             const Sum& sum = {}) {
+                                             const Nb& nb, float* gfac,
+                                             const Sum& sum) {
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
   const Vec3 pi = p[i];
@@ -412,13 +413,13 @@ SWSPH_HD PbfDensityLambda pbf_density_lambda(const SimConst& c, const Vec3* p, i
   return out;
 }
 
-// Tensile correction s_corr = -k (W(p_ij) / W(dq))^n (eq. 13). c.scorr_k carries the units of
+// Tensile correction s_corr = -k (W(p_ij) / W(dq))^n (eq. 13). c.scorr_k_lambda carries the units of
 // lambda (m^2): setup sets it to the table's k divided by the rest lambda denominator.
 SWSPH_HD float pbf_scorr(const SimConst& c, float w) {
   const float q = w / c.scorr_w_dq;
   float qn = q;
-  for (int k = 1; k < c.scorr_n; ++k) qn *= q;
-  return -c.scorr_k * qn;
+  for (int k = 1; k < c.params.scorr_n; ++k) qn *= q;
+  return -c.scorr_k_lambda * qn;
 }
 
 // Position correction dp_i = V sum_j (lambda_i + lambda_j + s_corr) grad W_ij (eq. 12, 13; the
@@ -427,13 +428,13 @@ SWSPH_HD float pbf_scorr(const SimConst& c, float w) {
 // equal and opposite.
 // `bgrad_i` is PbfDensityLambda::bgrad of this iteration (positions unchanged since), `gfac`
 // (optional) the gradient factors pbf_density_lambda wrote for the same visitor.
-template <class Nb, class Sum = SerialSum>
+template <class Nb, class Sum>
 SWSPH_HD Vec3 pbf_correction(const SimConst& c, const Vec3* p, const float* lambda, Vec3 bgrad_i,
-                             int i, const Nb& nb, const float* gfac = nullptr,
-                             const Sum& sum = {}) {
+                             int i, const Nb& nb, const float* gfac,
+                             const Sum& sum) {
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
-  const bool scorr = c.scorr_k > 0.0f;
+  const bool scorr = c.scorr_k_lambda > 0.0f;
   const float li = lambda[i];
   auto acc = sum.start(Vec3{0.0f, 0.0f, 0.0f});
   pbf_pairs(K, p, i, nb, gfac, [&](int k, int j, Vec3 d, float r2, float g) {
@@ -457,23 +458,23 @@ SWSPH_HD Vec3 pbf_correction(const SimConst& c, const Vec3* p, const float* lamb
 // With e = 0 and mu = 0 (the defaults) nothing changes: the projection already removed the
 // approach velocity and slip is free.
 SWSPH_HD Vec3 pbf_velocity(const SimConst& c, Vec3 x, Vec3 p, Vec3 v_pred) {
-  Vec3 v = (1.0f / c.dt) * (p - x);
-  if (c.restitution > 0.0f || c.friction > 0.0f) {
+  Vec3 v = (1.0f / c.params.dt) * (p - x);
+  if (c.params.collision_restitution > 0.0f || c.params.collision_friction > 0.0f) {
     Vec3 n{0.0f, 0.0f, 0.0f};
-    pbf_collide(c, p, x, &n, 1e-4f * c.r3d);
+    pbf_collide(c, p, x, &n, 1e-4f * c.radius_3d);
     const float l = length(n);
     if (l <= 0.0f) return v;
     n = (1.0f / l) * n;
     const float vin = dot(v_pred, n);
     if (vin >= 0.0f) return v;
     float vn = dot(v, n);
-    if (vn < -c.restitution * vin) {
-      v += (-c.restitution * vin - vn) * n;
+    if (vn < -c.params.collision_restitution * vin) {
+      v += (-c.params.collision_restitution * vin - vn) * n;
       vn = dot(v, n);
     }
     const Vec3 vt = v - vn * n;
     const float lt = length(vt);
-    if (c.friction > 0.0f && lt > 0.0f) v -= (fminf(c.friction * (vn - vin), lt) / lt) * vt;
+    if (c.params.collision_friction > 0.0f && lt > 0.0f) v -= (fminf(c.params.collision_friction * (vn - vin), lt) / lt) * vt;
   }
   return v;
 }
@@ -484,10 +485,10 @@ struct PbfVortXsph {
 };
 
 // `gfac` as in pbf_density_lambda (for pbf_vorticity_accel).
-template <class Nb, class Sum = SerialSum>
+template <class Nb, class Sum>
 SWSPH_HD PbfVortXsph pbf_vorticity_xsph(const SimConst& c, const Vec3* p, const Vec3* v, int i,
-                                        const Nb& nb, float* gfac = nullptr,
-                                        const Sum& sum = {}) {
+                                        const Nb& nb, float* gfac,
+                                        const Sum& sum) {
   const PbfKernel K(c);
   const float V = c.mass_3d / c.pbf_rho0;
   const Vec3 vi = v[i];
@@ -506,10 +507,10 @@ SWSPH_HD PbfVortXsph pbf_vorticity_xsph(const SimConst& c, const Vec3* p, const 
 // (only its direction is used), N = eta / |eta|, acceleration a = eps (N x omega_i) (eps in
 // m/s; docs/pbf.md). Optional: `omega_len` = |omega| per particle, `gfac` the factors
 // pbf_vorticity_xsph wrote (positions unchanged since).
-template <class Nb, class Sum = SerialSum>
+template <class Nb, class Sum>
 SWSPH_HD Vec3 pbf_vorticity_accel(const SimConst& c, const Vec3* p, const Vec3* omega, int i,
-                                  const Nb& nb, const float* omega_len = nullptr,
-                                  const float* gfac = nullptr, const Sum& sum = {}) {
+                                  const Nb& nb, const float* omega_len,
+                                  const float* gfac, const Sum& sum) {
   const PbfKernel K(c);
   const Vec3 wi = omega[i];
   const float li = omega_len ? omega_len[i] : length(wi);
@@ -521,7 +522,7 @@ SWSPH_HD Vec3 pbf_vorticity_accel(const SimConst& c, const Vec3* p, const Vec3* 
   const Vec3 eta = acc.total();
   const float le = length(eta);
   if (le <= 1e-12f) return {0.0f, 0.0f, 0.0f};  // no gradient of |omega|: no confinement
-  return (c.vort_eps / le) * cross(eta, wi);
+  return (c.params.vorticity_eps / le) * cross(eta, wi);
 }
 
 }  // namespace swsph

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "coupling.h"
+#include "host_grid.h"
 #include "kernels.h"
 #include "pbf.h"
 #include "shallow_water.h"
@@ -32,7 +33,7 @@ float lattice_density_3d(float s, float R, float mass) {
 
 namespace {
 
-int boundary_layers(const SimConst& c) { return int(std::ceil(c.R2d / c.spacing_2d)); }
+int boundary_layers(const SimConst& c) { return int(std::ceil(c.support_2d / c.params.spacing_2d)); }
 
 TerrainView make_terrain_view(const TerrainDesc& t) {
   TerrainView v{};
@@ -88,60 +89,36 @@ SimConst make_sim_const(const Scene& s) {
   const Params& p = s.params;
   validate(p);
   SimConst c{};
-  c.dt = p.dt;
-  c.g = p.gravity;
-  c.rho0 = p.rest_density;
+  c.params = p;
   c.ext_accel = {p.ext_accel_x, p.ext_accel_z};
   c.domain_min = {s.domain_min[0], s.domain_min[1], s.domain_min[2]};
   c.domain_max = {s.domain_max[0], s.domain_max[1], s.domain_max[2]};
 
-  c.spacing_2d = p.spacing_2d;
-  c.R2d = p.support_2d();
-  c.nu = p.viscosity_2d;
-  c.speed_limit = p.speed_limit_2d;
-  c.wall_slip = p.wall_contact == WallContact::Slip ? 1 : 0;
-  c.r2d = p.radius_2d();
-  c.boundary_area = p.spacing_2d * p.spacing_2d / lattice_factor_2d(p.spacing_2d, c.R2d);
+  c.support_2d = p.support_2d();
+  c.radius_2d = p.radius_2d();
+  c.boundary_area = p.spacing_2d * p.spacing_2d / lattice_factor_2d(p.spacing_2d, c.support_2d);
 
-  c.spacing_3d = p.spacing_3d;
-  c.R3d = p.support_3d();
+  c.support_3d = p.support_3d();
+  c.radius_3d = 0.5f * p.spacing_3d;
   c.mass_3d = p.mass_3d();
-  c.pbf_rho0 = lattice_density_3d(p.spacing_3d, c.R3d, c.mass_3d);
+  c.pbf_rho0 = lattice_density_3d(p.spacing_3d, c.support_3d, c.mass_3d);
   // eps and s_corr in units of the rest lambda denominator D0 (1/m^2): resolution independent
-  c.pbf_spiky = p.pbf_gradient == PbfGradient::Spiky ? 1 : 0;
-  const float D0 = pbf_lattice_grad2(p.spacing_3d, c.R3d, c.pbf_spiky);
+  const float D0 = pbf_lattice_grad2(p.spacing_3d, c.support_3d, pbf_spiky_gradient(c) ? 1 : 0);
   c.pbf_eps = p.pbf_relaxation * D0;  // 1/m^2
-  c.scorr_k = p.scorr_k / D0;         // m^2 (units of lambda)
-  c.scorr_n = p.scorr_n;
-  const float dq = p.scorr_dq * c.R3d;
-  c.scorr_w_dq = poly6_W<3>(dq * dq, c.R3d);
-  c.xsph_c = p.xsph_c;
-  c.vort_eps = p.vorticity_eps;
-  c.restitution = p.collision_restitution;
-  c.friction = p.collision_friction;
-  c.r3d = 0.5f * p.spacing_3d;
-  c.max_particles_3d = p.max_particles_3d;
+  c.scorr_k_lambda = p.scorr_k / D0;  // m^2 (units of lambda)
+  const float dq = p.scorr_dq * c.support_3d;
+  c.scorr_w_dq = poly6_W<3>(dq * dq, c.support_3d);
 
-  c.alpha_height = p.alpha_height;
-  c.gamma_3d = p.gamma_3d;
-  c.gamma_top = p.gamma_top;
-  c.gamma_steep = p.gamma_steep;
-  c.k_top = p.k_top;
-  c.k_steep = p.k_steep;
-  c.conserve_mass = p.mass_mode == MassMode::Conserve ? 1 : 0;
   c.delete_radius = p.delete_radius();
-
-  c.k_ghost = p.k_ghost;
   c.gamma_ghost = p.gamma_ghost_ratio * p.radius_2d();
   c.ghost_spacing = p.radius_2d();
-  c.max_ghosts = p.max_ghosts;
 
   c.terrain = make_terrain_view(s.terrain);
   c.obstacles = make_obstacles(s.obstacles);
 
   // 2D grid: the domain plus the boundary layers, cells of the support radius.
-  const float margin = float(boundary_layers(c) + 1) * c.spacing_2d;
-  const float cell2 = c.R2d;
+  const float margin = float(boundary_layers(c) + 1) * c.params.spacing_2d;
+  const float cell2 = c.support_2d;
   c.grid2d.origin = {c.domain_min.x - margin, c.domain_min.z - margin};
   c.grid2d.cell = cell2;
   // cell counts in double first: a large domain must be refused, not overflow an int
@@ -151,7 +128,7 @@ SimConst make_sim_const(const Scene& s) {
   const double nx2 = cells_along(c.domain_min.x - margin, c.domain_max.x + margin, cell2);
   const double nz2 = cells_along(c.domain_min.z - margin, c.domain_max.z + margin, cell2);
   // 3D grid: the domain box; 3D particles are kept inside it.
-  const float cell3 = c.R3d;
+  const float cell3 = c.support_3d;
   const double nx3 = cells_along(c.domain_min.x, c.domain_max.x, cell3);
   const double ny3 = cells_along(c.domain_min.y, c.domain_max.y, cell3);
   const double nz3 = cells_along(c.domain_min.z, c.domain_max.z, cell3);
@@ -176,8 +153,8 @@ SimConst make_sim_const(const Scene& s) {
   // the 2D lattice is walked point by point at setup
   const double layers = 2.0 * boundary_layers(c);
   const double lattice2 =
-      (std::floor(double(c.domain_max.x - c.domain_min.x) / c.spacing_2d) + layers) *
-      (std::floor(double(c.domain_max.z - c.domain_min.z) / c.spacing_2d) + layers);
+      (std::floor(double(c.domain_max.x - c.domain_min.x) / c.params.spacing_2d) + layers) *
+      (std::floor(double(c.domain_max.z - c.domain_min.z) / c.params.spacing_2d) + layers);
   if (lattice2 > 4.0 * kMax2DParticles)
     throw Error("domain: the 2D lattice would have " + count_text(lattice2) + " points (at most " +
                 std::to_string(4 * kMax2DParticles) + "); raise spacing_2d or shrink the domain");
@@ -195,7 +172,7 @@ struct CourantCheck {
   double max_speed = 0.0, depth = 0.0, flow = 0.0;
   void add(const SimConst& c, float depth_m, float vx, float vz) {
     const double flow_speed = std::sqrt(double(vx) * vx + double(vz) * vz);
-    const double speed = std::sqrt(double(c.g) * depth_m) + flow_speed;
+    const double speed = std::sqrt(double(c.params.gravity) * depth_m) + flow_speed;
     if (speed > max_speed) {
       max_speed = speed;
       depth = depth_m;
@@ -203,13 +180,13 @@ struct CourantCheck {
     }
   }
   void require_stable(const SimConst& c) const {
-    const double courant = max_speed * c.dt / c.spacing_2d;
+    const double courant = max_speed * c.params.dt / c.params.spacing_2d;
     if (courant <= kMaxCourant2D) return;
     std::ostringstream m;
     m << std::setprecision(3) << "water_2d: the 2D step is unstable: water " << depth
       << " m deep moving at " << flow << " m/s carries waves at " << max_speed
       << " m/s, " << courant << " spacings per step (at most " << kMaxCourant2D
-      << "); lower dt to " << kMaxCourant2D * c.spacing_2d / max_speed
+      << "); lower dt to " << kMaxCourant2D * c.params.spacing_2d / max_speed
       << " s or less, raise spacing_2d, or make the water shallower";
     throw Error(m.str());
   }
@@ -230,7 +207,7 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
   TerrainView terrain = c.terrain;
   if (!st.height_map.empty()) terrain.map = st.height_map.data();
 
-  const float s = c.spacing_2d;
+  const float s = c.params.spacing_2d;
   const int L = boundary_layers(c);
   const float ex = c.domain_max.x - c.domain_min.x, ez = c.domain_max.z - c.domain_min.z;
   const int nx = int(std::floor(ex / s + 1e-3f)), nz = int(std::floor(ez / s + 1e-3f));
@@ -240,7 +217,7 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
     if (k >= n) return hi + (float(k - n) + 0.5f) * s;
     return lo + (float(k) + 0.5f) * s;
   };
-  const float mass_per_depth = c.rho0 * c.boundary_area;
+  const float mass_per_depth = c.params.rest_density * c.boundary_area;
   CourantCheck courant;
   for (int j = -L; j < nz + L; ++j) {
     for (int i = -L; i < nx + L; ++i) {
@@ -253,7 +230,7 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
       bool in_obstacle = false, near_obstacle = false;
       for (int k = 0; k < c.obstacles.count; ++k) {
         in_obstacle |= c.obstacles.inside_footprint(k, p, 0.0f);
-        near_obstacle |= c.obstacles.inside_footprint(k, p, c.r2d);
+        near_obstacle |= c.obstacles.inside_footprint(k, p, c.radius_2d);
       }
       if (in_obstacle) {
         st.boundary.push_back(p);
@@ -284,7 +261,7 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
 
   courant.require_stable(c);
 
-  const float s3 = c.spacing_3d;
+  const float s3 = c.params.spacing_3d;
   for (const Water3D& w : scene.water_3d) {
     Vec3 lo, hi;
     if (w.shape == Water3D::Shape::Block) {
@@ -299,11 +276,11 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
     const double fz = std::floor((hi.z - lo.z) / s3 + 1e-3f);
     // refused before filling: a block's lattice is its particle count (a sphere's is about
     // twice its count, and is refused while filling)
-    const double cap = double(c.max_particles_3d);
+    const double cap = double(c.params.max_particles_3d);
     if (w.shape == Water3D::Shape::Block && double(st.x3.size()) + fx * fy * fz > cap)
-      throw_too_many_3d(double(st.x3.size()) + fx * fy * fz, c.max_particles_3d);
+      throw_too_many_3d(double(st.x3.size()) + fx * fy * fz, c.params.max_particles_3d);
     if (fx * fy * fz > 2.0 * cap + 8.0)  // a sphere fills pi/6 of its cube
-      throw_too_many_3d(fx * fy * fz * (kPi / 6.0), c.max_particles_3d);
+      throw_too_many_3d(fx * fy * fz * (kPi / 6.0), c.params.max_particles_3d);
     const int mx = int(fx), my = int(fy), mz = int(fz);
     for (int k = 0; k < mz; ++k)
       for (int j = 0; j < my; ++j)
@@ -314,12 +291,21 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
             const Vec3 d = p - Vec3{w.center[0], w.center[1], w.center[2]};
             if (length2(d) > w.radius * w.radius) continue;
           }
-          if (st.x3.size() >= size_t(c.max_particles_3d))
-            throw_too_many_3d(0, c.max_particles_3d);
+          if (st.x3.size() >= size_t(c.params.max_particles_3d))
+            throw_too_many_3d(0, c.params.max_particles_3d);
           st.x3.push_back(p);
           st.v3.push_back({w.velocity[0], w.velocity[1], w.velocity[2]});
         }
   }
+
+  // Boundary particles never move: sorted by cell here, once, for both backends.
+  HostGrid gb;
+  gb.build(c.grid2d, st.boundary.data(), int(st.boundary.size()));
+  std::vector<Vec2> sorted(st.boundary.size());
+  for (size_t k = 0; k < sorted.size(); ++k) sorted[k] = st.boundary[size_t(gb.order[k])];
+  st.boundary.swap(sorted);
+  st.boundary_cell_start = std::move(gb.cell_start);
+  st.boundary_cell_end = std::move(gb.cell_end);
   return st;
 }
 

@@ -2,6 +2,7 @@
 // shared by the CPU and CUDA backends. Kernel: the 2D Wendland C2 of support R (kernels.h); see
 // docs/equations.md for why (the cubic spline clumps at the support radius the dry front needs).
 #pragma once
+#include "fields.h"
 #include "kernels.h"
 #include "reduce.h"
 #include "sim_const.h"
@@ -11,30 +12,6 @@ namespace swsph {
 // The kernel of the 2D layer, used for density, gradient and viscosity alike.
 SWSPH_HD float sw_W(float r, float R) { return wendland_W<2>(r, R); }
 SWSPH_HD float sw_gradf(float r, float R) { return wendland_gradf<2>(r, R); }
-
-// Arrays of the 2D fluid particles (structure of arrays, reordered by cell each step).
-struct Fluid2D {
-  Vec2* x;        // position in the xz plane
-  Vec2* u;        // horizontal velocity
-  Vec2* a;        // acceleration of the last force evaluation (used by eq. 11)
-  float* m;       // mass (kg)
-  float* rho;     // 2D density, mass per area (kg/m^2)
-  float* h;       // depth (eq. 3)
-  float* h_prev;  // depth one step before (eq. 6)
-  Vec3* s;        // surface point (x, h + H(x), z)
-  Vec3* s_prev;   // surface point one step before (eq. 15)
-  int* id;        // persistent particle id
-  int n;
-};
-
-// Boundary particles on the domain walls and inside obstacles (static positions, sorted by cell
-// once). Their mass follows the depth of the water next to them, so that the density near a wall
-// does not drop (SPEC 1, paper 3.1.2), and is zero where no water is near.
-struct Boundary2D {
-  const Vec2* x;
-  float* m;
-  int n;
-};
 
 // Neighbours of a point on a 2D grid: nb(p, f) calls f(j, x_p - x_j, r^2) for every particle j
 // within the support radius (fluid or boundary particles, by the grid and positions given).
@@ -56,37 +33,37 @@ struct GridNeighbors2D {
 struct BoundaryMassSums {
   float num, den;
 };
-template <class FluidNb, class Sum = SerialSum>
+template <class FluidNb, class Sum>
 SWSPH_HD float boundary_mass(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f, Vec2 xb,
-                             const Sum& sum = {}) {
+                             const Sum& sum) {
   auto acc = sum.start(BoundaryMassSums{0.0f, 0.0f});
   int k = 0;
   fluid_nb(xb, [&](int j, Vec2, float r2) {
     BoundaryMassSums& a = acc.at(k++);
-    const float w = sw_W(sqrtf(r2), c.R2d) * f.m[j] / f.rho[j];
+    const float w = sw_W(sqrtf(r2), c.support_2d) * f.m[j] / f.rho[j];
     a.num += w * f.h[j];
     a.den += w;
   });
   const BoundaryMassSums s = acc.total();
-  return s.den > 0.0f ? c.rho0 * (s.num / s.den) * c.boundary_area : 0.0f;
+  return s.den > 0.0f ? c.params.rest_density * (s.num / s.den) * c.boundary_area : 0.0f;
 }
 
 // 2D density rho_i = sum_j m_j W2D(x_i - x_j) over fluid and boundary particles (SPEC 1).
 // Fluid and boundary neighbours are two sequences (ranks restart at 0 for the boundary).
-template <class FluidNb, class BoundaryNb, class Sum = SerialSum>
+template <class FluidNb, class BoundaryNb, class Sum>
 SWSPH_HD float density_2d(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
                           const BoundaryNb& bnd_nb, const Boundary2D& b, Vec2 xi,
-                          const Sum& sum = {}) {
+                          const Sum& sum) {
   auto acc = sum.start(0.0f);
   int k = 0;
-  fluid_nb(xi, [&](int j, Vec2, float r2) { acc.at(k++) += f.m[j] * sw_W(sqrtf(r2), c.R2d); });
+  fluid_nb(xi, [&](int j, Vec2, float r2) { acc.at(k++) += f.m[j] * sw_W(sqrtf(r2), c.support_2d); });
   k = 0;
-  bnd_nb(xi, [&](int j, Vec2, float r2) { acc.at(k++) += b.m[j] * sw_W(sqrtf(r2), c.R2d); });
+  bnd_nb(xi, [&](int j, Vec2, float r2) { acc.at(k++) += b.m[j] * sw_W(sqrtf(r2), c.support_2d); });
   return acc.total();
 }
 
 // Depth (eq. 3) and surface point y = h + H(x).
-SWSPH_HD float depth_from_density(const SimConst& c, float rho) { return rho / c.rho0; }
+SWSPH_HD float depth_from_density(const SimConst& c, float rho) { return rho / c.params.rest_density; }
 SWSPH_HD Vec3 surface_point(const SimConst& c, Vec2 x, float h) {
   return {x.x, h + c.terrain.height(x), x.z};
 }
@@ -102,17 +79,17 @@ SWSPH_HD Vec3 surface_point(const SimConst& c, Vec2 x, float h) {
 struct Accel2DSums {
   Vec2 grad_rho, lap_u;
 };
-template <class FluidNb, class BoundaryNb, class Sum = SerialSum>
+template <class FluidNb, class BoundaryNb, class Sum>
 SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
                               const BoundaryNb& bnd_nb, const Boundary2D& b, int i,
-                              const Sum& sum = {}) {
+                              const Sum& sum) {
   const Vec2 xi = f.x[i], ui = f.u[i];
   const float inv_rhoi = 1.0f / f.rho[i];
   auto acc = sum.start(Accel2DSums{{0.0f, 0.0f}, {0.0f, 0.0f}});
   int k = 0;
   fluid_nb(xi, [&](int j, Vec2 d, float r2) {
     Accel2DSums& a = acc.at(k++);
-    const float gw = sw_gradf(sqrtf(r2), c.R2d);
+    const float gw = sw_gradf(sqrtf(r2), c.support_2d);
     a.grad_rho += (f.m[j] * gw) * d;
     // Brookshaw's (x_ij . grad W_ij) / r^2 is gw itself for grad W = gw x (bounded at r = 0 for
     // Wendland C2, so no regularisation is needed)
@@ -121,17 +98,17 @@ SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const FluidNb& fluid_nb, const 
   });
   k = 0;
   bnd_nb(xi, [&](int j, Vec2 d, float r2) {
-    acc.at(k++).grad_rho += (b.m[j] * sw_gradf(sqrtf(r2), c.R2d)) * d;
+    acc.at(k++).grad_rho += (b.m[j] * sw_gradf(sqrtf(r2), c.support_2d)) * d;
   });
   const Accel2DSums s = acc.total();
   const Vec2 gH = c.terrain.gradient(xi);
-  return (-c.g / c.rho0) * s.grad_rho - c.g * gH + c.nu * s.lap_u + c.ext_accel;
+  return (-c.params.gravity / c.params.rest_density) * s.grad_rho - c.params.gravity * gH + c.params.viscosity_2d * s.lap_u + c.ext_accel;
 }
 
 // Long-wave speed clamp |u| <= k sqrt(g h) (paper 3.1.2).
 SWSPH_HD Vec2 clamp_speed(const SimConst& c, Vec2 u, float h) {
-  if (c.speed_limit <= 0.0f) return u;
-  const float umax = c.speed_limit * sqrtf(c.g * fmaxf(h, 0.0f));
+  if (c.params.speed_limit_2d <= 0.0f) return u;
+  const float umax = c.params.speed_limit_2d * sqrtf(c.params.gravity * fmaxf(h, 0.0f));
   const float s = length(u);
   return s > umax ? (umax / s) * u : u;
 }
@@ -140,7 +117,7 @@ SWSPH_HD Vec2 clamp_speed(const SimConst& c, Vec2 u, float h) {
 // footprint grown by r2D is put back on that border; its velocity becomes 0 ("stop", paper) or
 // loses its component into the wall ("slip").
 SWSPH_HD void wall_contact_2d(const SimConst& c, Vec2& x, Vec2& u) {
-  const float r = c.r2d;
+  const float r = c.radius_2d;
   const float lo_x = c.domain_min.x + r, hi_x = c.domain_max.x - r;
   const float lo_z = c.domain_min.z + r, hi_z = c.domain_max.z - r;
   bool hit = false;
@@ -157,13 +134,13 @@ SWSPH_HD void wall_contact_2d(const SimConst& c, Vec2& x, Vec2& u) {
       if (un < 0.0f) u -= un * n;
     }
   }
-  if (hit && !c.wall_slip) u = {0.0f, 0.0f};
+  if (hit && !walls_slip(c)) u = {0.0f, 0.0f};
 }
 
 // Symplectic Euler: u += dt a, clamp, x += dt u, then the contact rule.
 SWSPH_HD void integrate_2d(const SimConst& c, Vec2& x, Vec2& u, Vec2 a, float h) {
-  u = clamp_speed(c, u + c.dt * a, h);
-  x = x + c.dt * u;
+  u = clamp_speed(c, u + c.params.dt * a, h);
+  x = x + c.params.dt * u;
   wall_contact_2d(c, x, u);
 }
 

@@ -1,43 +1,47 @@
-// Everything a per-particle function needs besides particle arrays: constants derived from the
-// parameters and the scene, passed by value to both backends' loops and kernels (no globals).
+// Everything a per-particle function needs besides particle arrays, passed by value or pointer to
+// both backends' loops and kernels (no globals). The parameters travel whole and keep their
+// scene-file names (c.params.gamma_3d is the scene's "gamma_3d"); what is computed from them and
+// from the scene is below, each value named for what it is and computed once, in
+// make_sim_const (setup.cpp).
 #pragma once
 #include "geometry.h"
 #include "grid.h"
+#include "swsph/params.hpp"
 
 namespace swsph {
 
 struct SimConst {
-  // time and physics
-  float dt, g, rho0;
-  Vec2 ext_accel;
-  // domain walls (xz) and the 3D domain's y range
-  Vec3 domain_min, domain_max;
-  // 2D layer
-  float spacing_2d, R2d;   // lattice spacing, kernel support radius
-  float nu;                // kinematic viscosity (eq. 5)
-  float speed_limit;       // multiple of sqrt(g h); 0 = off
-  int wall_slip;           // 0: paper's stop rule, 1: slip
-  float r2d;               // 2D particle radius
-  float boundary_area;     // area a boundary particle stands for
-  // 3D layer
-  float spacing_3d, R3d, mass_3d, pbf_rho0;  // pbf_rho0: poly6 density of the rest lattice
-  float pbf_eps, scorr_k, scorr_w_dq, xsph_c, vort_eps, restitution, friction;
-  int scorr_n;
-  int pbf_spiky;           // 1: spiky gradient in the constraint, 0: poly6 gradient (pbf.h)
-  float r3d;               // 3D particle radius (collision distance)
-  int max_particles_3d;    // capacity of the 3D arrays
-  // spawning and deletion
-  float alpha_height, gamma_3d, gamma_top, gamma_steep, k_top, k_steep;
-  int conserve_mass;
-  float delete_radius;
-  // ghosts
-  float k_ghost, gamma_ghost, ghost_spacing;
-  int max_ghosts;
+  Params params;  // every parameter, as the scene set it (params.hpp, `swsph params`)
+
+  // derived from the parameters (Params' member functions, docs/equations.md, docs/pbf.md)
+  Vec2 ext_accel;        // (ext_accel_x, ext_accel_z)
+  float support_2d;      // 2D kernel support radius R = kernel_ratio_2d spacing_2d
+  float radius_2d;       // 2D particle radius r2D = radius_ratio_2d spacing_2d
+  float boundary_area;   // area a boundary particle stands for
+  float support_3d;      // 3D kernel support radius
+  float radius_3d;       // 3D particle radius (collision distance) = spacing_3d / 2
+  float mass_3d;         // rest_density spacing_3d^3
+  float pbf_rho0;        // poly6 density of the rest lattice (the constraint's rest density)
+  float pbf_eps;         // lambda denominator's eps (1/m^2) = pbf_relaxation * rest sum |grad C|^2
+  float scorr_k_lambda;  // tensile correction strength in units of lambda (m^2) = scorr_k / that sum
+  float scorr_w_dq;      // poly6 W(scorr_dq * support_3d)
+  float delete_radius;   // l2D = delete_radius_ratio support_2d
+  float gamma_ghost;     // ghost displacement threshold = gamma_ghost_ratio r2D
+  float ghost_spacing;   // distance between ghosts on a segment = r2D
+
   // scene geometry
+  Vec3 domain_min, domain_max;  // domain walls (xz) and the 3D domain's y range
   TerrainView terrain;
   ObstacleSet obstacles;
   GridGeom2D grid2d;
   GridGeom3D grid3d;
 };
+
+// The choices of the parameter table, as the formulas test them.
+SWSPH_HD bool conserves_mass(const SimConst& c) { return c.params.mass_mode == MassMode::Conserve; }
+SWSPH_HD bool walls_slip(const SimConst& c) { return c.params.wall_contact == WallContact::Slip; }
+SWSPH_HD bool pbf_spiky_gradient(const SimConst& c) {
+  return c.params.pbf_gradient == PbfGradient::Spiky;
+}
 
 }  // namespace swsph

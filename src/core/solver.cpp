@@ -1,61 +1,52 @@
 #include "swsph/solver.hpp"
 
-#include "../cpu/cpu_backend.h"
 #include "setup.h"
 #include "step_sequence.h"
 #include "swsph/error.hpp"
 
 namespace swsph {
 
-#ifdef SWSPH_WITH_CUDA
-// Defined in src/cuda: a usable device exists (reason says why not), and the backend factory.
-bool cuda_device_usable(std::string* reason);
-std::unique_ptr<Backend> make_cuda_backend();
-std::unique_ptr<Backend> make_cuda_backend(void* stream, bool graph);
-bool cuda_device_arrays(const Backend& b, DeviceArrays* out);
-#endif
+namespace {
+const BackendFactory* find_factory(const std::string& name) {
+  for (const BackendFactory& f : backend_factories())
+    if (name == f.name) return &f;
+  return nullptr;
+}
+}  // namespace
 
 std::string cuda_unavailable_reason() {
-#ifdef SWSPH_WITH_CUDA
-  std::string why;
-  return cuda_device_usable(&why) ? std::string() : why;
-#else
-  return "this build of swsph has no CUDA backend (configured without a CUDA compiler or with "
-         "SWSPH_ENABLE_CUDA=OFF)";
-#endif
+  const BackendFactory* f = find_factory("cuda");
+  if (!f)
+    return "this build of swsph has no CUDA backend (configured without a CUDA compiler or with "
+           "SWSPH_ENABLE_CUDA=OFF)";
+  return f->unavailable_reason();
 }
 
 std::vector<std::string> available_backends() {
-  std::vector<std::string> v{"cpu"};
-  if (cuda_unavailable_reason().empty()) v.push_back("cuda");
+  std::vector<std::string> v;
+  for (const BackendFactory& f : backend_factories())
+    if (f.unavailable_reason().empty()) v.push_back(f.name);
   return v;
 }
 
 namespace {
 std::unique_ptr<Backend> make_backend(const SolverOptions& o) {
   const std::string& which = o.backend;
-  if (which == "cpu") return std::make_unique<CpuBackend>();
-  if (which == "cuda" || which == "auto") {
-    const std::string why = cuda_unavailable_reason();
-    if (why.empty()) {
-#ifdef SWSPH_WITH_CUDA
-      return make_cuda_backend(o.cuda_stream, o.cuda_graph);
-#endif
-    }
-    if (which == "cuda") throw Error("backend 'cuda' is not available: " + why);
-    return std::make_unique<CpuBackend>();
+  if (which == "auto") {  // the first usable one, in the table's order of preference
+    for (const BackendFactory& f : backend_factories())
+      if (f.unavailable_reason().empty()) return f.make(o);
+    throw Error("backend 'auto': no backend is usable on this machine");
   }
-  throw Error("unknown backend '" + which + "' (expected cpu, cuda or auto)");
-}
-
-StepPlan plan_for(const Scene& s, bool has_2d) {
-  StepPlan p;
-  p.pbf = s.params.max_particles_3d > 0;
-  p.layer_2d = has_2d;
-  p.coupling = p.pbf && has_2d;
-  p.ghosts = s.params.ghosts && has_2d;
-  p.pbf_iterations = s.params.pbf_iterations;
-  return p;
+  const BackendFactory* f = find_factory(which);
+  if (!f) {
+    if (which == "cuda") throw Error("backend 'cuda' is not available: " + cuda_unavailable_reason());
+    std::string names;
+    for (const BackendFactory& g : backend_factories()) names += std::string(g.name) + ", ";
+    throw Error("unknown backend '" + which + "' (expected " + names + "or auto)");
+  }
+  const std::string why = f->unavailable_reason();
+  if (!why.empty()) throw Error("backend '" + which + "' is not available: " + why);
+  return f->make(o);
 }
 }  // namespace
 
@@ -68,7 +59,7 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
   const InitialState init = make_initial_state(scene_, c);
   if (init.x2.empty() && init.x3.empty())
     throw Error("scene '" + scene_.name + "': no water (no 2D or 3D particle was filled)");
-  has_2d_ = !init.x2.empty();
+  plan_ = std::make_unique<StepPlan>(make_step_plan(c, !init.x2.empty()));
   backend_ = make_backend(options);
   backend_->upload(init, c);
   prime(*backend_);
@@ -78,8 +69,7 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
 Solver::~Solver() = default;
 
 void Solver::step() {
-  const StepPlan plan = plan_for(scene_, has_2d_);
-  backend_->run_step([&] { step_sequence(*backend_, plan); });
+  backend_->run_step([&] { step_sequence(*backend_, *plan_); });
   time_ += scene_.params.dt;
   ++steps_;
 }
@@ -100,6 +90,8 @@ Snapshot Solver::snapshot() const {
   return s;
 }
 
+bool Solver::stage_timers_available() const { return backend_->stage_timers_available(); }
+
 std::vector<StageTime> Solver::stage_times() const {
   const std::vector<double> sec = backend_->stage_seconds();
   std::vector<StageTime> v;
@@ -109,19 +101,9 @@ std::vector<StageTime> Solver::stage_times() const {
 
 void Solver::reset_stage_times() { backend_->reset_timers(); }
 
-double Solver::total_mass() const {
-  const Snapshot s = snapshot();
-  double m = 0.0;
-  for (float v : s.mass2) m += v;
-  m += double(s.x3.size()) * double(scene_.params.mass_3d());
-  return m;
-}
-
 DeviceArrays Solver::device_arrays() const {
   DeviceArrays d;
-#ifdef SWSPH_WITH_CUDA
-  cuda_device_arrays(*backend_, &d);
-#endif
+  backend_->device_arrays(&d);
   return d;
 }
 

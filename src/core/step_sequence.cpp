@@ -1,6 +1,8 @@
-// The step sequence, written once for every backend (SPEC.md "Idea"): 2D step (section 1),
-// spawn (3), 3D step (2), delete and couple (4), ghost particles (5).
+// The step sequence, written once for every backend (docs/paper.md, "Idea"): 2D step (§1),
+// spawn (§3), 3D step (§2), delete and couple (§4), ghost particles (§5).
 #include "step_sequence.h"
+
+#include "swsph/error.hpp"
 
 namespace swsph {
 
@@ -12,13 +14,119 @@ const char* stage_name(int stage) {
 }
 
 namespace {
-template <class F>
-void timed(Backend& b, bool timers, int stage, F&& f) {
-  if (timers) b.timer_begin(stage);
-  f();
-  if (timers) b.timer_end(stage);
+
+// The order of the stages in a step (spawning reads this step's accelerations and depths before
+// integrate_2d moves the particles; the 3D step runs on the spawned particles; deletion reads the
+// surface points of this step's grid; ghosts read this step's and the last step's surfaces).
+constexpr int kStageOrder[kNumStages] = {kGrid2D,    kBoundary2D, kDensity2D, kForces2D,
+                                         kSpawn,     kIntegrate2D, kPredict3D, kGrid3D,
+                                         kIterate3D, kFinalize3D, kDeleteCouple, kGhosts};
+
+bool runs(const StepPlan& p, int stage) {
+  switch (stage) {
+    case kGrid2D: case kBoundary2D: case kDensity2D: case kForces2D: case kIntegrate2D:
+      return p.layer_2d;
+    case kSpawn: case kDeleteCouple:
+      return p.coupling;
+    case kPredict3D: case kGrid3D: case kIterate3D: case kFinalize3D:
+      return p.pbf;
+    case kGhosts:
+      return p.ghosts;
+  }
+  return false;
 }
+
+void run_stage(Backend& b, const StepPlan& p, int stage) {
+  switch (stage) {
+    case kGrid2D: b.build_grid_2d(); break;
+    case kBoundary2D: b.boundary_mass_2d(); break;
+    case kDensity2D: b.density_2d(); break;
+    case kForces2D: b.forces_2d(); break;
+    case kSpawn: b.spawn_3d(); break;
+    case kIntegrate2D: b.integrate_2d(); break;
+    case kPredict3D: b.pbf_predict(); break;
+    case kGrid3D: b.build_grid_3d(); break;
+    case kIterate3D:
+      for (int k = 0; k < p.pbf_iterations; ++k) b.pbf_iterate();
+      break;
+    case kFinalize3D: b.pbf_finalize(); break;
+    case kDeleteCouple: b.delete_and_couple(); break;
+    case kGhosts: b.ghosts(); break;
+  }
+}
+
+// What each stage reads and writes (step_sequence.h), by Stage.
+constexpr unsigned k2DState = kData2DPosition | kData2DVelocity | kData2DMass | kData2DDepth |
+                              kData2DSurface;
+const StageAccess kAccess[kNumStages] = {
+    /* grid_2d: reorders the 2D state, from the side branch's sort where it ran */
+    {k2DState | kData2DOrder | kData2DNextOrder, k2DState | kData2DOrder | kData2DNextOrder},
+    /* boundary_2d */ {kData2DPosition | kData2DMass | kData2DDepth | kData2DOrder, kDataBoundaryMass},
+    /* density_2d */
+    {kData2DPosition | kData2DMass | kData2DDepth | kData2DSurface | kDataBoundaryMass | kData2DOrder,
+     kData2DDepth | kData2DSurface},
+    /* forces_2d */
+    {kData2DPosition | kData2DVelocity | kData2DMass | kData2DDepth | kDataBoundaryMass | kData2DOrder,
+     kData2DAccel},
+    /* integrate_2d */
+    {kData2DPosition | kData2DVelocity | kData2DAccel | kData2DDepth, kData2DPosition | kData2DVelocity},
+    /* spawn */
+    {kData2DDepth | kData2DSurface | kData2DMass | kData2DAccel | kData2DOrder | kData3D | kDataSpawnCounts,
+     kData2DMass | kData3D | kDataSpawnCounts},
+    /* predict_3d */ {kData3D | kDataSpawnCounts, kData3D},
+    /* grid_3d */ {kData3D | kDataSpawnCounts, kData3D | kDataSpawnCounts},
+    /* iterate_3d */ {kData3D | kDataSpawnCounts, kData3D},
+    /* finalize_3d */ {kData3D | kDataSpawnCounts, kData3D},
+    /* delete_couple */
+    {kData2DSurface | kData2DOrder | kData2DMass | kData2DVelocity | kData3D | kDataSpawnCounts,
+     kData2DMass | kData2DVelocity | kData3D | kDataSpawnCounts},
+    /* ghosts */ {kData2DSurface, kDataGhosts},
+};
+
+const SideWork kSideWork[kNumSideWork] = {
+    {kSideGhosts, kDensity2D, kAccess[kGhosts],
+     "the ghosts read only the surface points, which density_2d writes last in a step"},
+    {kSideNextSort2D, kIntegrate2D, {kData2DPosition | kData2DOrder, kData2DNextOrder},
+     "the next step's 2D sort keys need only the positions, which integrate_2d writes last"},
+};
+
 }  // namespace
+
+const StageAccess& stage_access(int stage) {
+  if (stage < 0 || stage >= kNumStages) throw Error("stage_access: no stage " + std::to_string(stage));
+  return kAccess[stage];
+}
+
+const SideWork& side_work(int kind) {
+  if (kind < 0 || kind >= kNumSideWork) throw Error("side_work: no kind " + std::to_string(kind));
+  return kSideWork[kind];
+}
+
+int side_work_after(int stage) {
+  for (const SideWork& w : kSideWork)
+    if (w.after == stage) return w.kind;
+  return kNumSideWork;
+}
+
+std::vector<int> stages_after(int stage) {
+  std::vector<int> v;
+  bool seen = false;
+  for (int s : kStageOrder) {
+    if (seen) v.push_back(s);
+    seen |= s == stage;
+  }
+  return v;
+}
+
+StepPlan make_step_plan(const SimConst& c, bool has_2d) {
+  StepPlan p;
+  p.pbf = c.params.max_particles_3d > 0;
+  p.layer_2d = has_2d;
+  p.coupling = p.pbf && has_2d;
+  p.ghosts = c.params.ghosts && has_2d;
+  p.pbf_iterations = c.params.pbf_iterations;
+  return p;
+}
 
 void prime(Backend& b) {
   // Depth, boundary masses and surface points of the initial state. Boundary masses follow the
@@ -34,25 +142,13 @@ void prime(Backend& b) {
 }
 
 void step_sequence(Backend& b, const StepPlan& plan) {
-  const bool t = plan.timers;
-  if (plan.layer_2d) {
-    timed(b, t, kGrid2D, [&] { b.build_grid_2d(); });
-    timed(b, t, kBoundary2D, [&] { b.boundary_mass_2d(); });
-    timed(b, t, kDensity2D, [&] { b.density_2d(); });
-    timed(b, t, kForces2D, [&] { b.forces_2d(); });
-    if (plan.coupling) timed(b, t, kSpawn, [&] { b.spawn_3d(); });
-    timed(b, t, kIntegrate2D, [&] { b.integrate_2d(); });
+  for (int stage : kStageOrder) {
+    if (!runs(plan, stage)) continue;
+    if (plan.timers) b.timer_begin(stage);
+    run_stage(b, plan, stage);
+    if (plan.timers) b.timer_end(stage);
+    b.stage_done(stage);
   }
-  if (plan.pbf) {
-    timed(b, t, kPredict3D, [&] { b.pbf_predict(); });
-    timed(b, t, kGrid3D, [&] { b.build_grid_3d(); });
-    timed(b, t, kIterate3D, [&] {
-      for (int k = 0; k < plan.pbf_iterations; ++k) b.pbf_iterate();
-    });
-    timed(b, t, kFinalize3D, [&] { b.pbf_finalize(); });
-  }
-  if (plan.coupling) timed(b, t, kDeleteCouple, [&] { b.delete_and_couple(); });
-  if (plan.ghosts) timed(b, t, kGhosts, [&] { b.ghosts(); });
 }
 
 }  // namespace swsph

@@ -1,20 +1,65 @@
+// The step: which stages run, in which order, and what of it may overlap on a GPU. Written once
+// for every backend.
 #pragma once
 #include "backend.h"
 
 namespace swsph {
 
 struct StepPlan {
-  bool layer_2d = true;   // the scene has 2D particles (their number never changes)
-  bool pbf = true;        // 3D particles can exist (capacity > 0)
-  bool coupling = true;   // spawning and deletion (2D layer present and 3D capacity > 0)
-  bool ghosts = true;
-  bool timers = true;
-  int pbf_iterations = 4;
+  bool layer_2d;        // the scene has 2D particles (their number never changes)
+  bool pbf;             // 3D particles can exist (capacity > 0)
+  bool coupling;        // spawning and deletion (2D layer present and 3D capacity > 0)
+  bool ghosts;          // ghost particles (parameter "ghosts", 2D layer present)
+  int pbf_iterations;   // parameter "pbf_iterations"
+  bool timers = true;   // stage timers around each stage
 };
+// The plan of a scene's constants (has_2d: the initial state holds 2D particles).
+StepPlan make_step_plan(const SimConst& c, bool has_2d);
 
 // Initial depth, boundary masses and surface points, before the first step.
 void prime(Backend& b);
 // One time step: every stage in the order of the method.
 void step_sequence(Backend& b, const StepPlan& plan);
+
+// ---- the GPU schedule ----
+// What each stage reads and writes, in groups of data. A backend that runs work beside the
+// step's main sequence (the CUDA backend in graph mode, on a second stream) may do so only as
+// declared in kSideWork below; tests/test_step_schedule.cpp checks every declaration against
+// these sets, so a new stage (or a stage that starts to read or write more) cannot race unseen.
+enum DataGroup : unsigned {
+  kData2DPosition = 1u << 0,    // 2D x
+  kData2DVelocity = 1u << 1,    // 2D u
+  kData2DMass = 1u << 2,        // 2D m
+  kData2DDepth = 1u << 3,       // 2D rho, h, h_prev
+  kData2DSurface = 1u << 4,     // 2D s, s_prev
+  kData2DAccel = 1u << 5,       // 2D a
+  kData2DOrder = 1u << 6,       // the 2D arrays' order and the 2D grid's cell ranges
+  kData2DNextOrder = 1u << 7,   // the next step's 2D sort (keys, permutation, cleared ranges)
+  kDataBoundaryMass = 1u << 8,  // boundary masses
+  kData3D = 1u << 9,            // every 3D field, the 3D grid and neighbour lists
+  kDataSpawnCounts = 1u << 10,  // n3, next id, spawned, refused, deleted
+  kDataGhosts = 1u << 11,       // ghost positions, n_ghosts, ghosts dropped
+};
+struct StageAccess {
+  unsigned reads, writes;
+};
+// Per stage (Stage), what it reads and writes.
+const StageAccess& stage_access(int stage);
+
+// Work that may run beside the main sequence: it starts once stage `after` has finished, and the
+// main sequence waits for it at the end of the step (before anything the next step or a host
+// read does).
+enum SideWorkKind : int { kSideGhosts, kSideNextSort2D, kNumSideWork };
+struct SideWork {
+  int kind;
+  int after;           // Stage after which it may start
+  StageAccess access;  // what it reads and writes
+  const char* why;
+};
+const SideWork& side_work(int kind);
+// The side work that may start after `stage` (kNumSideWork where none).
+int side_work_after(int stage);
+// The main-sequence stages of a step that run after `stage` (in order).
+std::vector<int> stages_after(int stage);
 
 }  // namespace swsph

@@ -6,9 +6,9 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "../core/snapshot.h"
+#include <memory>
+
 #include "swsph/error.hpp"
-#include <thread>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -36,21 +36,26 @@ std::string CpuBackend::device_name() const {
   return cpu_model_name() + " (" + std::to_string(threads) + " threads)";
 }
 
+namespace {
+// Below this many particles a loop of cheap per-particle work runs on one thread: a fork-join
+// costs more than the work, and far more on a shared, busy machine. Results do not depend on it.
+constexpr int kParallelMin = 8192;
+
+// a[k] = a[order[k]] for the first n entries (O(n), not O(capacity)).
 template <class T>
-void CpuBackend::permute(std::vector<T>& a, const std::vector<int>& order, size_t n) {
-  // O(n), not O(capacity): only the first n entries are live
+void permute(std::vector<T>& a, const std::vector<int>& order, size_t n, bool parallel) {
   static thread_local std::vector<T> scratch;
-  scratch.resize(n);
-  for (size_t k = 0; k < n; ++k) scratch[k] = a[size_t(order[k])];
+  if (scratch.size() < n) scratch.resize(n);
+  const int nn = int(n);
+#pragma omp parallel for schedule(static) if (parallel && nn >= kParallelMin)
+  for (int k = 0; k < nn; ++k) scratch[size_t(k)] = a[size_t(order[size_t(k)])];
   std::copy(scratch.begin(), scratch.begin() + std::ptrdiff_t(n), a.begin());
 }
 
-namespace {
-// The 3D and ghost arrays are allocated at their capacities up front; a capacity the machine
-// cannot hold is refused here rather than by the allocator (or the kernel's OOM killer).
+// The arrays are allocated at their capacities up front; a capacity the machine cannot hold is
+// refused here rather than by the allocator (or the kernel's OOM killer).
 void check_host_memory(size_t cap3, size_t cap_ghosts) {
-  const double per_3d = 5 * sizeof(Vec3) + 2 * sizeof(float) + 2 * sizeof(int);
-  const double need = double(cap3) * per_3d + double(cap_ghosts) * sizeof(Vec3);
+  const double need = double(cap3) * double(field_bytes_3d()) + double(cap_ghosts) * sizeof(Vec3);
   const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
   if (pages <= 0 || page <= 0) return;
   const double have = double(pages) * double(page);
@@ -64,108 +69,94 @@ void check_host_memory(size_t cap3, size_t cap_ghosts) {
 }
 }  // namespace
 
+std::unique_ptr<Backend> make_cpu_backend(const SolverOptions&) {
+  return std::make_unique<CpuBackend>();
+}
+std::string cpu_unavailable_reason() { return ""; }
+
 void CpuBackend::upload(const InitialState& s, const SimConst& c) {
   c_ = c;
   height_map_ = s.height_map;
   c_.terrain.map = height_map_.empty() ? nullptr : height_map_.data();
 
-  const size_t n2 = s.x2.size();
-  x2_ = s.x2;
-  u2_ = s.u2;
-  m2_ = s.m2;
-  a2_.assign(n2, Vec2{0, 0});
-  rho2_.assign(n2, 0.0f);
-  h2_.assign(n2, 0.0f);
-  hprev2_.assign(n2, 0.0f);
-  s2_.assign(n2, Vec3{0, 0, 0});
-  sprev2_.assign(n2, Vec3{0, 0, 0});
-  id2_.resize(n2);
-  for (size_t i = 0; i < n2; ++i) id2_[i] = int(i);
-
-  // Boundary particles never move: sort them by cell once.
-  gridb_.build(c_.grid2d, s.boundary.data(), int(s.boundary.size()));
-  xb_.resize(s.boundary.size());
-  for (size_t k = 0; k < xb_.size(); ++k) xb_[k] = s.boundary[size_t(gridb_.order[k])];
+  n2_ = int(s.x2.size());
+  f2_.resize(size_t(n2_));
+  xb_ = s.boundary;
   mb_.assign(xb_.size(), 0.0f);
+  cs_b_ = s.boundary_cell_start;
+  ce_b_ = s.boundary_cell_end;
 
-  const size_t cap = size_t(c_.max_particles_3d);
-  check_host_memory(cap, size_t(c_.max_ghosts));
-  if (s.x3.size() > cap)
-    throw Error("scene holds " + std::to_string(s.x3.size()) +
-                " 3D particles, more than max_particles_3d = " + std::to_string(cap));
-  x3_.assign(cap, Vec3{0, 0, 0});
-  v3_ = p3_ = dp3_ = omega3_ = x3_;
-  lambda3_.assign(cap, 0.0f);
-  rho3_.assign(cap, 0.0f);
-  id3_.assign(cap, -1);
-  n3_ = int(s.x3.size());
-  for (int i = 0; i < n3_; ++i) {
-    x3_[size_t(i)] = s.x3[size_t(i)];
-    v3_[size_t(i)] = s.v3[size_t(i)];
-    p3_[size_t(i)] = s.x3[size_t(i)];
-    id3_[size_t(i)] = i;
-  }
-  next_id3_ = n3_;
-  spawn_flag_.assign(n2, 0);
-  spawn_slot_.assign(n2, 0);
+  cap3_ = c_.params.max_particles_3d;
+  const size_t cap = size_t(cap3_);
+  check_host_memory(cap, size_t(c_.params.max_ghosts));
+  f3_.resize(cap);
   delete_flag_.assign(cap, 0);
-  ghosts_.assign(size_t(c_.max_ghosts), Vec3{0, 0, 0});
-  n_ghosts_ = 0;
-  counters_ = Counters{};
+  spawn_flag_.assign(size_t(n2_), 0);
+  spawn_slot_.assign(size_t(n2_), 0);
+  ghosts_.assign(size_t(c_.params.max_ghosts), Vec3{0, 0, 0});
+  write_state(initial_particle_state(s));
 }
 
-Fluid2D CpuBackend::fluid2d() {
-  return {x2_.data(), u2_.data(), a2_.data(), m2_.data(), rho2_.data(), h2_.data(),
-          hprev2_.data(), s2_.data(), sprev2_.data(), id2_.data(), int(x2_.size())};
+void CpuBackend::read_state(ParticleState& o, const StateParts& parts) const {
+  const int n3 = counters_.n3;
+  o.resize(n2_, n3);
+  visit_fields_2d(
+      [&](FieldInfo fi, auto& to, const auto& from) {
+        if (parts.fields_2d & field_bit(fi.index))
+          std::copy(from.begin(), from.begin() + n2_, to.begin());
+      },
+      o.f2, f2_);
+  visit_fields_3d(
+      [&](FieldInfo fi, auto& to, const auto& from) {
+        if (parts.fields_3d & field_bit(fi.index))
+          std::copy(from.begin(), from.begin() + n3, to.begin());
+      },
+      o.f3, f3_);
+  o.boundary_mass = parts.boundary ? mb_ : std::vector<float>();
+  if (parts.ghosts)
+    o.ghosts.assign(ghosts_.begin(), ghosts_.begin() + counters_.n_ghosts);
+  else
+    o.ghosts.clear();
+  o.counters = counters_;
 }
-Boundary2D CpuBackend::boundary2d() { return {xb_.data(), mb_.data(), int(xb_.size())}; }
-Fluid3D CpuBackend::fluid3d() {
-  return {x3_.data(), v3_.data(), p3_.data(), dp3_.data(), lambda3_.data(), rho3_.data(),
-          omega3_.data(), id3_.data(), n3_, int(x3_.size())};
+
+void CpuBackend::write_state(const ParticleState& s) {
+  check_state_fits(s, n2_, long(xb_.size()), cap3_, long(ghosts_.size()));
+  visit_fields_2d([&](FieldInfo, auto& to, const auto& from) {
+    std::copy(from.begin(), from.end(), to.begin());
+  }, f2_, s.f2);
+  visit_fields_3d([&](FieldInfo, auto& to, const auto& from) {
+    std::copy(from.begin(), from.end(), to.begin());
+  }, f3_, s.f3);
+  mb_ = s.boundary_mass;
+  std::copy(s.ghosts.begin(), s.ghosts.end(), ghosts_.begin());
+  counters_ = s.counters;
 }
+
 GridView2D CpuBackend::grid2d_view() const {
   return {c_.grid2d, grid2_.cell_start.data(), grid2_.cell_end.data()};
 }
-GridView2D CpuBackend::boundary_grid_view() const {
-  return {c_.grid2d, gridb_.cell_start.data(), gridb_.cell_end.data()};
-}
+GridView2D CpuBackend::boundary_grid_view() const { return {c_.grid2d, cs_b_.data(), ce_b_.data()}; }
 GridView3D CpuBackend::grid3d_view() const {
   return {c_.grid3d, grid3_.cell_start.data(), grid3_.cell_end.data()};
-}
-
-void CpuBackend::download(Snapshot& o) const {
-  fill_snapshot({x2_.data(), u2_.data(), s2_.data(), h2_.data(), m2_.data(), id2_.data(),
-                 x2_.size(), x3_.data(), v3_.data(), id3_.data(), size_t(n3_), ghosts_.data(),
-                 size_t(n_ghosts_)},
-                o);
-}
-
-Counters CpuBackend::counters() const {
-  Counters k = counters_;
-  k.n2d = long(x2_.size());
-  k.n3d = n3_;
-  k.n_ghosts = n_ghosts_;
-  k.n_boundary = long(xb_.size());
-  return k;
 }
 
 // ---- 2D shallow-water stages (SPEC 1) ----
 
 void CpuBackend::build_grid_2d() {
-  const int n = int(x2_.size());
-  grid2_.build(c_.grid2d, x2_.data(), n);
-  const auto& o = grid2_.order;
-  const size_t nn = size_t(n);
-  permute(x2_, o, nn); permute(u2_, o, nn); permute(a2_, o, nn); permute(m2_, o, nn);
-  permute(rho2_, o, nn); permute(h2_, o, nn); permute(hprev2_, o, nn);
-  permute(s2_, o, nn); permute(sprev2_, o, nn); permute(id2_, o, nn);
+  grid2_.build(c_.grid2d, f2_.x.data(), n2_);
+  visit_fields_2d(
+      [&](FieldInfo fi, auto& a) {
+        if (fi.role == kState) permute(a, grid2_.order, size_t(n2_), false);
+      },
+      f2_);
 }
 
 void CpuBackend::boundary_mass_2d() {
   const Fluid2D f = fluid2d();
   const GridView2D g = grid2d_view();
   const int nb = int(xb_.size());
-  const GridNeighbors2D nbr{g, f.x, c_.R2d};
+  const GridNeighbors2D nbr{g, f.x, c_.support_2d};
 #pragma omp parallel for schedule(static)
   for (int b = 0; b < nb; ++b)
     mb_[size_t(b)] = boundary_mass(c_, nbr, f, xb_[size_t(b)], BackendSum{});
@@ -232,8 +223,8 @@ void CpuBackend::density_2d() {
     std::vector<int> list;
     list.swap(nb_lists_[size_t(t)]);
     list.clear();
-    const RecordingNeighbors2D nb{GridNeighbors2D{g, f.x, c_.R2d}, &list};
-    const GridNeighbors2D bnb{gb, b.x, c_.R2d};
+    const RecordingNeighbors2D nb{GridNeighbors2D{g, f.x, c_.support_2d}, &list};
+    const GridNeighbors2D bnb{gb, b.x, c_.support_2d};
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
       f.h_prev[i] = f.h[i];
@@ -253,7 +244,7 @@ void CpuBackend::density_2d() {
 void CpuBackend::forces_2d() {
   const Fluid2D f = fluid2d();
   const Boundary2D b = boundary2d();
-  const GridNeighbors2D bnb{boundary_grid_view(), b.x, c_.R2d};
+  const GridNeighbors2D bnb{boundary_grid_view(), b.x, c_.support_2d};
   const int n = f.n;
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {

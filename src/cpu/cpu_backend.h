@@ -1,12 +1,12 @@
-// The CPU reference backend: host vectors, OpenMP loops over the shared per-particle functions.
+// The CPU reference backend: host vectors laid out by the field table (fields.h), OpenMP loops
+// over the shared per-particle functions.
 #pragma once
 #include <chrono>
 #include <vector>
 
 #include "../core/backend.h"
-#include "../core/particles3d.h"
+#include "../core/host_grid.h"
 #include "../core/shallow_water.h"
-#include "host_grid.h"
 
 namespace swsph {
 
@@ -16,8 +16,11 @@ class CpuBackend final : public Backend {
   std::string device_name() const override;
 
   void upload(const InitialState& s, const SimConst& c) override;
-  void download(Snapshot& out) const override;
-  Counters counters() const override;
+  void read_state(ParticleState& out, const StateParts& parts) const override;
+  void write_state(const ParticleState& s) override;
+  LiveCounters live_counters() const override { return counters_; }
+  long count_2d() const override { return n2_; }
+  long count_boundary() const override { return long(xb_.size()); }
 
   void build_grid_2d() override;
   void boundary_mass_2d() override;
@@ -41,9 +44,9 @@ class CpuBackend final : public Backend {
   void reset_timers() override { seconds_.assign(kNumStages, 0.0); }
 
   // Views over the arrays, for the per-particle functions (and for tests).
-  Fluid2D fluid2d();
-  Boundary2D boundary2d();
-  Fluid3D fluid3d();
+  Fluid2D fluid2d() { return f2_.view(n2_); }
+  Boundary2D boundary2d() { return {xb_.data(), mb_.data(), int(xb_.size())}; }
+  Fluid3D fluid3d() { return f3_.view(counters_.n3, cap3_); }
   GridView2D grid2d_view() const;
   GridView2D boundary_grid_view() const;
   GridView3D grid3d_view() const;
@@ -52,24 +55,19 @@ class CpuBackend final : public Backend {
  private:
   SimConst c_{};
   // 2D fluid
-  std::vector<Vec2> x2_, u2_, a2_;
-  std::vector<float> m2_, rho2_, h2_, hprev2_;
-  std::vector<Vec3> s2_, sprev2_;
-  std::vector<int> id2_;
+  int n2_ = 0;
+  Fluid2DArrays<HostVector> f2_;
   HostGrid grid2_;
   // fluid neighbour lists recorded by density_2d, replayed by forces_2d (one buffer per thread)
   std::vector<std::vector<int>> nb_lists_;
   std::vector<int> nb_thread_, nb_begin_, nb_count_;
-  // boundary (sorted once at upload)
+  // boundary (sorted by cell at setup)
   std::vector<Vec2> xb_;
   std::vector<float> mb_;
-  HostGrid gridb_;
+  std::vector<int> cs_b_, ce_b_;
   // 3D fluid, sized to capacity at upload (PBF stages: cpu_pbf.cpp)
-  std::vector<Vec3> x3_, v3_, p3_, dp3_, omega3_;
-  std::vector<float> lambda3_, rho3_;
-  std::vector<int> id3_;
-  int n3_ = 0;
-  int next_id3_ = 0;
+  int cap3_ = 0;
+  Fluid3DArrays<HostVector> f3_;
   HostGrid grid3_;
   // PBF neighbour lists (compressed rows over the sorted 3D particles, built by build_grid_3d
   // from the predicted positions and kept for the step's iterations and finalize; the search
@@ -78,7 +76,6 @@ class CpuBackend final : public Backend {
   std::vector<float> nb_gfac3_;  // per-pair kernel gradient factors, density -> correction pass
   int nb_stride3_ = 48;
   std::vector<Vec3> bgrad3_;  // solids' part of grad C_i, density pass -> correction pass
-  std::vector<int> sort_scratch_id3_;  // for reordering the ids by cell
   void build_neighbors_3d();
   // spawning / deletion scratch (coupling stages: cpu_coupling.cpp)
   std::vector<int> spawn_flag_, spawn_slot_;
@@ -89,16 +86,12 @@ class CpuBackend final : public Backend {
   std::vector<int> ghost_count_, ghost_offset_;
   // ghosts
   std::vector<Vec3> ghosts_;
-  int n_ghosts_ = 0;
   // terrain height map samples (SimConst::terrain.map points here)
   std::vector<float> height_map_;
-  Counters counters_{};
+  LiveCounters counters_{};
   // timers
   std::vector<double> seconds_ = std::vector<double>(kNumStages, 0.0);
   std::chrono::steady_clock::time_point t0_[kNumStages];
-
-  template <class T>
-  void permute(std::vector<T>& a, const std::vector<int>& order, size_t n);
 };
 
 }  // namespace swsph

@@ -1,9 +1,10 @@
-// CPU coupling stages (SPEC 3, 4, 5): spawning, deletion with momentum transfer, ghost particles.
+// CPU coupling stages (docs/paper.md §3, §4, §5): spawning, deletion with momentum transfer, ghost particles.
 // The per-particle formulas are the shared ones of src/core/coupling.h; this file only runs them
 // over the host arrays: a parallel pass per particle, then a serial scan or gather that keeps the
 // order deterministic (2D-particle order for spawns and ghosts, stable compaction for deletion).
 // Loops that are cheap per particle run on one thread below a size (the `if` clauses): on a
 // loaded machine every parallel region costs a barrier, which can cost more than the loop.
+#include "../core/bookkeeping.h"
 #include "../core/coupling.h"
 #include "cpu_backend.h"
 
@@ -51,60 +52,50 @@ void CpuBackend::spawn_3d() {
       spawn_v_[size_t(i)] = sc.v;
     }
   }
-  const long wanted = exclusive_scan(spawn_flag_, spawn_slot_, nn);
+  const int wanted = int(exclusive_scan(spawn_flag_, spawn_slot_, nn));
   if (wanted == 0) return;
-  const long room = long(x3_.size()) - long(n3_);
-  const long accepted = wanted < room ? wanted : room;
-  const int base = n3_, id0 = next_id3_;
+  const int accepted = spawns_accepted(counters_, wanted, cap3_);
+  const Fluid3D d = fluid3d();
   const float m3 = c_.mass_3d;
-  const bool conserve = c_.conserve_mass != 0;
+  const bool conserve = conserves_mass(c_);
 #pragma omp parallel for schedule(static) if (n > kSerialBelow)
   for (int i = 0; i < n; ++i) {
     if (!spawn_flag_[size_t(i)]) continue;
     const int slot = spawn_slot_[size_t(i)];
-    if (slot >= accepted) continue;  // refused: the 3D arrays are full
-    const size_t k = size_t(base + slot);
-    x3_[k] = spawn_x_[size_t(i)];
-    p3_[k] = spawn_x_[size_t(i)];
-    v3_[k] = spawn_v_[size_t(i)];
-    dp3_[k] = Vec3{0, 0, 0};
-    omega3_[k] = Vec3{0, 0, 0};
-    lambda3_[k] = 0.0f;
-    rho3_[k] = 0.0f;
-    id3_[k] = id0 + slot;
-    if (conserve) m2_[size_t(i)] -= m3;
+    if (!spawn_slot_accepted(slot, accepted)) continue;  // refused: the 3D arrays are full
+    init_particle_3d(d, spawn_index(counters_, slot), spawn_x_[size_t(i)], spawn_v_[size_t(i)],
+                     spawn_id(counters_, slot));
+    if (conserve) f.m[i] -= m3;
   }
-  n3_ += int(accepted);
-  next_id3_ += int(accepted);
-  counters_.spawned += accepted;
-  counters_.refused_spawns += wanted - accepted;
+  commit_spawns(counters_, wanted, accepted);
 }
 
-// SPEC 4: a 3D particle below the surface of every 2D neighbour within l2D is removed; its
+// docs/paper.md §4: a 3D particle below the surface of every 2D neighbour within l2D is removed; its
 // momentum (eq. 14) and, in the conserving mode, its mass go to those neighbours. The gather is
 // serial over the deleted particles in array order, so the result does not depend on threads.
 void CpuBackend::delete_and_couple() {
-  const int n3 = n3_;
+  const int n3 = counters_.n3;
   if (n3 == 0) return;
   const GridView2D g = grid2d_view();
-  const Vec3* s = s2_.data();
-  resize_once(delete_flag_, x3_.size());
+  const Fluid2D f = fluid2d();
+  const Fluid3D p = fluid3d();
+  const Vec3* s = f.s;
   long deleted = 0;
 #pragma omp parallel for schedule(static) reduction(+ : deleted) if (n3 > kSerialBelow / 8)
   for (int k = 0; k < n3; ++k) {
-    const int nn = deletion_neighbours(c_, g, s, x3_[size_t(k)]);
+    const int nn = deletion_neighbours(c_, g, s, p.x[k]);
     delete_flag_[size_t(k)] = nn;
     deleted += nn > 0 ? 1 : 0;
   }
   if (deleted == 0) return;
 
-  const size_t n2 = x2_.size();
+  const size_t n2 = size_t(n2_);
   gain_p_.assign(n2, Vec2{0, 0});
   gain_m_.assign(n2, 0.0f);
   for (int k = 0; k < n3; ++k) {
     const int nn = delete_flag_[size_t(k)];
     if (nn == 0) continue;
-    for_each_deletion_share(c_, g, s, x3_[size_t(k)], v3_[size_t(k)], nn,
+    for_each_deletion_share(c_, g, s, p.x[k], p.v[k], nn,
                             [&](int j, Vec2 dp, float dm) {
                               gain_p_[size_t(j)] += dp;
                               gain_m_[size_t(j)] += dm;
@@ -114,47 +105,42 @@ void CpuBackend::delete_and_couple() {
   for (int j = 0; j < n2i; ++j) {
     const Vec2 P = gain_p_[size_t(j)];
     const float M = gain_m_[size_t(j)];
-    if (P.x != 0.0f || P.z != 0.0f || M != 0.0f) absorb_deletion(m2_[size_t(j)], u2_[size_t(j)], P, M);
+    if (P.x != 0.0f || P.z != 0.0f || M != 0.0f) absorb_deletion(f.m[j], f.u[j], P, M);
   }
 
-  // Stable compaction of every 3D array.
+  // Stable compaction of the 3D state.
   int w = 0;
   for (int k = 0; k < n3; ++k) {
     if (delete_flag_[size_t(k)]) continue;
-    if (w != k) {
-      const size_t a = size_t(w), b = size_t(k);
-      x3_[a] = x3_[b]; v3_[a] = v3_[b]; p3_[a] = p3_[b]; dp3_[a] = dp3_[b];
-      omega3_[a] = omega3_[b]; lambda3_[a] = lambda3_[b]; rho3_[a] = rho3_[b]; id3_[a] = id3_[b];
-    }
+    if (w != k) copy_state_3d(p, w, p, k);
     ++w;
   }
-  n3_ = w;
-  counters_.deleted += deleted;
+  commit_deletion(counters_, w);
 }
 
 // Eq. 15: per-particle ghost counts, a scan in 2D-particle order, then the positions, written up
 // to max_ghosts; ghosts beyond it are dropped and counted.
 void CpuBackend::ghosts() {
-  const int n = int(x2_.size());
+  const Fluid2D f = fluid2d();
+  const int n = f.n;
   const size_t nn = size_t(n);
   resize_once(ghost_count_, nn);
   resize_once(ghost_offset_, nn);
 #pragma omp parallel for schedule(static) if (n > kSerialBelow)
-  for (int i = 0; i < n; ++i) ghost_count_[size_t(i)] = ghost_count(c_, s2_[size_t(i)], sprev2_[size_t(i)]);
+  for (int i = 0; i < n; ++i) ghost_count_[size_t(i)] = ghost_count(c_, f.s[i], f.s_prev[i]);
   const long total = exclusive_scan(ghost_count_, ghost_offset_, nn);
   const long cap = long(ghosts_.size());
-  const long written = total < cap ? total : cap;
+  const long written = ghosts_written(total, cap);
   if (written > 0) {
 #pragma omp parallel for schedule(static) if (n > kSerialBelow)
     for (int i = 0; i < n; ++i) {
       const int cnt = ghost_count_[size_t(i)];
       const long off = ghost_offset_[size_t(i)];
       for (int m = 0; m < cnt && off + m < written; ++m)
-        ghosts_[size_t(off + m)] = ghost_position(c_, s2_[size_t(i)], sprev2_[size_t(i)], m + 1);
+        ghosts_[size_t(off + m)] = ghost_position(c_, f.s[i], f.s_prev[i], m + 1);
     }
   }
-  n_ghosts_ = int(written);
-  counters_.ghosts_dropped += total - written;
+  commit_ghosts(counters_, total, cap);
 }
 
 }  // namespace swsph

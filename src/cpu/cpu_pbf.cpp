@@ -1,4 +1,4 @@
-// PBF stages of the CPU backend (SPEC 2): OpenMP loops over the per-particle functions of
+// PBF stages of the CPU backend (docs/paper.md §2): OpenMP loops over the per-particle functions of
 // src/core/pbf.h. Every loop is a gather (each particle writes only its own entries), so the
 // result does not depend on the thread count.
 #include <algorithm>
@@ -12,80 +12,70 @@ namespace {
 // Below this many particles the loops run on one thread: a fork-join costs more than the work,
 // and far more on a shared, busy machine. Results do not depend on it.
 constexpr int kParallelMin = 8192;
+
+// a[k] = a[order[k]] for k < n, through a scratch array
+template <class T>
+void gather_3d(std::vector<T>& a, const int* order, int n) {
+  static thread_local std::vector<T> scratch;
+  if (scratch.size() < size_t(n)) scratch.resize(size_t(n));
+  T* s = scratch.data();
+  T* d = a.data();
+#pragma omp parallel if (n >= kParallelMin)
+  {
+#pragma omp for schedule(static)
+    for (int k = 0; k < n; ++k) s[k] = d[order[k]];
+#pragma omp for schedule(static)
+    for (int k = 0; k < n; ++k) d[k] = s[k];
+  }
+}
 }  // namespace
 
 void CpuBackend::pbf_predict() {
-  const int n = n3_;
+  const Fluid3D f = fluid3d();
+  const int n = f.n;
   const Vec3 a = pbf_external_accel(c_);
-  const float dt = c_.dt;
-  Vec3* x = x3_.data();
-  Vec3* v = v3_.data();
-  Vec3* p = p3_.data();
+  const float dt = c_.params.dt;
 #pragma omp parallel for schedule(static) if (n >= kParallelMin)
   for (int i = 0; i < n; ++i) {
-    v[i] += dt * a;
-    p[i] = pbf_collide(c_, x[i] + dt * v[i], x[i]);
+    f.v[i] += dt * a;
+    f.p[i] = pbf_collide(c_, f.x[i] + dt * f.v[i], f.x[i]);
   }
 }
 
 void CpuBackend::build_grid_3d() {
-  const int n = n3_;
-  grid3_.build(c_.grid3d, p3_.data(), n);
+  const int n = counters_.n3;
+  grid3_.build(c_.grid3d, f3_.p.data(), n);
   const int* o = grid3_.order.data();
-  // Reorder x, v, p, id by cell in one parallel region, through scratch arrays that are free
-  // here (dp, omega, the boundary gradients; the iterations and finalize overwrite them).
-  if (bgrad3_.size() < x3_.size()) bgrad3_.resize(x3_.size());
-  if (sort_scratch_id3_.size() < size_t(n)) sort_scratch_id3_.resize(size_t(n));
-  Vec3 *x = x3_.data(), *v = v3_.data(), *p = p3_.data();
-  Vec3 *sx = dp3_.data(), *sv = omega3_.data(), *sp = bgrad3_.data();
-  int *id = id3_.data(), *sid = sort_scratch_id3_.data();
-#pragma omp parallel if (n >= kParallelMin)
-  {
-#pragma omp for schedule(static)
-    for (int k = 0; k < n; ++k) {
-      const int j = o[k];
-      sx[k] = x[j];
-      sv[k] = v[j];
-      sp[k] = p[j];
-      sid[k] = id[j];
-    }
-#pragma omp for schedule(static)
-    for (int k = 0; k < n; ++k) {
-      x[k] = sx[k];
-      v[k] = sv[k];
-      p[k] = sp[k];
-      id[k] = sid[k];
-    }
-  }
+  visit_fields_3d(
+      [&](FieldInfo fi, auto& a) {
+        if (fi.role == kState) gather_3d(a, o, n);
+      },
+      f3_);
   build_neighbors_3d();
 }
 
 namespace {
-// Neighbour search over the sorted grid: the three x-adjacent cells of a (y, z) row are one
-// contiguous index range, so 9 ranges cover the 27 cells. Calls f(j) for j != i within R.
+// Neighbour search over the sorted grid, in the cell order of grid.h: the host grid holds a run
+// of x-adjacent cells as one index range, so 9 ranges cover the 27 cells. Calls f(j) for j != i
+// within R.
 template <class F>
 void grid_rows(const GridView3D& gv, const Vec3* p, int i, float R2, F&& f) {
-  const GridGeom3D& g = gv.g;
   const Vec3 pi = p[i];
-  const int cx = g.cx(pi.x), cy = g.cy(pi.y), cz = g.cz(pi.z);
-  const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, g.nx - 1);
-  for (int z = std::max(cz - 1, 0); z <= std::min(cz + 1, g.nz - 1); ++z)
-    for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, g.ny - 1); ++y) {
-      const int row = (z * g.ny + y) * g.nx;
-      const int e = gv.cell_end[row + x1];
-      for (int j = gv.cell_start[row + x0]; j < e; ++j) {
-        if (j == i) continue;
-        if (length2(pi - p[j]) < R2) f(j);
-      }
+  for_each_cell_row(gv.g, neighbor_block(gv.g, pi), [&](int first, int last) {
+    const int e = gv.cell_end[last];
+    for (int j = gv.cell_start[first]; j < e; ++j) {
+      if (j == i) continue;
+      if (length2(pi - p[j]) < R2) f(j);
     }
+  });
 }
 }  // namespace
 
 void CpuBackend::build_neighbors_3d() {
-  const int n = n3_;
+  const int n = counters_.n3;
   const GridView3D gv = grid3d_view();
-  const Vec3* p = p3_.data();
-  const float R2 = c_.R3d * c_.R3d;
+  const Vec3* p = f3_.p.data();
+  const float R2 = c_.support_3d * c_.support_3d;
   if (nb_count3_.size() < size_t(n)) nb_count3_.resize(size_t(n));
   if (nb_start3_.size() < size_t(n) + 1) nb_start3_.resize(size_t(n) + 1);
   int* count = nb_count3_.data();
@@ -125,15 +115,16 @@ void CpuBackend::build_neighbors_3d() {
 }
 
 void CpuBackend::pbf_iterate() {
-  const int n = n3_;
+  const Fluid3D f = fluid3d();
+  const int n = f.n;
   const PbfNeighborList nb{nb_start3_.data(), nb_index3_.data()};
-  if (bgrad3_.size() < size_t(n)) bgrad3_.resize(x3_.size());
-  const Vec3* x = x3_.data();
-  Vec3* p = p3_.data();
-  Vec3* dp = dp3_.data();
+  if (bgrad3_.size() < size_t(n)) bgrad3_.resize(size_t(cap3_));
+  const Vec3* x = f.x;
+  Vec3* p = f.p;
+  Vec3* dp = f.dp;
   Vec3* bgrad = bgrad3_.data();
-  float* lambda = lambda3_.data();
-  float* rho = rho3_.data();
+  float* lambda = f.lambda;
+  float* rho = f.rho;
   float* gfac = nb_gfac3_.data();
   const int* start = nb_start3_.data();
 #pragma omp parallel if (n >= kParallelMin)
@@ -154,17 +145,18 @@ void CpuBackend::pbf_iterate() {
 }
 
 void CpuBackend::pbf_finalize() {
-  const int n = n3_;
+  const Fluid3D f = fluid3d();
+  const int n = f.n;
   const PbfNeighborList nb{nb_start3_.data(), nb_index3_.data()};
-  Vec3* x = x3_.data();
-  Vec3* v = v3_.data();
-  const Vec3* p = p3_.data();
-  Vec3* dv = dp3_.data();
-  Vec3* omega = omega3_.data();
-  const bool vort = c_.vort_eps > 0.0f;
-  const float xc = c_.xsph_c, dt = c_.dt;
+  Vec3* x = f.x;
+  Vec3* v = f.v;
+  const Vec3* p = f.p;
+  Vec3* dv = f.dp;
+  Vec3* omega = f.omega;
+  const bool vort = c_.params.vorticity_eps > 0.0f;
+  const float xc = c_.params.xsph_c, dt = c_.params.dt;
   float* gfac = nb_gfac3_.data();
-  float* wlen = rho3_.data();  // |omega|; the densities are not needed after the iterations
+  float* wlen = f.rho;  // |omega|; the densities are not needed after the iterations
   const int* start = nb_start3_.data();
 #pragma omp parallel if (n >= kParallelMin)
   {

@@ -9,8 +9,6 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "../core/snapshot.h"
-#include "../cpu/host_grid.h"
 #include "cuda_backend.h"
 #include "cuda_backend_kernels.cuh"
 #include "cuda_group.cuh"
@@ -63,10 +61,7 @@ __global__ void k_gather_2d(Fluid2D s, Fluid2D d, const int* __restrict__ order,
                             const unsigned* __restrict__ keys, int n, int* cs, int* ce) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   if (k >= n) return;
-  const int o = order[k];
-  d.x[k] = s.x[o]; d.u[k] = s.u[o]; d.a[k] = s.a[o]; d.m[k] = s.m[o]; d.rho[k] = s.rho[o];
-  d.h[k] = s.h[o]; d.h_prev[k] = s.h_prev[o]; d.s[k] = s.s[o]; d.s_prev[k] = s.s_prev[o];
-  d.id[k] = s.id[o];
+  copy_state_2d(d, k, s, order[k]);
   cuda::mark_cell_range(keys, k, n, cs, ce);
 }
 
@@ -80,7 +75,7 @@ __global__ void k_boundary_mass(const SimConst* __restrict__ cp, GridView2D g, F
   if (t.item >= b.n) return;  // whole groups leave together
   const SimConst& c = *cp;
   const Fluid2D f = fv;
-  const cuda::GroupNeighbors2D<G> nb{g, f.x, c.R2d, t};
+  const cuda::GroupNeighbors2D<G> nb{g, f.x, c.support_2d, t};
   const float m = boundary_mass(c, nb, f, b.x[t.item], cuda::GroupSum<G>{t.mask});
   if (t.lane == 0) b.m[t.item] = m;
 }
@@ -94,7 +89,7 @@ __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Flui
   const SimConst& c = *cp;
   const Boundary2D b = bv;
   const Vec2 xi = f.x[i];
-  const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.R2d, t}, bnb{gb, b.x, c.R2d, t};
+  const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
   const float rho = ::swsph::density_2d(c, fnb, f, bnb, b, xi, cuda::GroupSum<G>{t.mask});
   if (t.lane != 0) return;
   f.h_prev[i] = f.h[i];
@@ -112,7 +107,7 @@ __global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid
   if (t.item >= f.n) return;
   const SimConst& c = *cp;
   const Boundary2D b = bv;
-  const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.R2d, t}, bnb{gb, b.x, c.R2d, t};
+  const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
   const Vec2 a = acceleration_2d(c, fnb, f, bnb, b, t.item, cuda::GroupSum<G>{t.mask});
   if (t.lane == 0) f.a[t.item] = a;
 }
@@ -147,19 +142,29 @@ CudaBackend::CudaBackend(const CudaOptions& opt) {
   graph_on_ = opt.graph && !env_flag_off("SWSPH_CUDA_GRAPH");
   side_on_ = graph_on_;  // with plain stream launches everything stays in order on one stream
   if (side_on_) SWSPH_CUDA(cudaStreamCreateWithFlags(&side_, cudaStreamNonBlocking));
-  SWSPH_CUDA(cudaEventCreateWithFlags(&ev_density_, cudaEventDisableTiming));
-  SWSPH_CUDA(cudaEventCreateWithFlags(&ev_fork_, cudaEventDisableTiming));
+  for (cudaEvent_t& e : ev_side_) SWSPH_CUDA(cudaEventCreateWithFlags(&e, cudaEventDisableTiming));
   SWSPH_CUDA(cudaEventCreateWithFlags(&ev_join_, cudaEventDisableTiming));
 }
 
 void CudaBackend::fork_side(cudaEvent_t after) {
   if (!side_on_) return;
-  if (!after) {
-    SWSPH_CUDA(cudaEventRecord(ev_fork_, stream_));
-    after = ev_fork_;
-  }
   SWSPH_CUDA(cudaStreamWaitEvent(side_, after, 0));
   side_pending_ = true;
+}
+
+// After each stage: the side work declared to start after it (step_sequence.h) gets its event;
+// the next step's 2D sort is queued on the side branch right away (the ghosts wait for their
+// own stage, which may not run).
+void CudaBackend::stage_done(int stage) {
+  if (!side_on_) return;
+  const int kind = side_work_after(stage);
+  if (kind == kNumSideWork) return;
+  SWSPH_CUDA(cudaEventRecord(ev_side_[kind], stream_));
+  if (kind == kSideNextSort2D && n2_ > 0) {
+    fork_side(ev_side_[kind]);
+    sort_keys_2d(side_, cub_temp_side_.get(), cub_temp_bytes_);
+    presorted_ = true;
+  }
 }
 
 void CudaBackend::join_side() const {
@@ -174,8 +179,9 @@ CudaBackend::~CudaBackend() {
   if (side_) cudaStreamSynchronize(side_);
   if (stream_) cudaStreamSynchronize(stream_);
   for (GraphEntry& g : graphs_) cudaGraphExecDestroy(g.exec);
-  for (cudaEvent_t e : {ev_density_, ev_fork_, ev_join_})
+  for (cudaEvent_t e : ev_side_)
     if (e) cudaEventDestroy(e);
+  if (ev_join_) cudaEventDestroy(ev_join_);
   if (side_) cudaStreamDestroy(side_);
   auto destroy = [](std::vector<TimerPair>& v) {
     for (TimerPair& t : v) {
@@ -203,24 +209,6 @@ std::string CudaBackend::device_name() const {
          std::to_string(long(p.totalGlobalMem >> 20)) + " MiB)";
 }
 
-void CudaBackend::alloc_fluid2d(int k, size_t n) {
-  x2_[k].allocate(n); u2_[k].allocate(n); a2_[k].allocate(n); m2_[k].allocate(n);
-  rho2_[k].allocate(n); h2_[k].allocate(n); hprev2_[k].allocate(n); s2_[k].allocate(n);
-  sprev2_[k].allocate(n); id2_[k].allocate(n); keys2_[k].allocate(n); order2_[k].allocate(n);
-  f2_[k] = Fluid2D{x2_[k].get(),   u2_[k].get(),     a2_[k].get(), m2_[k].get(),
-                   rho2_[k].get(), h2_[k].get(),     hprev2_[k].get(), s2_[k].get(),
-                   sprev2_[k].get(), id2_[k].get(), int(n)};
-}
-
-void CudaBackend::alloc_fluid3d(int k, size_t cap) {
-  x3_[k].allocate(cap); v3_[k].allocate(cap); p3_[k].allocate(cap); dp3_[k].allocate(cap);
-  omega3_[k].allocate(cap); lambda3_[k].allocate(cap); rho3_[k].allocate(cap);
-  id3_[k].allocate(cap); keys3_[k].allocate(cap); order3_[k].allocate(cap);
-  f3_[k] = Fluid3D{x3_[k].get(),      v3_[k].get(),   p3_[k].get(),     dp3_[k].get(),
-                   lambda3_[k].get(), rho3_[k].get(), omega3_[k].get(), id3_[k].get(),
-                   int(cap),          int(cap)};
-}
-
 void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   join_side();
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
@@ -230,6 +218,7 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   graph_nodes_ = 0;
   c_ = c;
   cur2_ = cur3_ = 0;
+  pswap_[0] = pswap_[1] = 0;
 
   // terrain samples
   height_map_.allocate(s.height_map.size());
@@ -240,10 +229,15 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   c_d_.allocate(1);
   SWSPH_CUDA(cudaMemcpy(c_d_.get(), &c_, sizeof(SimConst), cudaMemcpyHostToDevice));
 
-  // 2D fluid
+  // 2D fluid, two buffer sets of every field
   n2_ = int(s.x2.size());
   const size_t n2 = size_t(n2_);
-  for (int k = 0; k < 2; ++k) alloc_fluid2d(k, n2);
+  for (int k = 0; k < 2; ++k) {
+    a2_[k].resize(n2);
+    f2_[k] = a2_[k].view(n2_);
+    keys2_[k].allocate(n2);
+    order2_[k].allocate(n2);
+  }
   const int nc2 = c_.grid2d.num_cells();
   for (int k = 0; k < 2; ++k) {
     cs2_[k].allocate(size_t(nc2));
@@ -252,77 +246,29 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     SWSPH_CUDA(cudaMemset(ce2_[k].get(), 0, size_t(nc2) * sizeof(int)));
   }
   bits2_ = cuda::bits_for(unsigned(std::max(nc2 - 1, 0)));
-  {
-    std::vector<int> ids(n2);
-    for (size_t i = 0; i < n2; ++i) ids[i] = int(i);
-    const Fluid2D& f = f2_[0];
-    if (n2) {
-      SWSPH_CUDA(cudaMemcpy(f.x, s.x2.data(), n2 * sizeof(Vec2), cudaMemcpyHostToDevice));
-      SWSPH_CUDA(cudaMemcpy(f.u, s.u2.data(), n2 * sizeof(Vec2), cudaMemcpyHostToDevice));
-      SWSPH_CUDA(cudaMemcpy(f.m, s.m2.data(), n2 * sizeof(float), cudaMemcpyHostToDevice));
-      SWSPH_CUDA(cudaMemcpy(f.id, ids.data(), n2 * sizeof(int), cudaMemcpyHostToDevice));
-      for (int k = 0; k < 2; ++k) {
-        const Fluid2D& g = f2_[k];
-        SWSPH_CUDA(cudaMemset(g.a, 0, n2 * sizeof(Vec2)));
-        SWSPH_CUDA(cudaMemset(g.rho, 0, n2 * sizeof(float)));
-        SWSPH_CUDA(cudaMemset(g.h, 0, n2 * sizeof(float)));
-        SWSPH_CUDA(cudaMemset(g.h_prev, 0, n2 * sizeof(float)));
-        SWSPH_CUDA(cudaMemset(g.s, 0, n2 * sizeof(Vec3)));
-        SWSPH_CUDA(cudaMemset(g.s_prev, 0, n2 * sizeof(Vec3)));
-      }
-    }
-  }
 
-  // boundary particles: sorted by cell once, on the host, exactly as the CPU backend does
-  {
-    HostGrid gb;
-    gb.build(c_.grid2d, s.boundary.data(), int(s.boundary.size()));
-    std::vector<Vec2> xb(s.boundary.size());
-    for (size_t k = 0; k < xb.size(); ++k) xb[k] = s.boundary[size_t(gb.order[k])];
-    nb_ = int(xb.size());
-    xb_.allocate(xb.size());
-    mb_.allocate(xb.size());
-    csb_.allocate(size_t(nc2));
-    ceb_.allocate(size_t(nc2));
-    if (nb_) {
-      SWSPH_CUDA(cudaMemcpy(xb_.get(), xb.data(), xb.size() * sizeof(Vec2), cudaMemcpyHostToDevice));
-      SWSPH_CUDA(cudaMemset(mb_.get(), 0, xb.size() * sizeof(float)));
-    }
-    SWSPH_CUDA(cudaMemcpy(csb_.get(), gb.cell_start.data(), size_t(nc2) * sizeof(int),
+  // boundary particles, sorted by cell at setup
+  nb_ = int(s.boundary.size());
+  xb_.allocate(s.boundary.size());
+  mb_.allocate(s.boundary.size());
+  csb_.allocate(size_t(nc2));
+  ceb_.allocate(size_t(nc2));
+  if (nb_)
+    SWSPH_CUDA(cudaMemcpy(xb_.get(), s.boundary.data(), s.boundary.size() * sizeof(Vec2),
                           cudaMemcpyHostToDevice));
-    SWSPH_CUDA(cudaMemcpy(ceb_.get(), gb.cell_end.data(), size_t(nc2) * sizeof(int),
-                          cudaMemcpyHostToDevice));
-  }
+  SWSPH_CUDA(cudaMemcpy(csb_.get(), s.boundary_cell_start.data(), size_t(nc2) * sizeof(int),
+                        cudaMemcpyHostToDevice));
+  SWSPH_CUDA(cudaMemcpy(ceb_.get(), s.boundary_cell_end.data(), size_t(nc2) * sizeof(int),
+                        cudaMemcpyHostToDevice));
 
-  // 3D fluid at capacity
-  cap3_ = c_.max_particles_3d;
-  if (s.x3.size() > size_t(cap3_))
-    throw Error("scene holds " + std::to_string(s.x3.size()) +
-                " 3D particles, more than max_particles_3d = " + std::to_string(cap3_));
+  // 3D fluid at capacity, two buffer sets
+  cap3_ = c_.params.max_particles_3d;
   const size_t cap = size_t(cap3_);
   for (int k = 0; k < 2; ++k) {
-    alloc_fluid3d(k, cap);
-    const Fluid3D& f = f3_[k];
-    if (cap) {
-      SWSPH_CUDA(cudaMemset(f.x, 0, cap * sizeof(Vec3)));
-      SWSPH_CUDA(cudaMemset(f.v, 0, cap * sizeof(Vec3)));
-      SWSPH_CUDA(cudaMemset(f.p, 0, cap * sizeof(Vec3)));
-      SWSPH_CUDA(cudaMemset(f.dp, 0, cap * sizeof(Vec3)));
-      SWSPH_CUDA(cudaMemset(f.omega, 0, cap * sizeof(Vec3)));
-      SWSPH_CUDA(cudaMemset(f.lambda, 0, cap * sizeof(float)));
-      SWSPH_CUDA(cudaMemset(f.rho, 0, cap * sizeof(float)));
-      SWSPH_CUDA(cudaMemset(f.id, 0xff, cap * sizeof(int)));
-    }
-  }
-  n3_host_init_ = int(s.x3.size());
-  if (n3_host_init_) {
-    std::vector<int> ids(s.x3.size());
-    for (size_t i = 0; i < ids.size(); ++i) ids[i] = int(i);
-    const size_t n = s.x3.size();
-    SWSPH_CUDA(cudaMemcpy(f3_[0].x, s.x3.data(), n * sizeof(Vec3), cudaMemcpyHostToDevice));
-    SWSPH_CUDA(cudaMemcpy(f3_[0].p, s.x3.data(), n * sizeof(Vec3), cudaMemcpyHostToDevice));
-    SWSPH_CUDA(cudaMemcpy(f3_[0].v, s.v3.data(), n * sizeof(Vec3), cudaMemcpyHostToDevice));
-    SWSPH_CUDA(cudaMemcpy(f3_[0].id, ids.data(), n * sizeof(int), cudaMemcpyHostToDevice));
+    a3_[k].resize(cap);
+    f3_[k] = a3_[k].view(cap3_, cap3_);
+    keys3_[k].allocate(cap);
+    order3_[k].allocate(cap);
   }
   const int nc3 = c_.grid3d.num_cells();
   cs3_.allocate(size_t(nc3));
@@ -333,7 +279,6 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   bgrad3_.allocate(cap);
   nbr_idx_.allocate(cap * size_t(kListK));
   list_ready_ = false;
-  pswap_[0] = pswap_[1] = 0;
   SWSPH_CUDA(cudaMemset(cs3_.get(), 0, size_t(nc3) * sizeof(int)));
   SWSPH_CUDA(cudaMemset(ce3_.get(), 0, size_t(nc3) * sizeof(int)));
   bits3_ = cuda::bits_for(unsigned(nc3));  // key nc3 marks a free slot (sorts last)
@@ -349,14 +294,10 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   bits_del_ = cuda::bits_for(unsigned(std::max(nc2 - 1, 0)));
   seg_.allocate(2);
   SWSPH_CUDA(cudaMemset(seg_.get(), 0, 2 * sizeof(int)));
-  capg_ = std::max(c_.max_ghosts, 0);
+  capg_ = std::max(c_.params.max_ghosts, 0);
   ghost_x_.allocate(size_t(capg_));
-
-  DeviceCounters k0{};
-  k0.n3 = n3_host_init_;
-  k0.next_id3 = n3_host_init_;
   counters_d_.allocate(1);
-  SWSPH_CUDA(cudaMemcpy(counters_d_.get(), &k0, sizeof k0, cudaMemcpyHostToDevice));
+  SWSPH_CUDA(cudaMemset(counters_d_.get(), 0, sizeof(DeviceCounters)));
 
   // CUB temporary storage: one allocation large enough for every CUB call of a step
   size_t need = 0, b = 0;
@@ -385,7 +326,18 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   cub_temp_bytes_ = std::max<size_t>(need, 16);
   cub_temp_.allocate(cub_temp_bytes_);
   cub_temp_side_.allocate(side_on_ ? cub_temp_bytes_ : 0);
+  // every field of both buffer sets starts zero (free 3D slots and scratch fields included)
+  for (int k = 0; k < 2; ++k) {
+    visit_fields_2d([&](FieldInfo fi, auto* d) {
+      if (n2) SWSPH_CUDA(cudaMemset(d, 0, n2 * fi.bytes));
+    }, f2_[k]);
+    visit_fields_3d([&](FieldInfo fi, auto* d) {
+      if (cap) SWSPH_CUDA(cudaMemset(d, 0, cap * fi.bytes));
+    }, f3_[k]);
+  }
   SWSPH_CUDA(cudaDeviceSynchronize());
+
+  write_state(initial_particle_state(s));
 }
 
 GridView2D CudaBackend::grid2d_view() const {
@@ -396,102 +348,128 @@ GridView3D CudaBackend::grid3d_view() const { return {c_.grid3d, cs3_.get(), ce3
 Boundary2D CudaBackend::boundary_view() const { return {xb_.get(), mb_.get(), nb_}; }
 
 // ---------------------------------------------------------------------------------------------
-// host copies: asynchronous copies into pinned staging, one synchronisation
+// host copies: asynchronous copies through pinned staging, one synchronisation per direction
 
-void CudaBackend::download(Snapshot& o) const {
-  const size_t n2 = size_t(n2_), cap = size_t(cap3_), capg = size_t(capg_);
-  const size_t bytes = n2 * (2 * sizeof(Vec2) + sizeof(Vec3) + 2 * sizeof(float) + sizeof(int)) +
-                       cap * (2 * sizeof(Vec3) + sizeof(int)) + capg * sizeof(Vec3) +
-                       sizeof(DeviceCounters) + 64;
+char* CudaBackend::pinned(size_t bytes) const {
   if (pinned_bytes_ < bytes) {
     if (pinned_) SWSPH_CUDA(cudaFreeHost(pinned_));
     pinned_ = nullptr;
+    pinned_bytes_ = 0;
     SWSPH_CUDA(cudaMallocHost(&pinned_, bytes));
     pinned_bytes_ = bytes;
   }
-  char* p = static_cast<char*>(pinned_);
-  size_t off = 0;
-  join_side();
-  auto stage = [&](const void* src, size_t nbytes) {
-    void* dst = p + off;
-    if (nbytes) SWSPH_CUDA(cudaMemcpyAsync(dst, src, nbytes, cudaMemcpyDeviceToHost, stream_));
-    off += (nbytes + 15) & ~size_t(15);
-    return dst;
-  };
-  const Fluid2D& f = f2_[cur2_];
-  const Fluid3D& g = f3_[cur3_];
-  auto* kc = static_cast<DeviceCounters*>(stage(counters_d_.get(), sizeof(DeviceCounters)));
-  auto* x2 = static_cast<Vec2*>(stage(f.x, n2 * sizeof(Vec2)));
-  auto* u2 = static_cast<Vec2*>(stage(f.u, n2 * sizeof(Vec2)));
-  auto* s2 = static_cast<Vec3*>(stage(f.s, n2 * sizeof(Vec3)));
-  auto* h2 = static_cast<float*>(stage(f.h, n2 * sizeof(float)));
-  auto* m2 = static_cast<float*>(stage(f.m, n2 * sizeof(float)));
-  auto* id2 = static_cast<int*>(stage(f.id, n2 * sizeof(int)));
-  auto* x3 = static_cast<Vec3*>(stage(g.x, cap * sizeof(Vec3)));
-  auto* v3 = static_cast<Vec3*>(stage(g.v, cap * sizeof(Vec3)));
-  auto* id3 = static_cast<int*>(stage(g.id, cap * sizeof(int)));
-  auto* xg = static_cast<Vec3*>(stage(ghost_x_.get(), capg * sizeof(Vec3)));
-  SWSPH_CUDA(cudaStreamSynchronize(stream_));
-
-  const size_t n3 = size_t(std::min(std::max(kc->n3, 0), cap3_));
-  const size_t ng = size_t(std::min(std::max(kc->n_ghosts, 0), capg_));
-  fill_snapshot({x2, u2, s2, h2, m2, id2, n2, x3, v3, id3, n3, xg, ng}, o);
+  return static_cast<char*>(pinned_);
 }
 
-Counters CudaBackend::counters() const {
+namespace {
+size_t staged_bytes(size_t n) { return (n + 15) & ~size_t(15); }
+}  // namespace
+
+void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
+  const LiveCounters k = live_counters();  // joins the side branch, synchronises
+  const int n3 = std::min(std::max(k.n3, 0), cap3_);
+  const int ng = parts.ghosts ? std::min(std::max(k.n_ghosts, 0), capg_) : 0;
+  const Fluid2D& f = f2_[cur2_];
+  const Fluid3D& g = f3_[cur3_];
+  size_t bytes = 0;
+  visit_fields_2d([&](FieldInfo fi, auto*) {
+    if (parts.fields_2d & field_bit(fi.index)) bytes += staged_bytes(size_t(n2_) * fi.bytes);
+  }, f);
+  visit_fields_3d([&](FieldInfo fi, auto*) {
+    if (parts.fields_3d & field_bit(fi.index)) bytes += staged_bytes(size_t(n3) * fi.bytes);
+  }, g);
+  if (parts.boundary) bytes += staged_bytes(size_t(nb_) * sizeof(float));
+  bytes += staged_bytes(size_t(ng) * sizeof(Vec3));
+  char* p = pinned(bytes + 16);
+  size_t off = 0;
+  auto stage = [&](const void* src, size_t nbytes) {
+    if (nbytes) SWSPH_CUDA(cudaMemcpyAsync(p + off, src, nbytes, cudaMemcpyDeviceToHost, stream_));
+    off += staged_bytes(nbytes);
+  };
+  visit_fields_2d([&](FieldInfo fi, auto* d) {
+    if (parts.fields_2d & field_bit(fi.index)) stage(d, size_t(n2_) * fi.bytes);
+  }, f);
+  visit_fields_3d([&](FieldInfo fi, auto* d) {
+    if (parts.fields_3d & field_bit(fi.index)) stage(d, size_t(n3) * fi.bytes);
+  }, g);
+  if (parts.boundary) stage(mb_.get(), size_t(nb_) * sizeof(float));
+  stage(ghost_x_.get(), size_t(ng) * sizeof(Vec3));
+  SWSPH_CUDA(cudaStreamSynchronize(stream_));
+
+  o.resize(n2_, n3);
+  off = 0;
+  auto take = [&](void* dst, size_t nbytes) {
+    if (nbytes) std::memcpy(dst, p + off, nbytes);
+    off += staged_bytes(nbytes);
+  };
+  visit_fields_2d([&](FieldInfo fi, auto& a) {
+    if (parts.fields_2d & field_bit(fi.index)) take(a.data(), size_t(n2_) * fi.bytes);
+  }, o.f2);
+  visit_fields_3d([&](FieldInfo fi, auto& a) {
+    if (parts.fields_3d & field_bit(fi.index)) take(a.data(), size_t(n3) * fi.bytes);
+  }, o.f3);
+  o.boundary_mass.assign(parts.boundary ? size_t(nb_) : 0, 0.0f);
+  if (parts.boundary) take(o.boundary_mass.data(), size_t(nb_) * sizeof(float));
+  o.ghosts.resize(size_t(ng));
+  take(o.ghosts.data(), size_t(ng) * sizeof(Vec3));
+  o.counters = k;
+}
+
+void CudaBackend::write_state(const ParticleState& s) {
+  check_state_fits(s, n2_, nb_, cap3_, capg_);
+  join_side();
+  presorted_ = false;
+  list_ready_ = false;
+  SWSPH_CUDA(cudaStreamSynchronize(stream_));
+  const Fluid2D& f = f2_[cur2_];
+  const Fluid3D& g = f3_[cur3_];
+  auto put = [&](void* dst, const void* src, size_t nbytes) {
+    if (nbytes) SWSPH_CUDA(cudaMemcpy(dst, src, nbytes, cudaMemcpyHostToDevice));
+  };
+  visit_fields_2d([&](FieldInfo fi, auto* d, const auto& a) { put(d, a.data(), a.size() * fi.bytes); },
+                  f, s.f2);
+  visit_fields_3d([&](FieldInfo fi, auto* d, const auto& a) { put(d, a.data(), a.size() * fi.bytes); },
+                  g, s.f3);
+  put(mb_.get(), s.boundary_mass.data(), s.boundary_mass.size() * sizeof(float));
+  put(ghost_x_.get(), s.ghosts.data(), s.ghosts.size() * sizeof(Vec3));
+  DeviceCounters k{};
+  k.live = s.counters;
+  // the 3D grid's cell ranges are cleared from the cells of the last build: keep that count
+  SWSPH_CUDA(cudaMemcpy(&k.n3_built, &counters_d_.get()->n3_built, sizeof(int),
+                        cudaMemcpyDeviceToHost));
+  put(counters_d_.get(), &k, sizeof k);
+}
+
+LiveCounters CudaBackend::live_counters() const {
   join_side();
   if (!pinned_counters_)
     SWSPH_CUDA(cudaMallocHost(reinterpret_cast<void**>(&pinned_counters_), sizeof(DeviceCounters)));
   SWSPH_CUDA(cudaMemcpyAsync(pinned_counters_, counters_d_.get(), sizeof(DeviceCounters),
                              cudaMemcpyDeviceToHost, stream_));
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
-  const DeviceCounters d = *pinned_counters_;
-  Counters k;
-  k.n2d = n2_;
-  k.n3d = d.n3;
-  k.n_ghosts = d.n_ghosts;
-  k.n_boundary = nb_;
-  k.spawned = long(d.spawned);
-  k.refused_spawns = long(d.refused_spawns);
-  k.deleted = long(d.deleted);
-  k.ghosts_dropped = long(d.ghosts_dropped);
-  return k;
+  return pinned_counters_->live;
 }
 
-std::vector<Vec2> CudaBackend::debug_accel_2d() const { return copy_to_host(f2_[cur2_].a, size_t(n2_)); }
-std::vector<float> CudaBackend::debug_rho_2d() const { return copy_to_host(f2_[cur2_].rho, size_t(n2_)); }
-std::vector<float> CudaBackend::debug_hprev_2d() const {
-  return copy_to_host(f2_[cur2_].h_prev, size_t(n2_));
-}
-std::vector<float> CudaBackend::debug_boundary_mass() const { return copy_to_host(mb_.get(), size_t(nb_)); }
-std::vector<Vec3> CudaBackend::debug_ghosts() const {
-  const Counters k = counters();
-  return copy_to_host(ghost_x_.get(), size_t(k.n_ghosts));
-}
-
-void CudaBackend::debug_load_state(const HostState& h) {
-  auto put = [&](auto* d, const auto& v, size_t n, const char* what) {
-    if (v.size() != n) throw Error(std::string("debug_load_state: ") + what + " has the wrong size");
-    if (n) SWSPH_CUDA(cudaMemcpy(d, v.data(), n * sizeof(v[0]), cudaMemcpyHostToDevice));
-  };
-  join_side();
-  presorted_ = false;
-  SWSPH_CUDA(cudaStreamSynchronize(stream_));
-  const size_t n2 = size_t(n2_);
+bool CudaBackend::device_arrays(DeviceArrays* out) const {
   const Fluid2D& f = f2_[cur2_];
-  put(f.x, h.x2, n2, "x2"); put(f.u, h.u2, n2, "u2"); put(f.a, h.a2, n2, "a2");
-  put(f.m, h.m2, n2, "m2"); put(f.rho, h.rho2, n2, "rho2"); put(f.h, h.h2, n2, "h2");
-  put(f.h_prev, h.hprev2, n2, "hprev2"); put(f.s, h.s2, n2, "s2");
-  put(f.s_prev, h.sprev2, n2, "sprev2"); put(f.id, h.id2, n2, "id2");
-  put(mb_.get(), h.mb, size_t(nb_), "mb");
-  const size_t n3 = h.x3.size();
-  if (n3 > size_t(cap3_)) throw Error("debug_load_state: more 3D particles than the capacity");
   const Fluid3D& g = f3_[cur3_];
-  put(g.x, h.x3, n3, "x3"); put(g.v, h.v3, n3, "v3"); put(g.p, h.p3, n3, "p3");
-  put(g.dp, h.dp3, n3, "dp3"); put(g.omega, h.omega3, n3, "omega3");
-  put(g.lambda, h.lambda3, n3, "lambda3"); put(g.rho, h.rho3, n3, "rho3"); put(g.id, h.id3, n3, "id3");
-  const int n3i = int(n3);
-  SWSPH_CUDA(cudaMemcpy(&counters_d_.get()->n3, &n3i, sizeof n3i, cudaMemcpyHostToDevice));
+  out->cuda_stream = stream_;
+  out->n2 = n2_;
+  out->x2 = reinterpret_cast<const float*>(f.x);
+  out->u2 = reinterpret_cast<const float*>(f.u);
+  out->surface2 = reinterpret_cast<const float*>(f.s);
+  out->depth2 = f.h;
+  out->mass2 = f.m;
+  out->id2 = f.id;
+  out->capacity3 = cap3_;
+  out->n3 = &counters_d_.get()->live.n3;
+  out->x3 = reinterpret_cast<const float*>(g.x);
+  out->v3 = reinterpret_cast<const float*>(g.v);
+  out->id3 = g.id;
+  out->capacity_ghosts = capg_;
+  out->n_ghosts = &counters_d_.get()->live.n_ghosts;
+  out->ghosts = reinterpret_cast<const float*>(ghost_x_.get());
+  return true;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -535,7 +513,6 @@ void CudaBackend::density_2d() {
   if (n2_ == 0) return;
   SWSPH_LAUNCH_GROUP(k_density_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                      boundary_grid_view(), boundary_view());
-  if (side_on_) SWSPH_CUDA(cudaEventRecord(ev_density_, stream_));  // the ghosts' fork point
 }
 
 void CudaBackend::forces_2d() {
@@ -547,11 +524,6 @@ void CudaBackend::forces_2d() {
 void CudaBackend::integrate_2d() {
   if (n2_ == 0) return;
   SWSPH_LAUNCH(k_integrate_2d, n2_, c_d_.get(), f2_[cur2_]);
-  if (side_on_) {  // the next step's sort of these positions, beside the 3D stages
-    fork_side(nullptr);
-    sort_keys_2d(side_, cub_temp_side_.get(), cub_temp_bytes_);
-    presorted_ = true;
-  }
 }
 
 // ---------------------------------------------------------------------------------------------

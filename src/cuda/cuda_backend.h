@@ -12,7 +12,8 @@
 #include <vector>
 
 #include "../core/backend.h"
-#include "../core/particles3d.h"
+#include "../core/bookkeeping.h"
+#include "../core/step_sequence.h"
 #include "../core/shallow_water.h"
 
 namespace swsph {
@@ -34,6 +35,7 @@ class DeviceArray {
   DeviceArray(const DeviceArray&) = delete;
   DeviceArray& operator=(const DeviceArray&) = delete;
   ~DeviceArray() { release(); }
+  void resize(size_t n) { allocate(n); }  // the field table's storage interface (fields.h)
   void allocate(size_t n) {
     release();
     n_ = n;
@@ -51,6 +53,7 @@ class DeviceArray {
     n_ = 0;
   }
   T* get() const { return p_; }
+  T* data() const { return p_; }
   size_t size() const { return n_; }
 
  private:
@@ -58,14 +61,10 @@ class DeviceArray {
   size_t n_ = 0;
 };
 
-// Cumulative counters and live counts, in device memory (read by counters()).
+// The live counts and counters (bookkeeping.h), in device memory, and the GPU's own count.
 struct DeviceCounters {
-  int n3;          // live 3D particles
-  int n_ghosts;    // ghosts written by the last ghost stage
-  int next_id3;    // next persistent 3D id
-  int spawn_new;   // spawns of the current step (scratch)
+  LiveCounters live;
   int n3_built;    // 3D particles at the last 3D grid build (their cells are cleared next time)
-  unsigned long long spawned, refused_spawns, deleted, ghosts_dropped;
 };
 
 struct CudaOptions {
@@ -82,8 +81,11 @@ class CudaBackend final : public Backend {
   std::string device_name() const override;
 
   void upload(const InitialState& s, const SimConst& c) override;
-  void download(Snapshot& out) const override;
-  Counters counters() const override;
+  void read_state(ParticleState& out, const StateParts& parts) const override;
+  void write_state(const ParticleState& s) override;
+  LiveCounters live_counters() const override;
+  long count_2d() const override { return n2_; }
+  long count_boundary() const override { return nb_; }
 
   void build_grid_2d() override;
   void boundary_mass_2d() override;
@@ -101,51 +103,20 @@ class CudaBackend final : public Backend {
 
   void ghosts() override;
 
+  void stage_done(int stage) override;
   void run_step(const std::function<void()>& sequence) override;
+  bool stage_timers_available() const override { return !graph_on_; }
   void timer_begin(int stage) override;
   void timer_end(int stage) override;
   std::vector<double> stage_seconds() const override;
   void reset_timers() override;
+  bool device_arrays(DeviceArrays* out) const override;
 
   // ---- embedding ----
   cudaStream_t stream() const { return stream_; }
   bool graph_enabled() const { return graph_on_; }
   // Nodes of the captured step graph (0 before the first captured step or with graphs off).
   size_t graph_nodes() const { return graph_nodes_; }
-  // Views of the current device arrays (valid until the next stage that reorders them: the
-  // 2D and 3D grid builds and the deletion swap buffers). Counts: `n` of the 3D view is only a
-  // capacity bound; the live count is *device_counters()->n3 on the device.
-  Fluid2D fluid2d_device() const { return f2_[cur2_]; }
-  Fluid3D fluid3d_device() const { return f3_[cur3_]; }
-  Vec3* ghosts_device() const { return ghost_x_.get(); }
-  const DeviceCounters* device_counters() const { return counters_d_.get(); }
-  int capacity_3d() const { return cap3_; }
-  int capacity_ghosts() const { return capg_; }
-
-  // ---- tests: set the whole particle state from host arrays (the current buffer set; 2D arrays
-  // of n2 entries, boundary masses of n_boundary, 3D arrays of the live count n3 <= capacity),
-  // as if the stages had produced it; counters other than n3 are kept ----
-  struct HostState {
-    std::vector<Vec2> x2, u2, a2;
-    std::vector<float> m2, rho2, h2, hprev2;
-    std::vector<Vec3> s2, sprev2;
-    std::vector<int> id2;
-    std::vector<float> mb;
-    std::vector<Vec3> x3, v3, p3, dp3, omega3;
-    std::vector<float> lambda3, rho3;
-    std::vector<int> id3;
-  };
-  void debug_load_state(const HostState& h);
-
-  // ---- tests: synchronising host copies of internal arrays, in the current order ----
-  std::vector<Vec2> debug_accel_2d() const;
-  std::vector<float> debug_rho_2d() const;
-  std::vector<float> debug_hprev_2d() const;
-  std::vector<float> debug_boundary_mass() const;
-  std::vector<Vec3> debug_ghosts() const;
-  std::vector<Vec3> debug_p_3d() const;  // predicted / corrected positions, live count
-  std::vector<Vec3> debug_omega_3d() const;
-  std::vector<float> debug_lambda_3d() const;
 
  private:
   struct GraphEntry {
@@ -160,38 +131,30 @@ class CudaBackend final : public Backend {
   }
   void set_buffer_state(int s);
   void swap_p_dp(int set);
-  // Side branch (graph mode only): the next step's 2D sort keys and radix sort, queued after
-  // integrate_2d, and the ghosts, queued after density_2d, run beside the 3D stages; the branch
-  // joins the main stream at the end of the step and before any host read.
+  // Side branch (graph mode only): the side work that step_sequence.h declares (the ghosts after
+  // density_2d, the next step's 2D sort after integrate_2d) runs on a second stream from the
+  // stage it follows; the branch joins the main stream at the end of the step and before any
+  // host read.
   cudaStream_t work_stream(bool side) const { return side && side_on_ ? side_ : stream_; }
   void fork_side(cudaEvent_t after);
   void join_side() const;
   void sort_keys_2d(cudaStream_t st, unsigned char* temp, size_t temp_bytes);
   void poll_timers(bool wait);
   void check_launch(const char* kernel) const;
-  void alloc_fluid2d(int set, size_t n);
-  void alloc_fluid3d(int set, size_t cap);
   GridView2D grid2d_view() const;
   GridView2D boundary_grid_view() const;
   GridView3D grid3d_view() const;
   Boundary2D boundary_view() const;
-  template <class T>
-  std::vector<T> copy_to_host(const T* d, size_t n) const {
-    std::vector<T> h(n);
-    join_side();
-    if (n) {
-      SWSPH_CUDA(cudaMemcpyAsync(h.data(), d, n * sizeof(T), cudaMemcpyDeviceToHost, stream_));
-      SWSPH_CUDA(cudaStreamSynchronize(stream_));
-    }
-    return h;
-  }
+  // pinned host staging of at least `bytes`, reused between calls
+  char* pinned(size_t bytes) const;
 
   cudaStream_t stream_ = nullptr;
   bool own_stream_ = false;
   cudaStream_t side_ = nullptr;
   bool side_on_ = false;
   mutable bool side_pending_ = false;
-  cudaEvent_t ev_density_ = nullptr, ev_fork_ = nullptr, ev_join_ = nullptr;
+  cudaEvent_t ev_side_[kNumSideWork]{};  // where each kind of side work may start
+  cudaEvent_t ev_join_ = nullptr;
   DeviceArray<unsigned char> cub_temp_side_;
   bool graph_on_ = true;
   bool capturing_ = false;
@@ -204,10 +167,7 @@ class CudaBackend final : public Backend {
   // 2D fluid, double-buffered: the grid build gathers set cur2_ into the other one
   int n2_ = 0, cur2_ = 0;
   Fluid2D f2_[2]{};
-  DeviceArray<Vec2> x2_[2], u2_[2], a2_[2];
-  DeviceArray<float> m2_[2], rho2_[2], h2_[2], hprev2_[2];
-  DeviceArray<Vec3> s2_[2], sprev2_[2];
-  DeviceArray<int> id2_[2];
+  Fluid2DArrays<DeviceArray> a2_[2];
   DeviceArray<unsigned> keys2_[2];
   DeviceArray<int> order2_[2];
   DeviceArray<int> cs2_[2], ce2_[2];  // cell ranges of the 2D fluid, one per buffer set
@@ -221,11 +181,9 @@ class CudaBackend final : public Backend {
   DeviceArray<int> csb_, ceb_;
 
   // 3D fluid, double-buffered, sized to capacity
-  int cap3_ = 0, cur3_ = 0, n3_host_init_ = 0;
+  int cap3_ = 0, cur3_ = 0;
   Fluid3D f3_[2]{};
-  DeviceArray<Vec3> x3_[2], v3_[2], p3_[2], dp3_[2], omega3_[2];
-  DeviceArray<float> lambda3_[2], rho3_[2];
-  DeviceArray<int> id3_[2];
+  Fluid3DArrays<DeviceArray> a3_[2];
   DeviceArray<unsigned> keys3_[2];
   DeviceArray<int> order3_[2];
   DeviceArray<int> cs3_, ce3_;
@@ -255,7 +213,7 @@ class CudaBackend final : public Backend {
   DeviceArray<unsigned char> cub_temp_;
   size_t cub_temp_bytes_ = 0;
 
-  // pinned staging for download() and counters(), allocated on first use
+  // pinned staging for read_state() and live_counters(), allocated on first use
   mutable void* pinned_ = nullptr;
   mutable size_t pinned_bytes_ = 0;
   mutable DeviceCounters* pinned_counters_ = nullptr;

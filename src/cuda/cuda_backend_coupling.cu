@@ -1,4 +1,4 @@
-// CUDA coupling stages (SPEC 3, 4, 5): spawning (eq. 6-13), deletion with momentum transfer
+// CUDA coupling stages (docs/paper.md §3, §4, §5): spawning (eq. 6-13), deletion with momentum transfer
 // (eq. 14) and ghost particles (eq. 15), over the shared functions of src/core/coupling.h.
 // Counts stay on the device: spawns are appended by an exclusive scan in 2D-particle order (the
 // CPU's order), deletion is a stable compaction by a scan of the keep flags into the other 3D
@@ -34,44 +34,26 @@ __global__ void k_spawn_candidates(const SimConst* __restrict__ cp, GridView2D g
   }
 }
 
-// Appends the accepted spawns at [n3, n3 + accepted); the count itself is committed by the
-// next kernel (every thread here reads n3).
+// Appends the accepted spawns at [n3, n3 + accepted) (bookkeeping.h); the counts are committed
+// by the next kernel (every thread here reads them).
 __global__ void k_spawn_append(const SimConst* __restrict__ cp, Fluid2D f,
                                const int* __restrict__ flag, const int* __restrict__ slot,
                                const Vec3* __restrict__ sx, const Vec3* __restrict__ sv, Fluid3D d,
-                               DeviceCounters* kc) {
+                               const DeviceCounters* __restrict__ kc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   const int n = f.n;
-  if (i >= n) return;
-  const int wanted = slot[n - 1] + flag[n - 1];
-  const int base = kc->n3;
-  const int room = d.capacity - base;
-  const int accepted = wanted < room ? wanted : room;
-  if (i == n - 1) {
-    kc->spawn_new = accepted;
-    kc->spawned += (unsigned long long)accepted;
-    kc->refused_spawns += (unsigned long long)(wanted - accepted);
-  }
-  if (!flag[i]) return;
+  if (i >= n || !flag[i]) return;
+  const LiveCounters& k = kc->live;
   const int s = slot[i];
-  if (s >= accepted) return;
-  const int k = base + s;
-  const Vec3 x = sx[i];
-  d.x[k] = x;
-  d.p[k] = x;
-  d.v[k] = sv[i];
-  d.dp[k] = Vec3{0, 0, 0};
-  d.omega[k] = Vec3{0, 0, 0};
-  d.lambda[k] = 0.0f;
-  d.rho[k] = 0.0f;
-  d.id[k] = kc->next_id3 + s;
-  if (cp->conserve_mass) f.m[i] -= cp->mass_3d;
+  if (!spawn_slot_accepted(s, spawns_accepted(k, slot[n - 1] + flag[n - 1], d.capacity))) return;
+  init_particle_3d(d, spawn_index(k, s), sx[i], sv[i], spawn_id(k, s));
+  if (conserves_mass(*cp)) f.m[i] -= cp->mass_3d;
 }
 
-__global__ void k_spawn_commit(DeviceCounters* kc) {
-  kc->n3 += kc->spawn_new;
-  kc->next_id3 += kc->spawn_new;
-  kc->spawn_new = 0;
+__global__ void k_spawn_commit(const int* __restrict__ flag, const int* __restrict__ slot, int n,
+                               int capacity, DeviceCounters* kc) {
+  const int wanted = slot[n - 1] + flag[n - 1];
+  commit_spawns(kc->live, wanted, spawns_accepted(kc->live, wanted, capacity));
 }
 
 // ---- deletion ----
@@ -95,7 +77,7 @@ __global__ void k_delete_flags(const SimConst* __restrict__ cp, GridView2D g,
   }
   if (k >= f.capacity) return;
   int nn = 0;
-  if (k < kc->n3) {
+  if (k < kc->live.n3) {
     const GridView2D gl = g;
     nn = deletion_neighbours(*cp, gl, s, f.x[k]);
     keep[k] = nn == 0 ? 1 : 0;
@@ -115,17 +97,13 @@ __global__ void k_delete_compact(const SimConst* __restrict__ cp, Fluid3D s, Flu
   const int cap = s.capacity;
   if (k >= cap) return;
   if (k == cap - 1) {
-    const int total = slot[k] + keep[k];
-    const int D = kc->n3 - total;
+    const int kept = slot[k] + keep[k];
     seg[0] = 0;
-    seg[1] = D;
-    kc->deleted += (unsigned long long)D;
-    kc->n3 = total;
+    seg[1] = deleted_count(kc->live, kept);
+    commit_deletion(kc->live, kept);
   }
   if (keep[k]) {
-    const int w = slot[k];
-    d.x[w] = s.x[k]; d.v[w] = s.v[k]; d.p[w] = s.p[k]; d.dp[w] = s.dp[k];
-    d.omega[w] = s.omega[k]; d.lambda[w] = s.lambda[k]; d.rho[w] = s.rho[k]; d.id[w] = s.id[k];
+    copy_state_3d(d, slot[k], s, k);
   } else if (nnb[k] > 0) {
     const int r = k - slot[k];  // deleted particles before k
     const Vec3 x = s.x[k];
@@ -149,19 +127,17 @@ __global__ void k_absorb(const SimConst* __restrict__ cp, GridGeom2D g, Fluid2D 
   if (j >= f.n) return;
   const SimConst& c = *cp;
   const Vec3 sj = f.s[j];
-  const int cx = g.cx(sj.x), cz = g.cz(sj.z);
+  // the deleted particles of the cells around j, one cursor per cell (ties of k cannot occur)
   int cur[9], end[9];
+  int nc = 0;
   bool any = false;
-#pragma unroll
-  for (int t = 0; t < 9; ++t) {
-    const int z = cz - 1 + t / 3, x = cx - 1 + t % 3;
-    cur[t] = end[t] = 0;
-    if (z < 0 || z >= g.nz || x < 0 || x >= g.nx) continue;
-    const int cell = z * g.nx + x;
-    cur[t] = dcs[cell];
-    end[t] = dce[cell];
-    any |= cur[t] < end[t];
-  }
+  for_each_cell(g, neighbor_block(g, Vec2{sj.x, sj.z}), [&](int cell) {
+    cur[nc] = dcs[cell];
+    end[nc] = dce[cell];
+    any |= cur[nc] < end[nc];
+    ++nc;
+  });
+  for (int t = nc; t < 9; ++t) cur[t] = end[t] = 0;
   if (!any) return;
   const float R = c.delete_radius;
   const float R2 = R * R;
@@ -215,12 +191,7 @@ __global__ void k_ghost_write(const SimConst* __restrict__ cp, Fluid2D f,
   if (i >= n) return;
   const int c = cnt[i];
   const long o = off[i];
-  if (i == n - 1) {
-    const long total = o + c;
-    const long written = total < cap ? total : cap;
-    kc->n_ghosts = int(written);
-    kc->ghosts_dropped += (unsigned long long)(total - written);
-  }
+  if (i == n - 1) commit_ghosts(kc->live, o + c, cap);
   if (c == 0) return;
   const Vec3 s = f.s[i], sp = f.s_prev[i];
   for (int m = 0; m < c && o + m < cap; ++m) gx[o + m] = ghost_position(*cp, s, sp, m + 1);
@@ -238,7 +209,8 @@ void CudaBackend::spawn_3d() {
                                            spawn_slot_.get(), n2_, stream_));
   SWSPH_LAUNCH(k_spawn_append, n2_, c_d_.get(), f, spawn_flag_.get(), spawn_slot_.get(),
                spawn_x_.get(), spawn_v_.get(), f3_[cur3_], counters_d_.get());
-  k_spawn_commit<<<1, 1, 0, stream_>>>(counters_d_.get());
+  k_spawn_commit<<<1, 1, 0, stream_>>>(spawn_flag_.get(), spawn_slot_.get(), n2_, cap3_,
+                                       counters_d_.get());
   check_launch("launch of k_spawn_commit");
 }
 
@@ -267,9 +239,9 @@ void CudaBackend::delete_and_couple() {
 
 void CudaBackend::ghosts() {
   if (n2_ == 0) return;
-  // Reads only the surface points of density_2d: on the side branch from there (graph mode).
+  // On the side branch from the stage step_sequence.h names (graph mode).
   const bool side = side_on_;
-  if (side) fork_side(ev_density_);
+  if (side) fork_side(ev_side_[kSideGhosts]);
   const cudaStream_t st = work_stream(side);
   const Fluid2D& f = f2_[cur2_];
   k_ghost_count<<<cuda::blocks_for(n2_), cuda::kBlock, 0, st>>>(c_d_.get(), f, ghost_count_.get());

@@ -1,4 +1,4 @@
-// CUDA PBF stages (SPEC 2) over the shared functions of src/core/pbf.h.
+// CUDA PBF stages (docs/paper.md §2) over the shared functions of src/core/pbf.h.
 //
 // Neighbours: the CPU builds a CSR list from the predicted positions at the grid build. The GPU
 // walks the sorted grid over a copy p0 of those same positions, which gives exactly the CPU
@@ -33,17 +33,12 @@ __device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3*
                                               int i, const cuda::GroupIndex& t, Own&& own) {
   const Vec3 p = pos[i];
   const float R2 = R * R;
-  const GridGeom3D& g = grid.g;
-  const int cx = g.cx(p.x), cy = g.cy(p.y), cz = g.cz(p.z);
   cuda::GroupRanker<G> rank{t.lane, t.mask};
-  for (int z = max(cz - 1, 0); z <= min(cz + 1, g.nz - 1); ++z)
-    for (int y = max(cy - 1, 0); y <= min(cy + 1, g.ny - 1); ++y)
-      for (int x = max(cx - 1, 0); x <= min(cx + 1, g.nx - 1); ++x) {
-        const int c = (z * g.ny + y) * g.nx + x;
-        rank.range(
-            grid.cell_start[c], grid.cell_end[c],
-            [&](int j) { return j != i && length2(p - pos[j]) < R2; }, own);
-      }
+  for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
+    rank.range(
+        grid.cell_start[c], grid.cell_end[c],
+        [&](int j) { return j != i && length2(p - pos[j]) < R2; }, own);
+  });
   return rank.n;
 }
 
@@ -90,7 +85,7 @@ struct ListNeighbors {
   }
 };
 
-__device__ __forceinline__ int live3(const DeviceCounters* kc) { return kc->n3; }
+__device__ __forceinline__ int live3(const DeviceCounters* kc) { return kc->live.n3; }
 
 __global__ void k_pbf_predict(const SimConst* __restrict__ cp, Fluid3D f,
                               const DeviceCounters* __restrict__ kc) {
@@ -99,9 +94,9 @@ __global__ void k_pbf_predict(const SimConst* __restrict__ cp, Fluid3D f,
   const SimConst& c = *cp;
   const Vec3 a = pbf_external_accel(c);
   const Vec3 x = f.x[i];
-  const Vec3 v = f.v[i] + c.dt * a;
+  const Vec3 v = f.v[i] + c.params.dt * a;
   f.v[i] = v;
-  f.p[i] = pbf_collide(c, x + c.dt * v, x);
+  f.p[i] = pbf_collide(c, x + c.params.dt * v, x);
 }
 
 // Cell keys of the live particles' predicted positions; free slots get key nc (sorted last).
@@ -120,7 +115,7 @@ __global__ void k_keys_3d(const SimConst* __restrict__ cp, const Vec3* __restric
   }
 }
 
-// The CPU permutes x, v, p and id (the other arrays are recomputed before they are read).
+// The 3D state moves to the cell order (the scratch fields are recomputed before they are read).
 __global__ void k_gather_3d(Fluid3D s, Fluid3D d, Vec3* p0, const int* __restrict__ order,
                             const unsigned* __restrict__ keys, DeviceCounters* kc, int* cs,
                             int* ce, unsigned* cell) {
@@ -129,12 +124,8 @@ __global__ void k_gather_3d(Fluid3D s, Fluid3D d, Vec3* p0, const int* __restric
   if (k == 0) kc->n3_built = n;  // read only by the next k_keys_3d
   if (k >= s.capacity || k >= n) return;
   const int o = order[k];
-  d.x[k] = s.x[o];
-  d.v[k] = s.v[o];
-  const Vec3 p = s.p[o];
-  d.p[k] = p;
-  p0[k] = p;
-  d.id[k] = s.id[o];
+  copy_state_3d(d, k, s, o);
+  p0[k] = s.p[o];
   cell[k] = keys[k];
   // keys beyond n hold the free-slot key, which differs from every cell's
   cuda::mark_cell_range(keys, k, s.capacity, cs, ce);
@@ -212,7 +203,7 @@ __global__ void k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f, PbfL
     r = pbf_vorticity_xsph(c, f.p, f.v, i, list_nb(la, t), nullptr, sum);
   if (t.lane != 0) return;
   f.omega[i] = r.omega;
-  f.dp[i] = c.xsph_c * r.xsph;  // dv, as on the CPU
+  f.dp[i] = c.params.xsph_c * r.xsph;  // dv, as on the CPU
 }
 
 __global__ void k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
@@ -222,8 +213,8 @@ __global__ void k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f, PbfListA
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
   Vec3 d = f.dp[i];
-  if (c.vort_eps > 0.0f)  // uniform: the whole group walks or none
-    d += c.dt * pbf_vorticity_accel(c, f.p, f.omega, i, list_nb(la, t), nullptr, nullptr,
+  if (c.params.vorticity_eps > 0.0f)  // uniform: the whole group walks or none
+    d += c.params.dt * pbf_vorticity_accel(c, f.p, f.omega, i, list_nb(la, t), nullptr, nullptr,
                                     cuda::GroupSum<G>{t.mask});
   if (t.lane != 0) return;
   f.v[i] += d;
@@ -268,7 +259,7 @@ void CudaBackend::build_grid_3d() {
 
 void CudaBackend::pbf_iterate() {
   if (cap3_ == 0) return;
-  const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.R3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
+  const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.support_3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
   // the first neighbour pass of the step records the list
   if (!list_ready_)
     SWSPH_LAUNCH_GROUP(k_pbf_density_lambda<true>, cap3_, c_d_.get(), f3_[cur3_], la,
@@ -284,7 +275,7 @@ void CudaBackend::pbf_iterate() {
 
 void CudaBackend::pbf_finalize() {
   if (cap3_ == 0) return;
-  const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.R3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
+  const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.support_3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
   SWSPH_LAUNCH3(k_pbf_velocity, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
   if (!list_ready_)
     SWSPH_LAUNCH_GROUP(k_pbf_vort_xsph<true>, cap3_, c_d_.get(), f3_[cur3_], la,
@@ -294,16 +285,6 @@ void CudaBackend::pbf_finalize() {
                        counters_d_.get());
   list_ready_ = true;
   SWSPH_LAUNCH_GROUP(k_pbf_apply, cap3_, c_d_.get(), f3_[cur3_], la, counters_d_.get());
-}
-
-std::vector<Vec3> CudaBackend::debug_p_3d() const {
-  return copy_to_host(f3_[cur3_].p, size_t(counters().n3d));
-}
-std::vector<Vec3> CudaBackend::debug_omega_3d() const {
-  return copy_to_host(f3_[cur3_].omega, size_t(counters().n3d));
-}
-std::vector<float> CudaBackend::debug_lambda_3d() const {
-  return copy_to_host(f3_[cur3_].lambda, size_t(counters().n3d));
 }
 
 }  // namespace swsph

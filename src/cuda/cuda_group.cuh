@@ -100,18 +100,15 @@ struct GroupNeighbors2D {
   template <class F>
   __device__ __forceinline__ void operator()(Vec2 p, F&& f) const {
     const float R2 = R * R;
-    const int cx = grid.g.cx(p.x), cz = grid.g.cz(p.z);
     GroupRanker<G> rank{t.lane, t.mask};
-    for (int z = max(cz - 1, 0); z <= min(cz + 1, grid.g.nz - 1); ++z)
-      for (int xx = max(cx - 1, 0); xx <= min(cx + 1, grid.g.nx - 1); ++xx) {
-        const int c = z * grid.g.nx + xx;
-        rank.range(
-            grid.cell_start[c], grid.cell_end[c], [&](int j) { return length2(p - x[j]) < R2; },
-            [&](int j, int) {
-              const Vec2 d = p - x[j];
-              f(j, d, length2(d));
-            });
-      }
+    for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
+      rank.range(
+          grid.cell_start[c], grid.cell_end[c], [&](int j) { return length2(p - x[j]) < R2; },
+          [&](int j, int) {
+            const Vec2 d = p - x[j];
+            f(j, d, length2(d));
+          });
+    });
   }
 };
 

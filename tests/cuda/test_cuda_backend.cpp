@@ -84,13 +84,9 @@ Scene splash_basin(bool bumps) {
   return s;
 }
 
-StepPlan plan_of(const Scene& s) {
-  StepPlan p;
-  p.pbf = s.params.max_particles_3d > 0;
-  p.coupling = p.pbf;
-  p.ghosts = s.params.ghosts;
+StepPlan plan_of(const SimConst& c, const InitialState& init) {
+  StepPlan p = make_step_plan(c, !init.x2.empty());
   p.timers = false;
-  p.pbf_iterations = s.params.pbf_iterations;
   return p;
 }
 
@@ -148,24 +144,37 @@ void compare_3d(ErrTable& t, const std::string& st, const Snapshot& c, const Sna
         std::max({rel_err_f(c.vx3, g.vx3), rel_err_f(c.vy3, g.vy3), rel_err_f(c.vz3, g.vz3)}));
 }
 
-// The CPU backend's whole particle state, for CudaBackend::debug_load_state.
-CudaBackend::HostState state_of(CpuBackend& cpu) {
-  CudaBackend::HostState h;
-  const Fluid2D f = cpu.fluid2d();
-  const size_t n = size_t(f.n);
-  h.x2.assign(f.x, f.x + n); h.u2.assign(f.u, f.u + n); h.a2.assign(f.a, f.a + n);
-  h.m2.assign(f.m, f.m + n); h.rho2.assign(f.rho, f.rho + n); h.h2.assign(f.h, f.h + n);
-  h.hprev2.assign(f.h_prev, f.h_prev + n); h.s2.assign(f.s, f.s + n);
-  h.sprev2.assign(f.s_prev, f.s_prev + n); h.id2.assign(f.id, f.id + n);
-  const Boundary2D b = cpu.boundary2d();
-  h.mb.assign(b.m, b.m + b.n);
-  const Fluid3D g = cpu.fluid3d();
-  const size_t m = size_t(g.n);
-  h.x3.assign(g.x, g.x + m); h.v3.assign(g.v, g.v + m); h.p3.assign(g.p, g.p + m);
-  h.dp3.assign(g.dp, g.dp + m); h.omega3.assign(g.omega, g.omega + m);
-  h.lambda3.assign(g.lambda, g.lambda + m); h.rho3.assign(g.rho, g.rho + m);
-  h.id3.assign(g.id, g.id + m);
-  return h;
+// Every field of a backend's state (fields.h), the boundary masses and the ghosts.
+ParticleState state_of(const Backend& b) {
+  ParticleState s;
+  b.read_state(s, StateParts{});
+  return s;
+}
+
+// One field of the two states, by its table name (2D or 3D), as the worst relative error.
+double field_err(const ParticleState& c, const ParticleState& g, bool three_d, const char* name) {
+  double e = -1.0;
+  auto cmp = [&](FieldInfo fi, const auto& a, const auto& b) {
+    if (std::string(fi.name) != name) return;
+    EXPECT_EQ(a.size(), b.size()) << name;
+    e = rel_err_v(a.data(), b, a.size());
+  };
+  if (three_d)
+    visit_fields_3d(cmp, c.f3, g.f3);
+  else
+    visit_fields_2d(cmp, c.f2, g.f2);
+  EXPECT_GE(e, 0.0) << "no field " << name;
+  return e;
+}
+
+void expect_same_counters(const ParticleState& c, const ParticleState& g, const std::string& st) {
+  EXPECT_EQ(c.counters.n3, g.counters.n3) << st;
+  EXPECT_EQ(c.counters.n_ghosts, g.counters.n_ghosts) << st;
+  EXPECT_EQ(c.counters.next_id3, g.counters.next_id3) << st;
+  EXPECT_EQ(c.counters.spawned, g.counters.spawned) << st;
+  EXPECT_EQ(c.counters.refused_spawns, g.counters.refused_spawns) << st;
+  EXPECT_EQ(c.counters.deleted, g.counters.deleted) << st;
+  EXPECT_EQ(c.counters.ghosts_dropped, g.counters.ghosts_dropped) << st;
 }
 
 // Runs `warm_steps` steps on the CPU, then hands that state to a fresh CPU backend and the CUDA
@@ -177,7 +186,7 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
   validate_scene(scene);
   const SimConst c = make_sim_const(scene);
   const InitialState init = make_initial_state(scene, c);
-  const StepPlan plan = plan_of(scene);
+  const StepPlan plan = plan_of(c, init);
 
   // identical inputs: a warmed-up CPU state (moving water, 3D particles in flight)
   InitialState mid = init;
@@ -206,68 +215,72 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
   ErrTable t;
   t.tol = tol;
   Snapshot sc, sg;
+  ParticleState xc, xg;  // every field of each backend's state after a stage
   auto sync = [&] {
-    if (resync) gpu.debug_load_state(state_of(cpu));
+    if (resync) gpu.write_state(state_of(cpu));
   };
   auto snap = [&] {
     cpu.download(sc);
     gpu.download(sg);
+    xc = state_of(cpu);
+    xg = state_of(gpu);
   };
-  auto n3 = [&] { return size_t(cpu.counters().n3d); };
+  auto field = [&](const std::string& st, bool three_d, const char* name) {
+    t.add(st + "." + name, field_err(xc, xg, three_d, name));
+  };
   snap();
   compare_2d(t, "prime", sc, sg);
-  t.add("prime.boundary_mass", rel_err_f(std::vector<float>(cpu.boundary2d().m, cpu.boundary2d().m + cpu.boundary2d().n),
-                                         gpu.debug_boundary_mass()));
+  t.add("prime.boundary_mass", rel_err_f(xc.boundary_mass, xg.boundary_mass));
   long spawned = 0, deleted = 0, ghosts = 0;
   for (int s = 0; s < steps; ++s) {
     sync(); cpu.build_grid_2d(); gpu.build_grid_2d();
     snap(); compare_2d(t, "grid_2d", sc, sg);
 
     sync(); cpu.boundary_mass_2d(); gpu.boundary_mass_2d();
-    {
-      const Boundary2D b = cpu.boundary2d();
-      t.add("boundary_2d.mass", rel_err_f(std::vector<float>(b.m, b.m + b.n), gpu.debug_boundary_mass()));
-    }
+    snap(); t.add("boundary_2d.mass", rel_err_f(xc.boundary_mass, xg.boundary_mass));
     sync(); cpu.density_2d(); gpu.density_2d();
     snap(); compare_2d(t, "density_2d", sc, sg);
-    {
-      const Fluid2D f = cpu.fluid2d();
-      t.add("density_2d.rho", rel_err_f(std::vector<float>(f.rho, f.rho + f.n), gpu.debug_rho_2d()));
-      t.add("density_2d.h_prev", rel_err_f(std::vector<float>(f.h_prev, f.h_prev + f.n), gpu.debug_hprev_2d()));
-    }
+    field("density_2d", false, "rho");
+    field("density_2d", false, "h_prev");
+    field("density_2d", false, "s_prev");
     sync(); cpu.forces_2d(); gpu.forces_2d();
-    t.add("forces_2d.accel", rel_err_v(cpu.fluid2d().a, gpu.debug_accel_2d(), size_t(cpu.fluid2d().n)));
+    snap(); field("forces_2d", false, "a");
 
     if (plan.coupling) {
       const long before = cpu.counters().n3d;
       sync(); cpu.spawn_3d(); gpu.spawn_3d();
       spawned += cpu.counters().n3d - before;
       snap(); compare_2d(t, "spawn", sc, sg); compare_3d(t, "spawn", sc, sg);
+      expect_same_counters(xc, xg, "spawn");
+      for (const char* f : {"p", "dp", "lambda", "rho", "omega"}) field("spawn", true, f);
     }
     sync(); cpu.integrate_2d(); gpu.integrate_2d();
     snap(); compare_2d(t, "integrate_2d", sc, sg);
 
     if (plan.pbf) {
       sync(); cpu.pbf_predict(); gpu.pbf_predict();
-      t.add("predict_3d.p", rel_err_v(cpu.fluid3d().p, gpu.debug_p_3d(), n3()));
       snap(); compare_3d(t, "predict_3d", sc, sg);
+      field("predict_3d", true, "p");
       sync(); cpu.build_grid_3d(); gpu.build_grid_3d();
       snap(); compare_3d(t, "grid_3d", sc, sg);
-      t.add("grid_3d.p", rel_err_v(cpu.fluid3d().p, gpu.debug_p_3d(), n3()));
+      field("grid_3d", true, "p");
       for (int k = 0; k < plan.pbf_iterations; ++k) {
+        // the first iteration after a write_state runs without the GPU's recorded list: it
+        // records it again from the same grid
         sync(); cpu.pbf_iterate(); gpu.pbf_iterate();
-        t.add("iterate_3d.p", rel_err_v(cpu.fluid3d().p, gpu.debug_p_3d(), n3()));
-        t.add("iterate_3d.lambda", rel_err_v(cpu.fluid3d().lambda, gpu.debug_lambda_3d(), n3()));
+        snap();
+        for (const char* f : {"p", "lambda", "rho"}) field("iterate_3d", true, f);
       }
       sync(); cpu.pbf_finalize(); gpu.pbf_finalize();
       snap(); compare_3d(t, "finalize_3d", sc, sg);
-      t.add("finalize_3d.omega", rel_err_v(cpu.fluid3d().omega, gpu.debug_omega_3d(), n3()));
+      field("finalize_3d", true, "omega");
     }
     if (plan.coupling) {
       const long before = cpu.counters().deleted;
       sync(); cpu.delete_and_couple(); gpu.delete_and_couple();
       deleted += cpu.counters().deleted - before;
       snap(); compare_2d(t, "delete_couple", sc, sg); compare_3d(t, "delete_couple", sc, sg);
+      expect_same_counters(xc, xg, "delete_couple");
     }
     if (plan.ghosts) {
       sync(); cpu.ghosts(); gpu.ghosts();
@@ -275,6 +288,7 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
       ASSERT_EQ(sc.xg.size(), sg.xg.size()) << "ghost count";
       ghosts += long(sc.xg.size());
       t.add("ghosts.x", std::max({rel_err_f(sc.xg, sg.xg), rel_err_f(sc.yg, sg.yg), rel_err_f(sc.zg, sg.zg)}));
+      expect_same_counters(xc, xg, "ghosts");
     }
     const Counters kc = cpu.counters(), kg = gpu.counters();
     EXPECT_EQ(kc.spawned, kg.spawned);
@@ -442,9 +456,7 @@ Aggregates perturbed_cpu_run(const Scene& scene, int steps) {
   CpuBackend cpu;
   cpu.upload(init, c);
   prime(cpu);
-  StepPlan plan = plan_of(scene);
-  plan.coupling = plan.pbf && !init.x2.empty();
-  plan.ghosts = plan.ghosts && !init.x2.empty();
+  const StepPlan plan = plan_of(c, init);
   for (int k = 0; k < steps; ++k) step_sequence(cpu, plan);
   Snapshot s;
   cpu.download(s);

@@ -1,10 +1,13 @@
 // Sort-by-cell on the host: a stable counting sort of particle indices by cell, producing the
 // permutation and the cell ranges of grid.h. Stable, so the order matches a stable radix sort of
-// (cell, index) pairs on the GPU.
+// (cell, index) pairs on the GPU. Used by the CPU backend's grids and by setup (the boundary
+// particles, sorted once for both backends). Empty cells get empty ranges at their place in the
+// order (cell_start == cell_end == the next cell's start), so a run of x-adjacent cells is one
+// index range (grid.h, for_each_cell_row).
 #pragma once
 #include <vector>
 
-#include "../core/grid.h"
+#include "grid.h"
 
 namespace swsph {
 
@@ -34,13 +37,5 @@ struct HostGrid {
     for (int i = 0; i < n; ++i) order[size_t(cell_end[size_t(cell_of[size_t(i)])]++)] = i;
   }
 };
-
-// dst[k] = src[order[k]]
-template <class T>
-void gather(std::vector<T>& a, const std::vector<int>& order, std::vector<T>& scratch) {
-  scratch.resize(order.size());
-  for (size_t k = 0; k < order.size(); ++k) scratch[k] = a[size_t(order[k])];
-  a.swap(scratch);
-}
 
 }  // namespace swsph

@@ -1,0 +1,65 @@
+// The bookkeeping of the stages that change particle counts, written once for both backends:
+// live counts and cumulative counters, the capacity rule of spawning and the ids it hands out,
+// the count rule of deletion, the ghost cap. The CPU keeps one LiveCounters on the host, the GPU
+// one in device memory; both change it only through these functions.
+#pragma once
+#include "hd.h"
+
+namespace swsph {
+
+struct LiveCounters {
+  int n3;          // live 3D particles
+  int n_ghosts;    // ghosts written by the last ghost stage
+  int next_id3;    // the id the next spawned 3D particle gets
+  unsigned long long spawned;         // 3D particles created since the start
+  unsigned long long refused_spawns;  // spawns refused because the 3D arrays were full
+  unsigned long long deleted;         // 3D particles deleted back into the 2D layer
+  unsigned long long ghosts_dropped;  // ghosts beyond the ghost capacity
+};
+
+// The counters of a state that holds n3 3D particles with ids 0 .. n3-1 and nothing else.
+SWSPH_HD LiveCounters initial_counters(int n3) {
+  LiveCounters k{};
+  k.n3 = n3;
+  k.next_id3 = n3;
+  return k;
+}
+
+// ---- spawning (docs/paper.md §3) ----
+// A step's candidates, ranked in 2D-particle order (slot = exclusive scan of the spawn flags),
+// are appended at [n3, n3 + accepted): the first `accepted` of `wanted` fit the capacity, the
+// rest of the step's spawns are refused and counted.
+SWSPH_HD int spawns_accepted(const LiveCounters& k, int wanted, int capacity) {
+  const int room = capacity - k.n3;
+  return wanted < room ? wanted : room;
+}
+SWSPH_HD bool spawn_slot_accepted(int slot, int accepted) { return slot < accepted; }
+SWSPH_HD int spawn_index(const LiveCounters& k, int slot) { return k.n3 + slot; }
+SWSPH_HD int spawn_id(const LiveCounters& k, int slot) { return k.next_id3 + slot; }
+// After every accepted spawn is written (nothing may read n3 or next_id3 while they change).
+SWSPH_HD void commit_spawns(LiveCounters& k, int wanted, int accepted) {
+  k.n3 += accepted;
+  k.next_id3 += accepted;
+  k.spawned += (unsigned long long)accepted;
+  k.refused_spawns += (unsigned long long)(wanted - accepted);
+}
+
+// ---- deletion (docs/paper.md §4) ----
+// A stable compaction keeps `kept` of the n3 particles; the others were deleted.
+SWSPH_HD int deleted_count(const LiveCounters& k, int kept) { return k.n3 - kept; }
+SWSPH_HD void commit_deletion(LiveCounters& k, int kept) {
+  k.deleted += (unsigned long long)(k.n3 - kept);
+  k.n3 = kept;
+}
+
+// ---- ghosts (docs/paper.md §5, eq. 15) ----
+// Offsets of the ghosts, by an exclusive scan of the per-particle counts in 2D-particle order;
+// ghosts at offsets beyond the capacity are dropped and counted.
+SWSPH_HD long ghosts_written(long total, long capacity) { return total < capacity ? total : capacity; }
+SWSPH_HD void commit_ghosts(LiveCounters& k, long total, long capacity) {
+  const long written = ghosts_written(total, capacity);
+  k.n_ghosts = int(written);
+  k.ghosts_dropped += (unsigned long long)(total - written);
+}
+
+}  // namespace swsph

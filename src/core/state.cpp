@@ -1,0 +1,95 @@
+#include "state.h"
+
+#include "backend.h"
+#include "swsph/error.hpp"
+
+namespace swsph {
+
+ParticleState initial_particle_state(const InitialState& s) {
+  ParticleState st;
+  st.resize(int(s.x2.size()), int(s.x3.size()));
+  const Fluid2D f = st.view2d();  // value-initialised: every field zero
+  for (int i = 0; i < f.n; ++i) {
+    f.x[i] = s.x2[size_t(i)];
+    f.u[i] = s.u2[size_t(i)];
+    f.m[i] = s.m2[size_t(i)];
+    f.id[i] = i;
+  }
+  const Fluid3D g = st.view3d();
+  for (int i = 0; i < g.n; ++i) init_particle_3d(g, i, s.x3[size_t(i)], s.v3[size_t(i)], i);
+  st.boundary_mass.assign(s.boundary.size(), 0.0f);
+  st.counters = initial_counters(st.n3);
+  return st;
+}
+
+void check_state_fits(const ParticleState& s, long n2, long n_boundary, long capacity_3d,
+                      long capacity_ghosts) {
+  auto refuse = [](const std::string& what) { throw Error("particle state: " + what); };
+  if (s.n2 != n2)
+    refuse("holds " + std::to_string(s.n2) + " 2D particles, the solver " + std::to_string(n2));
+  if (long(s.boundary_mass.size()) != n_boundary)
+    refuse("holds " + std::to_string(s.boundary_mass.size()) + " boundary masses, the solver has " +
+           std::to_string(n_boundary) + " boundary particles");
+  if (s.n3 < 0 || s.n3 > capacity_3d)
+    refuse("holds " + std::to_string(s.n3) + " 3D particles, more than max_particles_3d = " +
+           std::to_string(capacity_3d));
+  if (long(s.ghosts.size()) > capacity_ghosts)
+    refuse("holds " + std::to_string(s.ghosts.size()) + " ghosts, more than max_ghosts = " +
+           std::to_string(capacity_ghosts));
+  if (s.counters.n3 != s.n3 || s.counters.n_ghosts != int(s.ghosts.size()))
+    refuse("its counters do not match its particle counts");
+  bool sized = true;
+  visit_fields_2d([&](FieldInfo, const auto& a) { sized &= long(a.size()) == long(s.n2); }, s.f2);
+  visit_fields_3d([&](FieldInfo, const auto& a) { sized &= long(a.size()) == long(s.n3); }, s.f3);
+  if (!sized) refuse("a field array's length differs from its particle count");
+}
+
+void fill_snapshot(const ParticleState& s, Snapshot& o) {
+  const size_t n2 = size_t(s.n2);
+  const auto& f = s.f2;
+  o.x2.resize(n2); o.y2.resize(n2); o.z2.resize(n2); o.vx2.resize(n2); o.vz2.resize(n2);
+  o.depth2.resize(n2); o.mass2.resize(n2); o.id2.resize(n2);
+  for (size_t i = 0; i < n2; ++i) {
+    o.x2[i] = f.x[i].x; o.z2[i] = f.x[i].z; o.y2[i] = f.s[i].y;
+    o.vx2[i] = f.u[i].x; o.vz2[i] = f.u[i].z;
+    o.depth2[i] = f.h[i]; o.mass2[i] = f.m[i]; o.id2[i] = f.id[i];
+  }
+  const size_t n3 = size_t(s.n3);
+  const auto& g = s.f3;
+  o.x3.resize(n3); o.y3.resize(n3); o.z3.resize(n3);
+  o.vx3.resize(n3); o.vy3.resize(n3); o.vz3.resize(n3); o.id3.resize(n3);
+  for (size_t i = 0; i < n3; ++i) {
+    o.x3[i] = g.x[i].x; o.y3[i] = g.x[i].y; o.z3[i] = g.x[i].z;
+    o.vx3[i] = g.v[i].x; o.vy3[i] = g.v[i].y; o.vz3[i] = g.v[i].z; o.id3[i] = g.id[i];
+  }
+  const size_t ng = s.ghosts.size();
+  o.xg.resize(ng); o.yg.resize(ng); o.zg.resize(ng);
+  for (size_t i = 0; i < ng; ++i) {
+    o.xg[i] = s.ghosts[i].x; o.yg[i] = s.ghosts[i].y; o.zg[i] = s.ghosts[i].z;
+  }
+}
+
+Counters public_counters(const LiveCounters& k, long n2, long n_boundary) {
+  Counters c;
+  c.n2d = n2;
+  c.n3d = k.n3;
+  c.n_ghosts = k.n_ghosts;
+  c.n_boundary = n_boundary;
+  c.spawned = long(k.spawned);
+  c.refused_spawns = long(k.refused_spawns);
+  c.deleted = long(k.deleted);
+  c.ghosts_dropped = long(k.ghosts_dropped);
+  return c;
+}
+
+}  // namespace swsph
+
+namespace swsph {
+
+void Backend::download(Snapshot& out) const {
+  ParticleState s;
+  read_state(s, kSnapshotParts);
+  fill_snapshot(s, out);
+}
+
+}  // namespace swsph
