@@ -21,7 +21,7 @@ namespace swsph_cli {
 namespace {
 
 // Table 2 of the paper (Intel Core i5-3470 3.2 GHz, 4 cores, dt = 0.005), with the 2D and 3D
-// particle counts; the values of shared/paper/tables.json.
+// particle counts; the values of docs/paper.md, Table 2.
 struct PaperRow {
   const char* key;
   double mean_fps, slowest_step_fps;

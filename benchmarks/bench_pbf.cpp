@@ -1,4 +1,4 @@
-// One PBF step (SPEC 2) of a 3D dam break on the CPU backend, at about 25k and 100k particles,
+// One PBF step (docs/paper.md §2) of a 3D dam break on the CPU backend, at about 25k and 100k particles,
 // 4 constraint iterations: particle-steps per second (issue 3's target: 650,000 with 2 threads;
 // SPlisHSPlasH's PBF: about 320,000 at 24k and 280,000 at 97k, 4 iterations, float, 2 threads).
 // Run with OMP_NUM_THREADS=2 to compare with those numbers.

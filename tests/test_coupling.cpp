@@ -1,4 +1,4 @@
-// The coupling of the 2D layer and the 3D particles (SPEC 3, 4, 5): the shared per-particle
+// The coupling of the 2D layer and the 3D particles (docs/paper.md §3, §4, §5): the shared per-particle
 // functions of core/coupling.h on hand-built neighbourhoods, the CPU stages on a backend driven
 // stage by stage, and whole scene runs (mass conservation, a drop settling, capacity).
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// Every SPH kernel in the dimension it is used in (REFERENCES.md 5): unit integral, zero-mean
+// Every SPH kernel in the dimension it is used in (docs/references.md section 5): unit integral, zero-mean
 // gradient, gradient = derivative of W, sign (W >= 0, gradient pointing inward).
 #include <gtest/gtest.h>
 
@@ -87,7 +87,7 @@ TEST(Kernels, SpikyIsNormalised) {  // the PBF gradient kernel (3D)
                             [](float r, float) { return spiky_gradf<3>(r, R); });
   check_derivative_and_sign([](float r) { return spiky_W<2>(r, R); },
                             [](float r, float) { return spiky_gradf<2>(r, R); });
-  // the spiky gradient is the derivative, not the value (REFERENCES.md pitfall)
+  // the spiky gradient is the derivative, not the value (docs/references.md section 5, pitfalls)
   EXPECT_LT(spiky_gradf<3>(0.5f * R, R), 0.0f);
 }
 

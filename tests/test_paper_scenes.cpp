@@ -1,4 +1,4 @@
-// The paper's five scenes (SPEC 6): each loads, holds Table 2's number of 2D particles within 1%,
+// The paper's five scenes (docs/paper.md §6): each loads, holds Table 2's number of 2D particles within 1%,
 // carries Table 1's parameters, and a short run stays finite with conserved mass.
 #include <gtest/gtest.h>
 
@@ -17,7 +17,7 @@ struct PaperColumn {
   float alpha_height, gamma_3d, gamma_top, gamma_steep, k_top, k_steep;
   bool drops;  // the scene starts with 3D particles (scenes 3, 4)
 };
-// Tables 1 and 2 of the paper (shared/paper/tables.json).
+// Tables 1 and 2 of the paper (docs/paper.md, Tables 1 and 2).
 const PaperColumn kColumns[] = {
     {"paper_scene1.json", 13700, 0.3f, 3.0f, 0.10f, 0.15f, 0.3f, 0.2f, false},
     {"paper_scene2.json", 11200, 0.3f, 5.0f, 0.13f, 0.15f, 0.3f, 0.1f, false},

@@ -1,4 +1,4 @@
-// Position Based Fluids (SPEC 2) on the CPU backend: the per-particle functions of
+// Position Based Fluids (docs/paper.md §2) on the CPU backend: the per-particle functions of
 // src/core/pbf.h on hand-built configurations, then whole-solver scenes (resting tank, iteration
 // convergence, Martin & Moyce dam break, collisions with terrain and obstacles).
 #include <gtest/gtest.h>
@@ -159,14 +159,14 @@ TEST(PbfStages, TwoParticles) {
   EXPECT_LT(r0.rho, c.pbf_rho0);
   EXPECT_FLOAT_EQ(r0.rho, r1.rho);
   EXPECT_EQ(r0.lambda, 0.0f);
-  // lambda has the opposite sign of C (eq. 11).
+  // lambda has the opposite sign of C (M&M eq. 11).
   EXPECT_LT(pbf_lambda(0.1f, {1, 0, 0}, 2.0f, c.pbf_eps), 0.0f);
   EXPECT_EQ(pbf_lambda(0.0f, {1, 0, 0}, 2.0f, c.pbf_eps), 0.0f);
   // an isolated particle without relaxation (pbf_relaxation = 0): no gradient, no correction
   EXPECT_EQ(pbf_lambda(0.0f, {0, 0, 0}, 0.0f, 0.0f), 0.0f);
   EXPECT_EQ(pbf_lambda(0.5f, {0, 0, 0}, 0.0f, 0.0f), 0.0f);
   // With negative lambdas (compression) the pair is pushed apart along the line of centres;
-  // the corrections are equal and opposite (eq. 12 is antisymmetric in i, j).
+  // the corrections are equal and opposite (M&M eq. 12 is antisymmetric in i, j).
   std::vector<float> lambda{-1e-3f, -3e-3f};
   const Vec3 d0 = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, 0, nb, nullptr, SerialSum{});
   const Vec3 d1 = pbf_correction(c, p.data(), lambda.data(), Vec3{0, 0, 0}, 1, nb, nullptr, SerialSum{});
@@ -437,7 +437,7 @@ TEST(PbfSolver, DensityErrorFallsWithIterations) {
   }
 }
 
-// Martin & Moyce 1952, a = 2.25 in, REFERENCES.md section 3: the points up to Z = 4 (and the
+// Martin & Moyce 1952, a = 2.25 in, docs/references.md section 3: the points up to Z = 4 (and the
 // next, Z = 4.134). With a frictionless floor the simulated front leads the experiment by up to
 // 12% (+9.9%, +12.3%, +9.2%, +7.7%, +5.9%), and the lead grows with resolution: PBF has no
 // resistance in the thin tongue at the front, where the real flow's is largest (Dressler 1952's

@@ -1,5 +1,5 @@
-// Physics of the 2D SPH shallow-water layer (SPEC.md section 1) against analytic solutions
-// (shared/validation/REFERENCES.md sections 1 and 2) and the lake at rest.
+// Physics of the 2D SPH shallow-water layer (docs/paper.md §1) against analytic solutions
+// (docs/references.md sections 1 and 2) and the lake at rest.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -31,7 +31,7 @@ double max_speed(const Snapshot& s) {
 }
 }  // namespace
 
-// Ritter's dry dam break (REFERENCES.md 1). h0 = 0.3 m, spacing 0.02 m, support 0.08 m, t = 0.3 s.
+// Ritter's dry dam break (docs/references.md section 1). h0 = 0.3 m, spacing 0.02 m, support 0.08 m, t = 0.3 s.
 // The paper's sqrt(g h) clamp is switched off: downstream of the dam the exact flow is
 // supercritical (u > sqrt(g h)), which the clamp forbids (docs/equations.md).
 class Ritter : public ::testing::Test {
@@ -113,7 +113,7 @@ TEST_F(Ritter, MassIsConservedAndTheDamFluxIsRitters) {
   EXPECT_NEAR(downstream, expected, 0.05 * expected);
 }
 
-// Linear long waves travel at sqrt(g h) (REFERENCES.md 2): a closed basin of length L = 1 m and
+// Linear long waves travel at sqrt(g h) (docs/references.md section 2): a closed basin of length L = 1 m and
 // depth 0.1 m sloshes with period T1 = 2 L / sqrt(g h) = 2.0193 s. A small depth step (+-2.5%)
 // at the middle excites the odd modes, whose periods T1/n all divide T1: the centre of mass
 // oscillates with period T1.

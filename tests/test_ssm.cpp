@@ -1,4 +1,4 @@
-// Screen Space Meshes (SPEC 5, REFERENCES 8): the case table, a sphere, a flat sheet, ghosts
+// Screen Space Meshes (docs/paper.md §5, docs/references.md section 8): the case table, a sphere, a flat sheet, ghosts
 // reducing holes in a fast-moving sheet, mesh files, the default camera and a render smoke test.
 #include <gtest/gtest.h>
 
@@ -11,6 +11,7 @@
 #include <string>
 
 #include "core/coupling.h"
+#include "render/mesh_diagnostics.h"
 #include "render/ssm_internal.h"
 #include "ssm_test_scenes.h"
 #include "swsph/error.hpp"
@@ -271,7 +272,7 @@ TEST(Ssm, FlatSheetIsFlatClosedAndFacesUp) {
   }
 }
 
-// Ghosts (SPEC 5, eq. 15) fill holes a fast-moving sheet leaves: a lattice sheet spreads
+// Ghosts (docs/paper.md §5, eq. 15) fill holes a fast-moving sheet leaves: a lattice sheet spreads
 // radially by 70 % in one step (neighbours pull apart to 1.7 spacings, so a hole opens in the
 // middle of every lattice cell); ghosts from the shared rule (core/coupling.h) close most.
 TEST(Ssm, GhostsReduceHolesInAFastMovingSheet) {
@@ -506,10 +507,10 @@ TEST(Ssm, RenderShowsWaterOverShadedTerrain) {
   ASSERT_EQ(img.rgb.size(), size_t(320 * 180 * 3));
   long nw = 0, nt = 0;
   double wr = 0, wb = 0, tl = 0, tl2 = 0;
-  for (size_t p = 0; p < img.kind.size(); ++p) {
+  for (size_t p = 0; p < img.mask.size(); ++p) {
     const double R = img.rgb[3 * p], G = img.rgb[3 * p + 1], B = img.rgb[3 * p + 2];
-    if (img.kind[p] == 2) { ++nw; wr += R; wb += B; }
-    if (img.kind[p] == 1) {
+    if (img.mask[p] == 2) { ++nw; wr += R; wb += B; }
+    if (img.mask[p] == 1) {
       ++nt;
       const double lum = 0.3 * R + 0.6 * G + 0.1 * B;
       tl += lum;

@@ -1,4 +1,4 @@
-// Screen Space Meshes (Mueller, Schirm, Duthaler 2007; SPEC 5): the particles of a step (2D
+// Screen Space Meshes (Mueller, Schirm, Duthaler 2007; docs/paper.md §5): the particles of a step (2D
 // surface points, 3D particles, ghosts) seen by a camera become a triangle mesh of the visible
 // water surface in world coordinates. CPU and CUDA meshers behind one interface
 // (create_mesher), sharing the per-cell math of src/render/ssm_math.h. Also: camera helpers,
@@ -39,7 +39,7 @@ Camera default_camera(const Scene& scene);
 Camera scene_camera(const Scene& scene);
 
 // ---------------------------------------------------------------------------------------------
-// Parameters of the mesher (Params' ssm_* values; REFERENCES 8).
+// Parameters of the mesher (Params' ssm_* values; docs/references.md section 8).
 
 struct MeshParams {
   float grid_px = 2.0f;        // depth grid spacing h, px
@@ -103,15 +103,6 @@ struct DepthGrid {
   bool covered(int i, int j) const;
 };
 
-// Holes: uncovered nodes that no path of uncovered nodes (4-neighbours) joins to the grid's
-// border, i.e. uncovered nodes inside the silhouette; `regions` counts their connected groups.
-struct HoleStats {
-  long covered_nodes = 0;
-  long hole_nodes = 0;
-  long regions = 0;
-};
-HoleStats count_holes(const DepthGrid& g);
-
 struct MeshStats {
   int nx = 0, ny = 0;              // depth grid
   long points = 0;                 // splats drawn (in front of the camera)
@@ -166,8 +157,9 @@ struct RenderOptions {
 struct Image {
   int width = 0, height = 0;
   std::vector<uint8_t> rgb;  // 3 bytes per pixel, rows top to bottom
-  // Pixel class for tests: 0 sky, 1 terrain or obstacle, 2 water (at the pixel's centre sample).
-  std::vector<uint8_t> kind;
+  // A matte for compositing, one byte per pixel: 0 sky, 1 terrain or obstacle, 2 water (what the
+  // pixel's centre sample shows).
+  std::vector<uint8_t> mask;
 };
 
 Image render_image(const Mesh& water, const Scene& scene, const Camera& cam,

@@ -1,7 +1,7 @@
 // Simulation parameters. One table (params_table()) gives every parameter's name, unit, default,
 // valid range and description; it drives the scene file's "params" keys, their validation and
 // `swsph params`. Defaults follow the paper (dt = 0.005, Table 1's scene-1 column) and Macklin &
-// Mueller 2013 for PBF; docs/equations.md says why each was chosen.
+// Mueller 2013 for PBF; docs/equations.md (2D), docs/pbf.md (PBF) and docs/hybrid.md (coupling) say why each was chosen.
 #pragma once
 #include <string>
 #include <vector>
@@ -20,14 +20,14 @@ struct Params {
   float ext_accel_x = 0.0f;        // m/s^2, external horizontal acceleration a_ext
   float ext_accel_z = 0.0f;        // m/s^2
 
-  // --- 2D shallow-water layer (SPEC 1) ---
+  // --- 2D shallow-water layer (docs/paper.md §1) ---
   float spacing_2d = 0.05f;          // m, lattice spacing the 2D water is filled at
   float kernel_ratio_2d = 4.0f;      // support radius / spacing_2d (Wendland C2)
   float viscosity_2d = 0.01f;        // m^2/s, kinematic viscosity nu of eq. 5
   float speed_limit_2d = 1.0f;       // multiple of sqrt(g h) the speed is clamped to; 0 = off
   WallContact wall_contact = WallContact::Stop;
 
-  // --- 3D Position Based Fluids (SPEC 2) ---
+  // --- 3D Position Based Fluids (docs/paper.md §2) ---
   float spacing_3d = 0.05f;          // m, rest spacing of 3D particles
   float kernel_ratio_3d = 2.0f;      // support radius / spacing_3d
   int pbf_iterations = 4;            // constraint iterations per step
@@ -42,7 +42,7 @@ struct Params {
   float collision_friction = 0.0f;   // Coulomb friction of 3D particles at solid contacts
   int max_particles_3d = 200000;     // capacity of the 3D particle arrays
 
-  // --- spawning (SPEC 3, Table 1) ---
+  // --- spawning (docs/paper.md §3, Table 1) ---
   float alpha_height = 0.3f;
   float gamma_3d = 3.0f;             // m/s, depth rise rate that spawns
   float gamma_top = 0.10f;           // m
@@ -51,17 +51,17 @@ struct Params {
   float k_steep = 0.2f;
   MassMode mass_mode = MassMode::Conserve;
 
-  // --- deletion (SPEC 4) ---
+  // --- deletion (docs/paper.md §4) ---
   float delete_radius_ratio = 1.0f;  // l2D / 2D support radius
 
-  // --- ghost particles (SPEC 5, eq. 15) ---
+  // --- ghost particles (docs/paper.md §5, eq. 15) ---
   bool ghosts = true;
   float k_ghost = 2.0f;
   float gamma_ghost_ratio = 0.5f;    // gamma_ghost / r2D
   float radius_ratio_2d = 0.5f;      // r2D / spacing_2d
   int max_ghosts = 400000;
 
-  // --- screen space meshes (SPEC 5) ---
+  // --- screen space meshes (docs/paper.md §5) ---
   float ssm_grid_px = 2.0f;          // px, depth grid spacing
   float ssm_radius_ratio = 1.0f;     // splat radius / particle radius
   float ssm_zmax_ratio = 1.8f;       // z_max / splat radius

@@ -68,7 +68,7 @@ class Backend {
   virtual void delete_and_couple() = 0; // deletion test, eq. 14, stable compaction
 
   // Position Based Fluids (§2)
-  virtual void pbf_predict() = 0;       // v += dt g, p = x + dt v
+  virtual void pbf_predict() = 0;       // v += dt (g + a_ext), p = collide(x + dt v)
   virtual void build_grid_3d() = 0;     // sort 3D particles by the cell of p
   virtual void pbf_iterate() = 0;       // one iteration: density, lambda, correction, collisions
   virtual void pbf_finalize() = 0;      // v = (p - x)/dt, vorticity confinement, XSPH, x = p

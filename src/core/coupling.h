@@ -1,10 +1,10 @@
-// The coupling of the 2D shallow-water layer and the 3D PBF particles (SPEC.md sections 3, 4, 5):
+// The coupling of the 2D shallow-water layer and the 3D PBF particles (docs/paper.md §3, §4, §5):
 // spawning (eq. 6 to 13), deletion with momentum transfer (eq. 14) and ghost particles (eq. 15).
 // Every per-particle formula is written here once, over plain values and the POD views, and
 // called by both backends. docs/hybrid.md gives the discrete equations and the interpretations.
 //
 // Heights: the 2D particle's surface point is s = (x, h + H(x), z). Eq. 8 and hdiff use the
-// surface height y = h + H (SPEC 3, Interpretation); the rise rate of eq. 6 uses the depth h.
+// surface height y = h + H (docs/paper.md §3, Interpretation); the rise rate of eq. 6 uses the depth h.
 // Neighbour queries of the 2D layer use the surface points s, which match the 2D grid of the
 // step (the 2D positions x move in integrate_2d after the grid was built).
 #pragma once
@@ -13,7 +13,7 @@
 namespace swsph {
 
 // ---------------------------------------------------------------------------------------------
-// Spawning (SPEC 3)
+// Spawning (docs/paper.md §3)
 
 enum SpawnKind : int { kSpawnTop = 0, kSpawnSplash = 1, kSpawnSteep = 2 };
 
@@ -111,7 +111,7 @@ SWSPH_HD bool spawn_candidate(const SimConst& c, const GridView2D& grid, const F
 }
 
 // ---------------------------------------------------------------------------------------------
-// Deletion and momentum transfer (SPEC 4, Fig. 4)
+// Deletion and momentum transfer (docs/paper.md §4, Fig. 4)
 
 // Number of 2D neighbours j with |s_j,xz - x_xz| < l2D when the 3D particle at x lies below the
 // surface of every one of them (y < y_j); 0 when it does not, or when it has no neighbour (a
@@ -155,7 +155,7 @@ SWSPH_HD void for_each_deletion_share(const SimConst& c, const GridView2D& grid,
 
 // Eq. 14 applied with the shares P, M a 2D particle gathered from every 3D particle deleted this
 // step: u = (m u + P) / (m + M), m += M. With M = 0 (paper mode) the denominator is m2D_j, with
-// M = m3D / N (conserving mode) it is m2D_j + m3D / N (SPEC 4, Interpretation).
+// M = m3D / N (conserving mode) it is m2D_j + m3D / N (docs/paper.md §4, Interpretation).
 SWSPH_HD void absorb_deletion(float& m, Vec2& u, Vec2 P, float M) {
   const float m_new = m + M;
   u = (1.0f / m_new) * (m * u + P);
@@ -163,7 +163,7 @@ SWSPH_HD void absorb_deletion(float& m, Vec2& u, Vec2 P, float M) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Ghost particles (SPEC 5, eq. 15)
+// Ghost particles (docs/paper.md §5, eq. 15)
 
 // The ghosts of one 2D particle and step are capped, and so is the 2D particle count (checked at
 // setup), so that the ghost scans of both backends, in int offsets, cannot overflow:

@@ -1,5 +1,5 @@
 // SPH smoothing kernels, templated on the dimension they are normalised in.
-// Normalisations: shared/validation/REFERENCES.md section 5 (support radius R, r = |x|).
+// Normalisations: docs/references.md section 5 (support radius R, r = |x|).
 //   poly6        W = C (R^2 - r^2)^3,        C = 4/(pi R^8) in 2D, 315/(64 pi R^9) in 3D
 //   spiky        W = C (R - r)^3,            C = 10/(pi R^5) in 2D, 15/(pi R^6) in 3D
 //   cubic spline W = C f(q), q = r/R,        C = 40/(7 pi R^2) in 2D, 8/(pi R^3) in 3D,

@@ -1,4 +1,4 @@
-// Position Based Fluids (SPEC 2; Macklin & Mueller 2013, "Position Based Fluids", ACM TOG 32(4)),
+// Position Based Fluids (docs/paper.md §2; Macklin & Mueller 2013, "Position Based Fluids", ACM TOG 32(4)),
 // the per-particle math of every PBF stage, written once for both backends. docs/pbf.md gives
 // the discrete equations, the constants and the collision rules.
 //
@@ -355,7 +355,7 @@ SWSPH_HD PbfBoundary pbf_boundary(const SimConst& c, Vec3 p) {
   return out;
 }
 
-// ---- density constraint (Macklin eq. 1, 2, 8, 9, 11) ----
+// ---- density constraint (M&M eq. 1, 2, 8, 9, 11) ----
 
 // C_i = max(rho_i / rho0 - 1, 0): compression only (unilateral), so particles at the free
 // surface, which lack neighbours, are not pulled together (no clustering; docs/pbf.md).
@@ -364,8 +364,8 @@ SWSPH_HD float pbf_constraint(float rho, float rho0) {
   return C > 0.0f ? C : 0.0f;
 }
 
-// lambda_i = -C_i / (sum_k |grad_{p_k} C_i|^2 + eps)  (eq. 11), with
-//   grad_{p_i} C_i = V sum_j grad W_ij,  grad_{p_j} C_i = -V grad W_ij  (eq. 8).
+// lambda_i = -C_i / (sum_k |grad_{p_k} C_i|^2 + eps)  (M&M eq. 11), with
+//   grad_{p_i} C_i = V sum_j grad W_ij,  grad_{p_j} C_i = -V grad W_ij  (M&M eq. 8).
 SWSPH_HD float pbf_lambda(float C, Vec3 grad_i, float sum_grad_j2, float eps) {
   // an isolated particle with eps = 0 has no gradient to move along: no correction
   const float d = length2(grad_i) + sum_grad_j2 + eps;
@@ -373,8 +373,8 @@ SWSPH_HD float pbf_lambda(float C, Vec3 grad_i, float sum_grad_j2, float eps) {
 }
 
 struct PbfDensityLambda {
-  float rho;     // rho_i = m sum_j W(p_i - p_j), self included (eq. 2), plus the solids' part
-  float lambda;  // eq. 11
+  float rho;     // rho_i = m sum_j W(p_i - p_j), self included (M&M eq. 2), plus the solids' part
+  float lambda;  // M&M eq. 11
   Vec3 bgrad;    // the solids' part of grad_{p_i} C_i (pbf_boundary), for pbf_correction
 };
 
@@ -413,7 +413,7 @@ SWSPH_HD PbfDensityLambda pbf_density_lambda(const SimConst& c, const Vec3* p, i
   return out;
 }
 
-// Tensile correction s_corr = -k (W(p_ij) / W(dq))^n (eq. 13). c.scorr_k_lambda carries the units of
+// Tensile correction s_corr = -k (W(p_ij) / W(dq))^n (M&M eq. 13). c.scorr_k_lambda carries the units of
 // lambda (m^2): setup sets it to the table's k divided by the rest lambda denominator.
 SWSPH_HD float pbf_scorr(const SimConst& c, float w) {
   const float q = w / c.scorr_w_dq;
@@ -422,7 +422,7 @@ SWSPH_HD float pbf_scorr(const SimConst& c, float w) {
   return -c.scorr_k_lambda * qn;
 }
 
-// Position correction dp_i = V sum_j (lambda_i + lambda_j + s_corr) grad W_ij (eq. 12, 13; the
+// Position correction dp_i = V sum_j (lambda_i + lambda_j + s_corr) grad W_ij (M&M eq. 12 to 14; the
 // paper writes 1/rho0 with unit masses, V = m / rho0 here), plus lambda_i times the solids'
 // part of grad_{p_i} C_i. The pair term is antisymmetric in (i, j), so corrections of a pair are
 // equal and opposite.
@@ -480,8 +480,8 @@ SWSPH_HD Vec3 pbf_velocity(const SimConst& c, Vec3 x, Vec3 p, Vec3 v_pred) {
 }
 
 struct PbfVortXsph {
-  Vec3 omega;  // omega_i = V sum_j (v_i - v_j) x grad W_ij, the SPH curl of v (eq. 15)
-  Vec3 xsph;   // V sum_j (v_j - v_i) W_ij; XSPH adds c times it to v_i (eq. 17)
+  Vec3 omega;  // omega_i = V sum_j (v_i - v_j) x grad W_ij, the SPH curl of v (M&M eq. 15)
+  Vec3 xsph;   // V sum_j (v_j - v_i) W_ij; XSPH adds c times it to v_i (M&M eq. 17)
 };
 
 // `gfac` as in pbf_density_lambda (for pbf_vorticity_accel).
@@ -503,7 +503,7 @@ SWSPH_HD PbfVortXsph pbf_vorticity_xsph(const SimConst& c, const Vec3* p, const 
   return {V * s.omega, V * s.xsph};
 }
 
-// Vorticity confinement (eq. 16): eta = grad |omega| ~ sum_j (|omega_j| - |omega_i|) grad W_ij
+// Vorticity confinement (M&M eq. 16): eta = grad |omega| ~ sum_j (|omega_j| - |omega_i|) grad W_ij
 // (only its direction is used), N = eta / |eta|, acceleration a = eps (N x omega_i) (eps in
 // m/s; docs/pbf.md). Optional: `omega_len` = |omega| per particle, `gfac` the factors
 // pbf_vorticity_xsph wrote (positions unchanged since).

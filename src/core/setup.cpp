@@ -162,7 +162,7 @@ SimConst make_sim_const(const Scene& s) {
 }
 
 namespace {
-// Courant condition of the explicit 2D step (SPEC §1, eq. 5 integrated with dt): a disturbance
+// Courant condition of the explicit 2D step (docs/paper.md §1, eq. 5 integrated with dt): a disturbance
 // travels at the shallow-water wave speed sqrt(g d) plus the flow speed |u|, and must not cross
 // more than one lattice spacing per step. Beyond that the 2D layer grows unstable (measured on a
 // pool with a raised disc: stable at Courant 1.1, oscillations growing at 1.6, blow-up at 2.3).

@@ -1,4 +1,4 @@
-// The 2D SPH shallow-water layer (SPEC.md section 1), one function per particle and stage,
+// The 2D SPH shallow-water layer (docs/paper.md §1), one function per particle and stage,
 // shared by the CPU and CUDA backends. Kernel: the 2D Wendland C2 of support R (kernels.h); see
 // docs/equations.md for why (the cubic spline clumps at the support radius the dry front needs).
 #pragma once
@@ -48,7 +48,7 @@ SWSPH_HD float boundary_mass(const SimConst& c, const FluidNb& fluid_nb, const F
   return s.den > 0.0f ? c.params.rest_density * (s.num / s.den) * c.boundary_area : 0.0f;
 }
 
-// 2D density rho_i = sum_j m_j W2D(x_i - x_j) over fluid and boundary particles (SPEC 1).
+// 2D density rho_i = sum_j m_j W2D(x_i - x_j) over fluid and boundary particles (docs/paper.md §1).
 // Fluid and boundary neighbours are two sequences (ranks restart at 0 for the boundary).
 template <class FluidNb, class BoundaryNb, class Sum>
 SWSPH_HD float density_2d(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
@@ -105,7 +105,7 @@ SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const FluidNb& fluid_nb, const 
   return (-c.params.gravity / c.params.rest_density) * s.grad_rho - c.params.gravity * gH + c.params.viscosity_2d * s.lap_u + c.ext_accel;
 }
 
-// Long-wave speed clamp |u| <= k sqrt(g h) (paper 3.1.2).
+// Long-wave speed clamp |u| <= k sqrt(g h) (docs/paper.md §1; the original's 3.1.2).
 SWSPH_HD Vec2 clamp_speed(const SimConst& c, Vec2 u, float h) {
   if (c.params.speed_limit_2d <= 0.0f) return u;
   const float umax = c.params.speed_limit_2d * sqrtf(c.params.gravity * fmaxf(h, 0.0f));

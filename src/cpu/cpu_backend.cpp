@@ -141,7 +141,7 @@ GridView3D CpuBackend::grid3d_view() const {
   return {c_.grid3d, grid3_.cell_start.data(), grid3_.cell_end.data()};
 }
 
-// ---- 2D shallow-water stages (SPEC 1) ----
+// ---- 2D shallow-water stages (docs/paper.md §1) ----
 
 void CpuBackend::build_grid_2d() {
   grid2_.build(c_.grid2d, f2_.x.data(), n2_);

@@ -6,6 +6,7 @@
 #include <deque>
 #include <limits>
 
+#include "mesh_diagnostics.h"
 #include "ssm_internal.h"
 #include "swsph/error.hpp"
 #include "swsph/mesh.hpp"

@@ -359,7 +359,7 @@ Image render_image(const Mesh& water, const Scene& scene, const Camera& cam_in,
   img.width = cam_in.width;
   img.height = cam_in.height;
   img.rgb.resize(size_t(img.width) * size_t(img.height) * 3);
-  img.kind.resize(size_t(img.width) * size_t(img.height));
+  img.mask.resize(size_t(img.width) * size_t(img.height));
   for (int y = 0; y < img.height; ++y)
     for (int x = 0; x < img.width; ++x) {
       Vec3 c{0, 0, 0};
@@ -372,7 +372,7 @@ Image render_image(const Mesh& water, const Scene& scene, const Camera& cam_in,
       for (int k = 0; k < 3; ++k)
         img.rgb[3 * o + size_t(k)] =
             uint8_t(std::lround(255.0f * std::pow(clampf(g[k], 0.0f, 1.0f), 1.0f / 2.2f)));
-      img.kind[o] = t.kind[size_t(y * ss + ss / 2) * size_t(t.w) + size_t(x * ss + ss / 2)];
+      img.mask[o] = t.kind[size_t(y * ss + ss / 2) * size_t(t.w) + size_t(x * ss + ss / 2)];
     }
   return img;
 }

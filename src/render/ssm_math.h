@@ -1,5 +1,5 @@
 // Per-particle and per-cell math of the Screen Space Mesh (Mueller, Schirm, Duthaler 2007;
-// SPEC 5, REFERENCES 8), written once as SWSPH_HD inline functions over plain values and used by
+// docs/paper.md §5, docs/references.md section 8), written once as SWSPH_HD inline functions over plain values and used by
 // both meshers: src/render/ssm_cpu.cpp (loops) and src/cuda/ssm_cuda.cu (kernels).
 //
 // Grid: nx x ny nodes, node (i, j) at pixel (i h, j h). Edges: horizontal edge (i, j) joins
@@ -88,7 +88,7 @@ SWSPH_HD int cell_edge(const Grid& g, int i, int j, int k) {
 
 // ---------------------------------------------------------------------------------------------
 // Step 1: splats. Each particle is a sphere of radius r; at a node the splat's depth is the
-// sphere's front depth along the node's viewing ray (REFERENCES 8 writes the orthographic form
+// sphere's front depth along the node's viewing ray (docs/references.md section 8 writes the orthographic form
 // z - r sqrt(1 - d^2 / r_s^2); the exact ray-sphere intersection costs the same and has no
 // O(r^2 / z) perspective error). In view coordinates (right, up, forward) the ray of pixel
 // (u, v) is w = (a, -b, 1), a = (u - cx) / f, b = (v - cy) / f, and a point at depth t is

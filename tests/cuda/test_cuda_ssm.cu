@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "../ssm_test_scenes.h"
+#include "render/mesh_diagnostics.h"
 #include "swsph/mesh.hpp"
 
 using namespace swsph;
