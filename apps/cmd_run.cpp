@@ -130,7 +130,11 @@ int cmd_run(const Args& a) {
               c.refused_spawns, scene.params.max_particles_3d);
   std::printf("  steps per second: %.1f (simulation only), wall time %.2f s\n",
               sim_seconds > 0 ? double(steps) / sim_seconds : 0.0, wall);
-  std::printf("  time per stage (ms per step):\n");
+  if (!solver.stage_timers_available())
+    std::printf("  time per stage: not measured (each step replays one CUDA graph; "
+                "SWSPH_CUDA_GRAPH=0 times the stages)\n");
+  else
+    std::printf("  time per stage (ms per step):\n");
   for (const auto& st : solver.stage_times())
     if (st.seconds > 0)
       std::printf("    %-14s %8.3f\n", st.stage.c_str(), steps > 0 ? 1e3 * st.seconds / double(steps) : 0.0);

@@ -52,16 +52,10 @@ SimConst table1_const() {
 // particles on a ring of radius r around it with surface heights y[k]. Sorted by cell as the
 // backend does; `self` is particle 0's index after sorting.
 struct Hood {
-  std::vector<Vec2> x, u, a;
-  std::vector<float> m, rho, h, hprev;
-  std::vector<Vec3> s, sprev;
-  std::vector<int> id;
+  Fluid2DArrays<HostVector> f;  // every field of the table (fields.h)
   HostGrid grid;
   int self = 0;
-  Fluid2D view() {
-    return {x.data(), u.data(), a.data(), m.data(), rho.data(), h.data(), hprev.data(),
-            s.data(), sprev.data(), id.data(), int(x.size())};
-  }
+  Fluid2D view() { return f.view(int(f.x.size())); }
   GridView2D grid_view(const SimConst& c) const {
     return {c.grid2d, grid.cell_start.data(), grid.cell_end.data()};
   }
@@ -78,20 +72,19 @@ Hood make_hood(const SimConst& c, Vec2 p0, float h, float h_prev, Vec2 a, float 
   }
   Hood hd;
   hd.grid.build(c.grid2d, x.data(), int(x.size()));
-  for (size_t k = 0; k < x.size(); ++k) {
-    const int o = hd.grid.order[k];
-    hd.x.push_back(x[size_t(o)]);
-    hd.s.push_back({x[size_t(o)].x, ys[size_t(o)], x[size_t(o)].z});
-    hd.h.push_back(o == 0 ? h : ys[size_t(o)]);
-    hd.hprev.push_back(o == 0 ? h_prev : ys[size_t(o)]);
-    hd.a.push_back(o == 0 ? a : Vec2{0, 0});
-    hd.u.push_back({0, 0});
-    hd.m.push_back(1.0f);
-    hd.rho.push_back(1.0f);
-    hd.id.push_back(o);
-    if (o == 0) hd.self = int(k);
+  hd.f.resize(x.size());  // every field zero
+  const Fluid2D f = hd.view();
+  for (int k = 0; k < f.n; ++k) {
+    const int o = hd.grid.order[size_t(k)];
+    f.x[k] = x[size_t(o)];
+    f.s[k] = f.s_prev[k] = {x[size_t(o)].x, ys[size_t(o)], x[size_t(o)].z};
+    f.h[k] = o == 0 ? h : ys[size_t(o)];
+    f.h_prev[k] = o == 0 ? h_prev : ys[size_t(o)];
+    f.a[k] = o == 0 ? a : Vec2{0, 0};
+    f.m[k] = f.rho[k] = f.inv_rho[k] = 1.0f;
+    f.id[k] = o;
+    if (o == 0) hd.self = k;
   }
-  hd.sprev = hd.s;
   return hd;
 }
 
@@ -206,13 +199,13 @@ TEST(Delete, BelowEveryNeighbourOnly) {
   std::vector<float> y(8, 0.2f);
   Hood hd = make_hood(c, {0.5f, 0.5f}, 0.2f, 0.2f, {0, 0}, 0.5f * c.delete_radius, y);
   const GridView2D g = hd.grid_view(c);
-  EXPECT_EQ(deletion_neighbours(c, g, hd.s.data(), {0.5f, 0.1f, 0.5f}), 9);
-  EXPECT_EQ(deletion_neighbours(c, g, hd.s.data(), {0.5f, 0.2f, 0.5f}), 0);  // not below (equal)
+  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.5f, 0.1f, 0.5f}), 9);
+  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.5f, 0.2f, 0.5f}), 0);  // not below (equal)
   // one neighbour lower than the particle: kept
-  hd.s[size_t(hd.self == 0 ? 1 : 0)].y = 0.05f;
-  EXPECT_EQ(deletion_neighbours(c, g, hd.s.data(), {0.5f, 0.1f, 0.5f}), 0);
+  hd.f.s[size_t(hd.self == 0 ? 1 : 0)].y = 0.05f;
+  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.5f, 0.1f, 0.5f}), 0);
   // no neighbour at all (dry land): kept
-  EXPECT_EQ(deletion_neighbours(c, g, hd.s.data(), {0.1f, -0.4f, 0.1f}), 0);
+  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.1f, -0.4f, 0.1f}), 0);
 }
 
 TEST(Delete, ShareIsEquation14) {

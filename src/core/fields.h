@@ -30,6 +30,7 @@ enum FieldRole : int { kState = 0, kScratch = 1 };
   X(Vec2, a, kScratch, "acceleration of this step's force pass (eq. 5; read by eq. 11)") \
   X(float, m, kState, "mass (kg)")                                                      \
   X(float, rho, kState, "2D density, mass per area (kg/m^2); read by the boundary pass") \
+  X(float, inv_rho, kScratch, "1 / rho, set by the density pass (read by eq. 5's viscosity)") \
   X(float, h, kState, "depth (eq. 3)")                                                  \
   X(float, h_prev, kScratch, "depth one step before (eq. 6), set by the density pass")  \
   X(Vec3, s, kState, "surface point (x, h + H(x), z)")                                  \

@@ -112,20 +112,38 @@ struct WendlandC2<3> {
   SWSPH_HD static float norm(float R) { return 21.0f / (2.0f * kPi * R * R * R); }
 };
 
+// Wendland C2 with its constants computed once per neighbour loop (a loop that called
+// wendland_W per pair would recompute norm(R), a division, for every pair: the compiler cannot
+// hoist it past the loop's stores). The per-pair arithmetic is the same to the bit.
+template <int D>
+struct WendlandKernel {
+  float inv_R, norm, grad_norm;
+  SWSPH_HD explicit WendlandKernel(float R)
+      : inv_R(1.0f / R),
+        norm(WendlandC2<D>::norm(R)),
+        grad_norm(-20.0f * WendlandC2<D>::norm(R) * (1.0f / (R * R))) {}
+  SWSPH_HD float W(float r) const {
+    const float q = r * inv_R;
+    if (q >= 1.0f) return 0.0f;
+    const float a = 1.0f - q;
+    return norm * a * a * a * a * (1.0f + 4.0f * q);
+  }
+  // dW/dq = -20 C q (1-q)^3, so grad W = -20 C (1-q)^3 / R^2 * x.
+  SWSPH_HD float gradf(float r) const {
+    const float q = r * inv_R;
+    if (q >= 1.0f) return 0.0f;
+    const float a = 1.0f - q;
+    return grad_norm * (a * a * a);
+  }
+};
 template <int D>
 SWSPH_HD float wendland_W(float r, float R) {
-  const float q = r * (1.0f / R);  // 1/R is loop-invariant in a neighbour loop: no division per pair
-  if (q >= 1.0f) return 0.0f;
-  const float a = 1.0f - q;
-  return WendlandC2<D>::norm(R) * a * a * a * a * (1.0f + 4.0f * q);
+  return WendlandKernel<D>(R).W(r);
 }
-// Wendland C2 gradient factor: dW/dq = -20 C q (1-q)^3, so grad W = -20 C (1-q)^3 / R^2 * x.
+// Wendland C2 gradient factor (grad W = gradf * x).
 template <int D>
 SWSPH_HD float wendland_gradf(float r, float R) {
-  const float q = r * (1.0f / R);
-  if (q >= 1.0f) return 0.0f;
-  const float a = 1.0f - q;
-  return (-20.0f * WendlandC2<D>::norm(R) * (1.0f / (R * R))) * (a * a * a);
+  return WendlandKernel<D>(R).gradf(r);
 }
 
 }  // namespace swsph

@@ -18,7 +18,7 @@ float lattice_factor_2d(float s, float R) {
   const int k = int(std::ceil(R / s)) + 1;
   double sum = 0.0;
   for (int i = -k; i <= k; ++i)
-    for (int j = -k; j <= k; ++j) sum += sw_W(s * std::sqrt(float(i * i + j * j)), R);
+    for (int j = -k; j <= k; ++j) sum += SwKernel(R).W(s * std::sqrt(float(i * i + j * j)));
   return float(sum * double(s) * double(s));
 }
 

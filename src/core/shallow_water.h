@@ -10,8 +10,7 @@
 namespace swsph {
 
 // The kernel of the 2D layer, used for density, gradient and viscosity alike.
-SWSPH_HD float sw_W(float r, float R) { return wendland_W<2>(r, R); }
-SWSPH_HD float sw_gradf(float r, float R) { return wendland_gradf<2>(r, R); }
+using SwKernel = WendlandKernel<2>;
 
 // Neighbours of a point on a 2D grid: nb(p, f) calls f(j, x_p - x_j, r^2) for every particle j
 // within the support radius (fluid or boundary particles, by the grid and positions given).
@@ -36,11 +35,12 @@ struct BoundaryMassSums {
 template <class FluidNb, class Sum>
 SWSPH_HD float boundary_mass(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f, Vec2 xb,
                              const Sum& sum) {
+  const SwKernel K(c.support_2d);
   auto acc = sum.start(BoundaryMassSums{0.0f, 0.0f});
   int k = 0;
   fluid_nb(xb, [&](int j, Vec2, float r2) {
     BoundaryMassSums& a = acc.at(k++);
-    const float w = sw_W(sqrtf(r2), c.support_2d) * f.m[j] / f.rho[j];
+    const float w = K.W(sqrtf(r2)) * f.m[j] / f.rho[j];
     a.num += w * f.h[j];
     a.den += w;
   });
@@ -54,11 +54,12 @@ template <class FluidNb, class BoundaryNb, class Sum>
 SWSPH_HD float density_2d(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
                           const BoundaryNb& bnd_nb, const Boundary2D& b, Vec2 xi,
                           const Sum& sum) {
+  const SwKernel K(c.support_2d);
   auto acc = sum.start(0.0f);
   int k = 0;
-  fluid_nb(xi, [&](int j, Vec2, float r2) { acc.at(k++) += f.m[j] * sw_W(sqrtf(r2), c.support_2d); });
+  fluid_nb(xi, [&](int j, Vec2, float r2) { acc.at(k++) += f.m[j] * K.W(sqrtf(r2)); });
   k = 0;
-  bnd_nb(xi, [&](int j, Vec2, float r2) { acc.at(k++) += b.m[j] * sw_W(sqrtf(r2), c.support_2d); });
+  bnd_nb(xi, [&](int j, Vec2, float r2) { acc.at(k++) += b.m[j] * K.W(sqrtf(r2)); });
   return acc.total();
 }
 
@@ -66,6 +67,18 @@ SWSPH_HD float density_2d(const SimConst& c, const FluidNb& fluid_nb, const Flui
 SWSPH_HD float depth_from_density(const SimConst& c, float rho) { return rho / c.params.rest_density; }
 SWSPH_HD Vec3 surface_point(const SimConst& c, Vec2 x, float h) {
   return {x.x, h + c.terrain.height(x), x.z};
+}
+
+// What the density pass writes for particle i from its density rho: the last step's depth and
+// surface point, then density, 1/density, depth and surface point.
+SWSPH_HD void store_density_2d(const SimConst& c, const Fluid2D& f, int i, float rho) {
+  f.h_prev[i] = f.h[i];
+  f.s_prev[i] = f.s[i];
+  const float h = depth_from_density(c, rho);
+  f.rho[i] = rho;
+  f.inv_rho[i] = 1.0f / rho;
+  f.h[i] = h;
+  f.s[i] = surface_point(c, f.x[i], h);
 }
 
 // Acceleration, eq. 5 with rho0 in the denominator:
@@ -84,21 +97,22 @@ SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const FluidNb& fluid_nb, const 
                               const BoundaryNb& bnd_nb, const Boundary2D& b, int i,
                               const Sum& sum) {
   const Vec2 xi = f.x[i], ui = f.u[i];
-  const float inv_rhoi = 1.0f / f.rho[i];
+  const float inv_rhoi = f.inv_rho[i];
+  const SwKernel K(c.support_2d);
   auto acc = sum.start(Accel2DSums{{0.0f, 0.0f}, {0.0f, 0.0f}});
   int k = 0;
   fluid_nb(xi, [&](int j, Vec2 d, float r2) {
     Accel2DSums& a = acc.at(k++);
-    const float gw = sw_gradf(sqrtf(r2), c.support_2d);
+    const float gw = K.gradf(sqrtf(r2));
     a.grad_rho += (f.m[j] * gw) * d;
     // Brookshaw's (x_ij . grad W_ij) / r^2 is gw itself for grad W = gw x (bounded at r = 0 for
     // Wendland C2, so no regularisation is needed)
-    const float vij = 0.5f * f.m[j] * (inv_rhoi + 1.0f / f.rho[j]);
+    const float vij = 0.5f * f.m[j] * (inv_rhoi + f.inv_rho[j]);
     a.lap_u += (2.0f * vij * gw) * (ui - f.u[j]);
   });
   k = 0;
   bnd_nb(xi, [&](int j, Vec2 d, float r2) {
-    acc.at(k++).grad_rho += (b.m[j] * sw_gradf(sqrtf(r2), c.support_2d)) * d;
+    acc.at(k++).grad_rho += (b.m[j] * K.gradf(sqrtf(r2))) * d;
   });
   const Accel2DSums s = acc.total();
   const Vec2 gH = c.terrain.gradient(xi);

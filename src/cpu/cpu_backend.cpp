@@ -227,12 +227,8 @@ void CpuBackend::density_2d() {
     const GridNeighbors2D bnb{gb, b.x, c_.support_2d};
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
-      f.h_prev[i] = f.h[i];
-      f.s_prev[i] = f.s[i];
       const size_t begin = list.size();
-      f.rho[i] = ::swsph::density_2d(c_, nb, f, bnb, b, f.x[i], BackendSum{});
-      f.h[i] = depth_from_density(c_, f.rho[i]);
-      f.s[i] = surface_point(c_, f.x[i], f.h[i]);
+      store_density_2d(c_, f, i, ::swsph::density_2d(c_, nb, f, bnb, b, f.x[i], BackendSum{}));
       nb_thread_[size_t(i)] = t;
       nb_begin_[size_t(i)] = int(begin);
       nb_count_[size_t(i)] = int(list.size() - begin);

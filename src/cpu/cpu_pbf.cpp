@@ -12,6 +12,9 @@ namespace {
 // Below this many particles the loops run on one thread: a fork-join costs more than the work,
 // and far more on a shared, busy machine. Results do not depend on it.
 constexpr int kParallelMin = 8192;
+// Loops with a neighbour search or neighbour sums per particle pay for a fork-join from far
+// fewer particles.
+constexpr int kParallelMinNeighbors = 1024;
 
 // a[k] = a[order[k]] for k < n, through a scratch array
 template <class T>
@@ -55,15 +58,14 @@ void CpuBackend::build_grid_3d() {
 }
 
 namespace {
-// Neighbour search over the sorted grid, in the cell order of grid.h: the host grid holds a run
-// of x-adjacent cells as one index range, so 9 ranges cover the 27 cells. Calls f(j) for j != i
+// Neighbour search over the sorted grid, in the cell order of grid.h. Calls f(j) for j != i
 // within R.
 template <class F>
-void grid_rows(const GridView3D& gv, const Vec3* p, int i, float R2, F&& f) {
+void grid_cells(const GridView3D& gv, const Vec3* p, int i, float R2, F&& f) {
   const Vec3 pi = p[i];
-  for_each_cell_row(gv.g, neighbor_block(gv.g, pi), [&](int first, int last) {
-    const int e = gv.cell_end[last];
-    for (int j = gv.cell_start[first]; j < e; ++j) {
+  for_each_cell(gv.g, neighbor_block(gv.g, pi), [&](int c) {
+    const int e = gv.cell_end[c];
+    for (int j = gv.cell_start[c]; j < e; ++j) {
       if (j == i) continue;
       if (length2(pi - p[j]) < R2) f(j);
     }
@@ -87,11 +89,11 @@ void CpuBackend::build_neighbors_3d() {
     if (nb_rows3_.size() < size_t(n) * stride) nb_rows3_.resize(size_t(n) * stride);
     int* rows = nb_rows3_.data();
     int most = 0;
-#pragma omp parallel for schedule(static) reduction(max : most) if (n >= kParallelMin)
+#pragma omp parallel for schedule(static) reduction(max : most) if (n >= kParallelMinNeighbors)
     for (int i = 0; i < n; ++i) {
       int* l = rows + size_t(i) * stride;
       int k = 0;
-      grid_rows(gv, p, i, R2, [&](int j) {
+      grid_cells(gv, p, i, R2, [&](int j) {
         if (size_t(k) < stride) l[k] = j;
         ++k;
       });
@@ -127,7 +129,7 @@ void CpuBackend::pbf_iterate() {
   float* rho = f.rho;
   float* gfac = nb_gfac3_.data();
   const int* start = nb_start3_.data();
-#pragma omp parallel if (n >= kParallelMin)
+#pragma omp parallel if (n >= kParallelMinNeighbors)
   {
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
@@ -158,7 +160,7 @@ void CpuBackend::pbf_finalize() {
   float* gfac = nb_gfac3_.data();
   float* wlen = f.rho;  // |omega|; the densities are not needed after the iterations
   const int* start = nb_start3_.data();
-#pragma omp parallel if (n >= kParallelMin)
+#pragma omp parallel if (n >= kParallelMinNeighbors)
   {
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) v[i] = pbf_velocity(c_, x[i], p[i], v[i]);

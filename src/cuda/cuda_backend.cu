@@ -91,13 +91,7 @@ __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Flui
   const Vec2 xi = f.x[i];
   const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
   const float rho = ::swsph::density_2d(c, fnb, f, bnb, b, xi, cuda::GroupSum<G>{t.mask});
-  if (t.lane != 0) return;
-  f.h_prev[i] = f.h[i];
-  f.s_prev[i] = f.s[i];
-  const float h = depth_from_density(c, rho);
-  f.rho[i] = rho;
-  f.h[i] = h;
-  f.s[i] = surface_point(c, xi, h);
+  if (t.lane == 0) store_density_2d(c, f, i, rho);
 }
 
 __global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
