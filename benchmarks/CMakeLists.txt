@@ -6,3 +6,8 @@ foreach(src ${SWSPH_BENCH_SOURCES})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_compile_definitions(${name} PRIVATE SWSPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
+
+# the soak run (a plain program: long runs with periodic checks, docs/testing.md)
+add_executable(soak ${CMAKE_CURRENT_SOURCE_DIR}/soak.cpp)
+target_link_libraries(soak PRIVATE swsph nlohmann_json::nlohmann_json)
+target_compile_definitions(soak PRIVATE SWSPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

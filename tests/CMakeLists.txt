@@ -16,6 +16,17 @@ endforeach()
 target_compile_definitions(test_cli PRIVATE SWSPH_CLI="$<TARGET_FILE:swsph_cli>")
 add_dependencies(test_cli swsph_cli)
 
+# the scene fuzzer (tests/fuzz): a seeded mutation driver over the paper's scenes and the corpus
+# of inputs that once found bugs; a bounded run is a test of the suite
+set(SWSPH_FUZZ_SECONDS 20 CACHE STRING "Seconds the fuzz test mutates scenes for")
+add_executable(fuzz_scenes ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_scenes.cpp)
+target_link_libraries(fuzz_scenes PRIVATE swsph nlohmann_json::nlohmann_json)
+target_include_directories(fuzz_scenes PRIVATE ${PROJECT_SOURCE_DIR}/src)
+add_test(NAME FuzzScenes
+         COMMAND fuzz_scenes ${PROJECT_SOURCE_DIR}/scenes ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus
+                 --seconds ${SWSPH_FUZZ_SECONDS} --seed 1 --out ${CMAKE_CURRENT_BINARY_DIR}/fuzz-failures)
+set_tests_properties(FuzzScenes PROPERTIES TIMEOUT 900 LABELS fuzz)
+
 if(SWSPH_HAVE_CUDA)
   file(GLOB SWSPH_CUDA_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cuda/test_*.cu
        ${CMAKE_CURRENT_SOURCE_DIR}/cuda/test_*.cpp)

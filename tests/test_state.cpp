@@ -1,0 +1,165 @@
+// The particle state as one host structure (src/core/state.h, from the field table of fields.h):
+// a backend's state read and written back continues bit for bit, bad states are refused by name,
+// and the generated operations follow the table's roles.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "core/setup.h"
+#include "core/step_sequence.h"
+#include "cpu/cpu_backend.h"
+#include "swsph/swsph.hpp"
+
+namespace {
+
+using namespace swsph;
+
+// A basin with a raised dam and a falling 3D block: spawning, deletion and ghosts within tens
+// of steps.
+Scene basin() {
+  Scene s;
+  s.name = "state_basin";
+  s.domain_min = {0.0f, -0.2f, 0.0f};
+  s.domain_max = {1.2f, 1.2f, 0.6f};
+  Water2D dam;
+  dam.min_x = 0.0f; dam.max_x = 0.35f; dam.min_z = 0.0f; dam.max_z = 0.6f; dam.depth = 0.35f;
+  Water2D pool;
+  pool.min_x = 0.0f; pool.max_x = 1.2f; pool.min_z = 0.0f; pool.max_z = 0.6f; pool.depth = 0.1f;
+  s.water_2d = {dam, pool};
+  Water3D block;
+  block.min = {0.8f, 0.3f, 0.2f};
+  block.max = {1.0f, 0.45f, 0.4f};
+  block.velocity = {-0.3f, -1.0f, 0.0f};
+  s.water_3d = {block};
+  Params& p = s.params;
+  p.spacing_2d = 0.03f;
+  p.spacing_3d = 0.03f;
+  p.max_particles_3d = 8000;
+  p.max_ghosts = 20000;
+  p.gamma_3d = 1.0f;
+  p.gamma_top = 0.02f;
+  p.gamma_steep = 0.05f;
+  return s;
+}
+
+struct CpuRun {
+  SimConst c;
+  InitialState init;
+  StepPlan plan;
+  CpuBackend b;
+  explicit CpuRun(const Scene& s)
+      : c(make_sim_const(s)), init(make_initial_state(s, c)), plan(make_step_plan(c, true)) {
+    plan.timers = false;
+    b.upload(init, c);
+    prime(b);
+  }
+  void steps(int n) {
+    for (int k = 0; k < n; ++k) step_sequence(b, plan);
+  }
+};
+
+}  // namespace
+namespace swsph {
+bool operator==(Vec2 a, Vec2 b) { return a.x == b.x && a.z == b.z; }
+bool operator==(Vec3 a, Vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
+}  // namespace swsph
+namespace {
+
+void expect_same_state(const ParticleState& a, const ParticleState& b) {
+  ASSERT_EQ(a.n2, b.n2);
+  ASSERT_EQ(a.n3, b.n3);
+  visit_fields_2d([&](FieldInfo fi, const auto& x, const auto& y) {
+    if (fi.role == kState) EXPECT_TRUE(x == y) << "2D field " << fi.name;
+  }, a.f2, b.f2);
+  visit_fields_3d([&](FieldInfo fi, const auto& x, const auto& y) {
+    if (fi.role == kState) EXPECT_TRUE(x == y) << "3D field " << fi.name;
+  }, a.f3, b.f3);
+  EXPECT_TRUE(a.ghosts == b.ghosts);
+  EXPECT_EQ(a.counters.spawned, b.counters.spawned);
+  EXPECT_EQ(a.counters.deleted, b.counters.deleted);
+  EXPECT_EQ(a.counters.next_id3, b.counters.next_id3);
+}
+
+TEST(ParticleState, WrittenBackIntoAFreshBackendContinuesBitForBit) {
+  const Scene s = basin();
+  CpuRun a(s);
+  a.steps(60);
+  ParticleState mid;
+  a.b.read_state(mid, StateParts{});
+  ASSERT_GT(mid.n3, 0);
+  ASSERT_GT(mid.counters.spawned + mid.counters.deleted, 0u) << "the scene should couple";
+  CpuRun b(s);  // a fresh solver of the same scene, then the state
+  b.b.write_state(mid);
+  a.steps(40);
+  b.steps(40);
+  ParticleState ea, eb;
+  a.b.read_state(ea, StateParts{});
+  b.b.read_state(eb, StateParts{});
+  expect_same_state(ea, eb);
+}
+
+TEST(ParticleState, AStateThatDoesNotFitIsRefusedByName) {
+  const Scene s = basin();
+  CpuRun a(s);
+  a.steps(5);
+  ParticleState st;
+  a.b.read_state(st, StateParts{});
+  auto refused = [&](ParticleState bad, const std::string& words) {
+    try {
+      a.b.write_state(bad);
+      ADD_FAILURE() << "accepted a state that should be refused (" << words << ")";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  ParticleState two = st;
+  two.resize(st.n2 + 1, st.n3);
+  refused(two, "2D particles");
+  ParticleState many = st;
+  many.resize(st.n2, s.params.max_particles_3d + 1);
+  many.counters.n3 = many.n3;
+  refused(many, "max_particles_3d");
+  ParticleState counts = st;
+  counts.counters.n3 += 1;
+  refused(counts, "counters");
+  ParticleState bmass = st;
+  bmass.boundary_mass.pop_back();
+  refused(bmass, "boundary");
+  ParticleState ragged = st;
+  ragged.f2.h.pop_back();
+  refused(ragged, "length");
+  // nothing of the refused states went in: the backend continues as if untouched
+  ParticleState after;
+  a.b.read_state(after, StateParts{});
+  expect_same_state(st, after);
+}
+
+TEST(FieldTable, RolesDriveCopyAndReset) {
+  Fluid3DArrays<HostVector> a;
+  a.resize(2);
+  const Fluid3D f = a.view(2, 2);
+  init_particle_3d(f, 0, {1, 2, 3}, {4, 5, 6}, 7);
+  EXPECT_EQ(f.x[0].y, 2.0f);
+  EXPECT_EQ(f.p[0].z, 3.0f);  // the predicted position starts at x
+  EXPECT_EQ(f.v[0].x, 4.0f);
+  EXPECT_EQ(f.id[0], 7);
+  EXPECT_EQ(f.lambda[0], 0.0f);
+  f.lambda[0] = 9.0f;  // scratch
+  f.rho[1] = 5.0f;
+  copy_state_3d(f, 1, f, 0);
+  EXPECT_EQ(f.x[1].x, 1.0f);
+  EXPECT_EQ(f.id[1], 7);
+  EXPECT_EQ(f.lambda[1], 0.0f) << "scratch fields are not copied";
+  EXPECT_EQ(f.rho[1], 5.0f);
+  size_t b3 = 0, n3 = 0;
+  visit_fields_3d([&](FieldInfo fi) {
+    b3 += fi.bytes;
+    EXPECT_EQ(fi.index, int(n3));
+    ++n3;
+  });
+  EXPECT_EQ(n3, size_t(Field3D::kCount));
+  EXPECT_EQ(b3, field_bytes_3d());
+  EXPECT_EQ(field_bytes_3d(), 4 * sizeof(Vec3) + 2 * sizeof(float) + sizeof(int) + sizeof(Vec3));
+}
+
+}  // namespace
