@@ -3,6 +3,9 @@
 // and the generated operations follow the table's roles.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "core/setup.h"
@@ -132,6 +135,100 @@ TEST(ParticleState, AStateThatDoesNotFitIsRefusedByName) {
   ParticleState after;
   a.b.read_state(after, StateParts{});
   expect_same_state(st, after);
+}
+
+std::string temp_path(const std::string& name) {
+  return (::testing::TempDir().empty() ? std::string("/tmp/") : ::testing::TempDir()) + name;
+}
+
+void expect_same_snapshot(const Snapshot& a, const Snapshot& b) {
+  EXPECT_EQ(a.id2, b.id2);
+  EXPECT_EQ(a.x2, b.x2);
+  EXPECT_EQ(a.z2, b.z2);
+  EXPECT_EQ(a.y2, b.y2);
+  EXPECT_EQ(a.vx2, b.vx2);
+  EXPECT_EQ(a.mass2, b.mass2);
+  EXPECT_EQ(a.id3, b.id3);
+  EXPECT_EQ(a.x3, b.x3);
+  EXPECT_EQ(a.vy3, b.vy3);
+  EXPECT_EQ(a.xg, b.xg);
+  EXPECT_EQ(a.time, b.time);
+  EXPECT_EQ(a.step, b.step);
+}
+
+TEST(SaveRestore, StepsEqualStepsSaveRestoreSteps) {
+  const Scene s = basin();
+  const std::string path = temp_path("swsph_state_a.bin");
+  Solver whole(s, "cpu");
+  whole.run(70);
+  {
+    Solver first(s, "cpu");
+    first.run(30);
+    first.save(path);
+  }
+  Solver resumed(s, "cpu");
+  resumed.run(3);  // whatever it did before is replaced
+  resumed.restore(path);
+  EXPECT_EQ(resumed.steps(), 30);
+  resumed.run(40);
+  expect_same_snapshot(whole.snapshot(), resumed.snapshot());
+  const Counters a = whole.counters(), b = resumed.counters();
+  EXPECT_GT(a.spawned, 0);
+  EXPECT_EQ(a.spawned, b.spawned);
+  EXPECT_EQ(a.deleted, b.deleted);
+  EXPECT_EQ(a.n3d, b.n3d);
+  std::remove(path.c_str());
+}
+
+TEST(SaveRestore, ABadFileIsRefusedByNameAndChangesNothing) {
+  const Scene s = basin();
+  const std::string path = temp_path("swsph_state_b.bin");
+  Solver src(s, "cpu");
+  src.run(20);
+  src.save(path);
+  std::ifstream in(path, std::ios::binary);
+  const std::string good((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(good.size(), 1000u);
+
+  Solver dst(s, "cpu");
+  dst.run(5);
+  const Snapshot before = dst.snapshot();
+  auto refused = [&](const std::string& bytes, const std::string& words) {
+    const std::string p = temp_path("swsph_state_bad.bin");
+    std::ofstream(p, std::ios::binary) << bytes;
+    try {
+      dst.restore(p);
+      ADD_FAILURE() << "accepted a bad state file (" << words << ")";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+    std::remove(p.c_str());
+  };
+  refused("not a state at all, just text", "not a swsph state file");
+  refused(good.substr(0, good.size() / 2), "truncated");
+  refused(good.substr(0, 30), "truncated");
+  std::string v = good;
+  v[8] = char(99);  // the version after the 8-byte magic
+  refused(v, "format version 99");
+  expect_same_snapshot(before, dst.snapshot());
+  EXPECT_EQ(dst.steps(), 5);
+
+  Scene other = s;
+  other.params.gamma_3d = 1.25f;
+  Solver elsewhere(other, "cpu");
+  try {
+    elsewhere.restore(path);
+    ADD_FAILURE() << "a state of another scene was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("another scene"), std::string::npos) << e.what();
+  }
+  try {
+    dst.restore(temp_path("no_such_state_file.bin"));
+    ADD_FAILURE() << "a missing file was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot open"), std::string::npos) << e.what();
+  }
+  std::remove(path.c_str());
 }
 
 TEST(FieldTable, RolesDriveCopyAndReset) {

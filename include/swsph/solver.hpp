@@ -1,6 +1,7 @@
 // The solver: built from a scene and a backend choice ("cpu", "cuda" or "auto"), it advances the
 // hybrid 2D shallow-water + 3D PBF simulation one step at a time.
 #pragma once
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -107,10 +108,20 @@ class Solver {
   // The CUDA backend's device arrays (DeviceArrays above; all null on the CPU backend).
   DeviceArrays device_arrays() const;
 
+  // Save and restore: the whole simulation state (every particle field, counters, clock) to a
+  // versioned binary file and back (docs/state-file.md). Restoring into a solver of the same
+  // scene continues bit for bit on the backend that saved it; any backend reads any backend's
+  // file. save() writes a temporary file beside `path` and renames it, so a reader never sees
+  // half a file. restore() refuses, naming why, a file of another scene, version or build, or a
+  // truncated one, and then changes nothing. Both throw swsph::Error.
+  void save(const std::string& path) const;
+  void restore(const std::string& path);
+
  private:
   Scene scene_;
   std::unique_ptr<Backend> backend_;
   std::unique_ptr<StepPlan> plan_;  // the stages a step runs (src/core/step_sequence.h)
+  uint64_t fingerprint_ = 0;        // of the scene, for saved states
   double time_ = 0.0;
   long steps_ = 0;
 };

@@ -1,6 +1,12 @@
 #include "swsph/solver.hpp"
 
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+
 #include "setup.h"
+#include "state_file.h"
 #include "step_sequence.h"
 #include "swsph/error.hpp"
 
@@ -60,6 +66,7 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
   if (init.x2.empty() && init.x3.empty())
     throw Error("scene '" + scene_.name + "': no water (no 2D or 3D particle was filled)");
   plan_ = std::make_unique<StepPlan>(make_step_plan(c, !init.x2.empty()));
+  fingerprint_ = scene_fingerprint(scene_);
   backend_ = make_backend(options);
   backend_->upload(init, c);
   prime(*backend_);
@@ -100,6 +107,39 @@ std::vector<StageTime> Solver::stage_times() const {
 }
 
 void Solver::reset_stage_times() { backend_->reset_timers(); }
+
+void Solver::save(const std::string& path) const {
+  ParticleState s;
+  backend_->read_state(s, StateParts{});
+  StateFileHeader h;
+  h.scene_fingerprint = fingerprint_;
+  h.time = time_;
+  h.steps = steps_;
+  h.backend = backend_->name();
+  const std::string tmp = path + ".part";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw Error("save: cannot write " + tmp + ": " + std::strerror(errno));
+    write_state_file(out, h, s);
+    out.close();
+    if (!out) throw Error("save: writing " + tmp + " failed: " + std::strerror(errno));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
+    std::remove(tmp.c_str());
+    throw Error("save: cannot move " + tmp + " to " + path + ": " + why);
+  }
+}
+
+void Solver::restore(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("restore: cannot open " + path + ": " + std::strerror(errno));
+  StateFileHeader h;
+  const ParticleState s = read_state_file(in, fingerprint_, &h, "restore: " + path);
+  backend_->write_state(s);  // checks the counts first: nothing changes when it throws
+  time_ = h.time;
+  steps_ = long(h.steps);
+}
 
 DeviceArrays Solver::device_arrays() const {
   DeviceArrays d;

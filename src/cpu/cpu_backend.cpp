@@ -44,12 +44,15 @@ constexpr int kParallelMin = 8192;
 // a[k] = a[order[k]] for the first n entries (O(n), not O(capacity)).
 template <class T>
 void permute(std::vector<T>& a, const std::vector<int>& order, size_t n, bool parallel) {
-  static thread_local std::vector<T> scratch;
+  static thread_local std::vector<T> scratch;  // the calling thread's (taken before the loop)
   if (scratch.size() < n) scratch.resize(n);
+  T* s = scratch.data();
+  T* d = a.data();
+  const int* o = order.data();
   const int nn = int(n);
 #pragma omp parallel for schedule(static) if (parallel && nn >= kParallelMin)
-  for (int k = 0; k < nn; ++k) scratch[size_t(k)] = a[size_t(order[size_t(k)])];
-  std::copy(scratch.begin(), scratch.begin() + std::ptrdiff_t(n), a.begin());
+  for (int k = 0; k < nn; ++k) s[k] = d[o[k]];
+  std::copy(s, s + nn, d);
 }
 
 // The arrays are allocated at their capacities up front; a capacity the machine cannot hold is

@@ -447,6 +447,55 @@ Aggregates aggregates(const Snapshot& s, float m3) {
   return a;
 }
 
+// ---- GPU: saved states ----
+
+bool same_snapshot(const Snapshot& a, const Snapshot& b) {
+  return a.id2 == b.id2 && a.x2 == b.x2 && a.z2 == b.z2 && a.vx2 == b.vx2 && a.mass2 == b.mass2 &&
+         a.id3 == b.id3 && a.x3 == b.x3 && a.vy3 == b.vy3 && a.step == b.step;
+}
+
+TEST(CudaState, SaveRestoreContinuesBitwiseAndCrossesBackends) {
+  REQUIRE_GPU();
+  const Scene s = splash_basin(false);
+  const std::string dir = ::testing::TempDir().empty() ? "/tmp/" : ::testing::TempDir();
+  const std::string pg = dir + "swsph_cuda_state.bin", pc = dir + "swsph_cpu_state.bin";
+  Solver whole(s, "cuda");
+  whole.run(70);
+  {
+    Solver first(s, "cuda");
+    first.run(30);
+    first.save(pg);
+    Solver cpu(s, "cpu");
+    cpu.run(30);
+    cpu.save(pc);
+  }
+  Solver resumed(s, "cuda");
+  resumed.restore(pg);
+  resumed.run(40);
+  EXPECT_TRUE(same_snapshot(whole.snapshot(), resumed.snapshot()))
+      << "CUDA: 70 steps differ from 30 + save + restore + 40";
+  EXPECT_EQ(whole.counters().spawned, resumed.counters().spawned);
+  // a CPU state on the GPU and a GPU state on the CPU: the state arrives whole
+  Solver g_from_c(s, "cuda"), c_from_g(s, "cpu");
+  g_from_c.restore(pc);
+  c_from_g.restore(pg);
+  Solver c30(s, "cpu");
+  c30.run(30);
+  EXPECT_TRUE(same_snapshot(g_from_c.snapshot(), c30.snapshot()));
+  Solver g30(s, "cuda");
+  g30.run(30);
+  EXPECT_TRUE(same_snapshot(c_from_g.snapshot(), g30.snapshot()));
+  // and runs on: the GPU continuing the CPU's state stays with the CPU (flat terrain: bitwise)
+  g_from_c.run(20);
+  c30.run(20);
+  const Aggregates a = aggregates(c30.snapshot(), s.params.mass_3d());
+  const Aggregates b = aggregates(g_from_c.snapshot(), s.params.mass_3d());
+  EXPECT_EQ(a.n3, b.n3);
+  EXPECT_LE(std::fabs(a.mass - b.mass) / a.mass, 1e-6);
+  std::remove(pg.c_str());
+  std::remove(pc.c_str());
+}
+
 // The CPU run again with one 2D particle moved by one float ulp: how far two runs that differ
 // by rounding drift apart in `steps` steps (the noise floor of any CPU/GPU comparison).
 Aggregates perturbed_cpu_run(const Scene& scene, int steps) {

@@ -1,0 +1,195 @@
+#include "state_file.h"
+
+#include <cstring>
+#include <istream>
+#include <ostream>
+#include <vector>
+
+#include "swsph/error.hpp"
+#include "swsph/params.hpp"
+
+namespace swsph {
+
+namespace {
+
+constexpr char kMagic[8] = {'S', 'W', 'S', 'P', 'H', 'S', 'T', '\n'};
+
+// FNV-1a over the bytes of values fed one by one (no struct padding is ever hashed).
+struct Fnv {
+  uint64_t h = 1469598103934665603ull;
+  void bytes(const void* p, size_t n) {
+    const auto* c = static_cast<const unsigned char*>(p);
+    for (size_t k = 0; k < n; ++k) h = (h ^ c[k]) * 1099511628211ull;
+  }
+  template <class T>
+  void add(const T& v) {
+    bytes(&v, sizeof v);
+  }
+  void add_floats(std::initializer_list<float> v) {
+    for (float x : v) add(x);
+  }
+};
+
+struct Writer {
+  std::ostream& o;
+  void bytes(const void* p, size_t n) { o.write(static_cast<const char*>(p), std::streamsize(n)); }
+  template <class T>
+  void put(const T& v) {
+    bytes(&v, sizeof v);
+  }
+  void text(const std::string& s) {
+    put(uint32_t(s.size()));
+    bytes(s.data(), s.size());
+  }
+  template <class T>
+  void array(const char* name, const std::vector<T>& a) {
+    text(name);
+    put(uint32_t(sizeof(T)));
+    put(uint64_t(a.size()));
+    bytes(a.data(), a.size() * sizeof(T));
+  }
+};
+
+struct Reader {
+  std::istream& i;
+  const std::string& what;
+  [[noreturn]] void fail(const std::string& why) const { throw Error(what + ": " + why); }
+  void bytes(void* p, size_t n, const char* item) {
+    i.read(static_cast<char*>(p), std::streamsize(n));
+    if (size_t(i.gcount()) != n) fail(std::string("truncated (ends inside ") + item + ")");
+  }
+  template <class T>
+  T get(const char* item) {
+    T v;
+    bytes(&v, sizeof v, item);
+    return v;
+  }
+  std::string text(const char* item) {
+    const uint32_t n = get<uint32_t>(item);
+    if (n > 4096) fail(std::string("corrupt (") + item + " of " + std::to_string(n) + " bytes)");
+    std::string s(n, '\0');
+    bytes(&s[0], n, item);
+    return s;
+  }
+  // An array saved under `name` with elements of sizeof(T), `count` of them.
+  template <class T>
+  void array(const char* name, std::vector<T>& a, uint64_t count) {
+    const std::string got = text("a field name");
+    if (got != name) fail("field '" + got + "' where this build has '" + name + "'");
+    const uint32_t es = get<uint32_t>(name);
+    if (es != sizeof(T))
+      fail("field '" + got + "' has " + std::to_string(es) + "-byte elements, this build " +
+           std::to_string(sizeof(T)));
+    const uint64_t n = get<uint64_t>(name);
+    if (n != count)
+      fail("field '" + got + "' holds " + std::to_string(n) + " entries, expected " +
+           std::to_string(count));
+    a.resize(size_t(n));
+    bytes(a.data(), size_t(n) * sizeof(T), name);
+  }
+};
+
+}  // namespace
+
+uint64_t scene_fingerprint(const Scene& s) {
+  Fnv f;
+  for (const ParamInfo& p : params_table()) {
+    f.bytes(p.name.data(), p.name.size());
+    f.add(get_param(s.params, p.name));
+  }
+  for (int k = 0; k < 3; ++k) f.add_floats({s.domain_min[size_t(k)], s.domain_max[size_t(k)]});
+  const TerrainDesc& t = s.terrain;
+  f.add(int(t.type));
+  f.add_floats({t.height, t.slope_x, t.slope_z, t.map_min_x, t.map_min_z, t.map_max_x,
+                t.map_max_z, t.height_scale});
+  for (const Bump& b : t.bumps) f.add_floats({b.cx, b.cz, b.radius, b.height});
+  for (float h : t.heights) f.add(h);
+  for (const Obstacle& o : s.obstacles) {
+    f.add(int(o.type));
+    f.add_floats({o.min_x, o.min_z, o.max_x, o.max_z, o.cx, o.cz, o.radius, o.top});
+  }
+  for (const Water2D& w : s.water_2d) {
+    f.add(int(w.shape));
+    f.add(w.has_surface);
+    f.add_floats({w.min_x, w.min_z, w.max_x, w.max_z, w.cx, w.cz, w.radius, w.depth, w.surface,
+                  w.vx, w.vz});
+  }
+  for (const Water3D& w : s.water_3d) {
+    f.add(int(w.shape));
+    for (int k = 0; k < 3; ++k)
+      f.add_floats({w.min[size_t(k)], w.max[size_t(k)], w.center[size_t(k)], w.velocity[size_t(k)]});
+    f.add(w.radius);
+  }
+  return f.h;
+}
+
+void write_state_file(std::ostream& out, const StateFileHeader& h, const ParticleState& s) {
+  Writer w{out};
+  w.bytes(kMagic, sizeof kMagic);
+  w.put(kStateFileVersion);
+  w.put(h.scene_fingerprint);
+  w.put(h.time);
+  w.put(h.steps);
+  w.text(h.backend);
+  w.put(int64_t(s.n2));
+  w.put(int64_t(s.n3));
+  w.put(int64_t(s.boundary_mass.size()));
+  w.put(int64_t(s.ghosts.size()));
+  const LiveCounters& k = s.counters;
+  w.put(int64_t(k.next_id3));
+  for (unsigned long long c : {k.spawned, k.refused_spawns, k.deleted, k.ghosts_dropped})
+    w.put(uint64_t(c));
+  visit_fields_2d([&](FieldInfo fi, const auto& a) { w.array(fi.name, a); }, s.f2);
+  visit_fields_3d([&](FieldInfo fi, const auto& a) { w.array(fi.name, a); }, s.f3);
+  w.array("boundary_mass", s.boundary_mass);
+  w.array("ghosts", s.ghosts);
+  w.bytes(kMagic, sizeof kMagic);  // end marker
+  if (!out) throw Error("writing the state failed (disk full or not writable?)");
+}
+
+ParticleState read_state_file(std::istream& in, uint64_t expect_fingerprint, StateFileHeader* hp,
+                              const std::string& what) {
+  Reader r{in, what};
+  char magic[sizeof kMagic];
+  in.read(magic, sizeof magic);
+  if (size_t(in.gcount()) != sizeof magic || std::memcmp(magic, kMagic, sizeof magic) != 0)
+    r.fail("not a swsph state file");
+  const uint32_t version = r.get<uint32_t>("the version");
+  if (version != kStateFileVersion)
+    r.fail("format version " + std::to_string(version) + ", this build reads version " +
+           std::to_string(kStateFileVersion));
+  StateFileHeader h;
+  h.scene_fingerprint = r.get<uint64_t>("the header");
+  if (h.scene_fingerprint != expect_fingerprint)
+    r.fail("saved from another scene (its parameters, domain, terrain, obstacles or water differ "
+           "from this solver's)");
+  h.time = r.get<double>("the header");
+  h.steps = r.get<int64_t>("the header");
+  h.backend = r.text("the header");
+  const int64_t n2 = r.get<int64_t>("the counts"), n3 = r.get<int64_t>("the counts");
+  const int64_t nb = r.get<int64_t>("the counts"), ng = r.get<int64_t>("the counts");
+  if (n2 < 0 || n3 < 0 || nb < 0 || ng < 0 || n2 > (int64_t(1) << 31) || n3 > (int64_t(1) << 31) ||
+      nb > (int64_t(1) << 31) || ng > (int64_t(1) << 31))
+    r.fail("corrupt particle counts");
+  ParticleState s;
+  s.n2 = int(n2);
+  s.n3 = int(n3);
+  s.counters.n3 = int(n3);
+  s.counters.n_ghosts = int(ng);
+  s.counters.next_id3 = int(r.get<int64_t>("the counters"));
+  s.counters.spawned = r.get<uint64_t>("the counters");
+  s.counters.refused_spawns = r.get<uint64_t>("the counters");
+  s.counters.deleted = r.get<uint64_t>("the counters");
+  s.counters.ghosts_dropped = r.get<uint64_t>("the counters");
+  visit_fields_2d([&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n2)); }, s.f2);
+  visit_fields_3d([&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n3)); }, s.f3);
+  r.array("boundary_mass", s.boundary_mass, uint64_t(nb));
+  r.array("ghosts", s.ghosts, uint64_t(ng));
+  char end[sizeof kMagic];
+  r.bytes(end, sizeof end, "the end marker");
+  if (std::memcmp(end, kMagic, sizeof end) != 0) r.fail("corrupt (no end marker)");
+  if (hp) *hp = h;
+  return s;
+}
+
+}  // namespace swsph

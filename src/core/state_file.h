@@ -1,0 +1,36 @@
+// Saved simulation states (Solver::save / Solver::restore): a versioned binary file of the whole
+// ParticleState (state.h) with the solver's clock and a fingerprint of the scene it belongs to.
+// docs/state-file.md gives the layout.
+#pragma once
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+
+#include "state.h"
+#include "swsph/scene.hpp"
+
+namespace swsph {
+
+constexpr uint32_t kStateFileVersion = 1;
+
+struct StateFileHeader {
+  uint64_t scene_fingerprint = 0;  // scene_fingerprint() of the scene that produced the state
+  double time = 0.0;               // simulated seconds
+  int64_t steps = 0;               // steps taken
+  std::string backend;             // the backend that wrote it (informational: any backend reads it)
+};
+
+// A hash of what a state depends on: every parameter's value, the domain, the water regions,
+// bodies, obstacles and terrain description. Two scenes with the same fingerprint build the same
+// initial particles.
+uint64_t scene_fingerprint(const Scene& s);
+
+// Writes the header and every field of the state (by the field table's names and sizes).
+void write_state_file(std::ostream& out, const StateFileHeader& h, const ParticleState& s);
+// Reads a file written by write_state_file. Refuses, naming why, a file that is not a state file,
+// of another format version, truncated, of another scene than `expect_fingerprint`, or whose
+// fields are not this build's (name, element size). `what` names the file in messages.
+ParticleState read_state_file(std::istream& in, uint64_t expect_fingerprint, StateFileHeader* h,
+                              const std::string& what);
+
+}  // namespace swsph
