@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iomanip>
 #include <sstream>
+#include <emmintrin.h>
 #include <unistd.h>
 
 #include <memory>
@@ -155,11 +156,61 @@ void CpuBackend::build_grid_2d() {
       f2_);
 }
 
+namespace {
+// The CPU's 2D grid walk: the cells in grid.h's order (for_each_cell), each cell's candidates
+// tested four at a time with SSE2. The test computes exactly length2(p - x_j) (the same float
+// subtractions, products and sum, no contraction), so the hits, their order and their (d, r^2)
+// are those of for_each_neighbor, to the bit: only the rejection of non-neighbours is faster.
+template <class F>
+void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, float R, F&& f) {
+  static_assert(sizeof(Vec2) == 2 * sizeof(float), "Vec2 is two packed floats");
+  const float R2 = R * R;
+  const __m128 px = _mm_set1_ps(p.x), pz = _mm_set1_ps(p.z), rr = _mm_set1_ps(R2);
+  for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
+    int j = grid.cell_start[c];
+    const int end = grid.cell_end[c];
+    for (; j + 4 <= end; j += 4) {
+      const __m128 a = _mm_loadu_ps(&pos[j].x), b = _mm_loadu_ps(&pos[j + 2].x);
+      const __m128 dx = _mm_sub_ps(px, _mm_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));
+      const __m128 dz = _mm_sub_ps(pz, _mm_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)));
+      const __m128 r2 = _mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dz, dz));
+      int hits = _mm_movemask_ps(_mm_cmplt_ps(r2, rr));
+      if (!hits) continue;
+      alignas(16) float ax[4], az[4], ar[4];
+      _mm_store_ps(ax, dx);
+      _mm_store_ps(az, dz);
+      _mm_store_ps(ar, r2);
+      while (hits) {
+        const int t = __builtin_ctz(unsigned(hits));
+        hits &= hits - 1;
+        f(j + t, Vec2{ax[t], az[t]}, ar[t]);
+      }
+    }
+    for (; j < end; ++j) {
+      const Vec2 d = p - pos[j];
+      const float r2 = length2(d);
+      if (r2 < R2) f(j, d, r2);
+    }
+  });
+}
+// The 2D neighbour visitor of the CPU stages (shallow_water.h's GridNeighbors2D, faster).
+struct CpuNeighbors2D {
+  GridView2D grid;
+  const Vec2* x;
+  float R;
+  template <class F>
+  void operator()(Vec2 p, F&& f) const {
+    for_each_neighbor_sse(grid, x, p, R, f);
+  }
+};
+
+}  // namespace
+
 void CpuBackend::boundary_mass_2d() {
   const Fluid2D f = fluid2d();
   const GridView2D g = grid2d_view();
   const int nb = int(xb_.size());
-  const GridNeighbors2D nbr{g, f.x, c_.support_2d};
+  const CpuNeighbors2D nbr{g, f.x, c_.support_2d};
 #pragma omp parallel for schedule(static)
   for (int b = 0; b < nb; ++b)
     mb_[size_t(b)] = boundary_mass(c_, nbr, f, xb_[size_t(b)], BackendSum{});
@@ -168,7 +219,7 @@ void CpuBackend::boundary_mass_2d() {
 namespace {
 // Fluid neighbours from the grid, appending each neighbour's index to `out` as it is visited.
 struct RecordingNeighbors2D {
-  GridNeighbors2D grid;
+  CpuNeighbors2D grid;
   std::vector<int>* out;
   template <class F>
   void operator()(Vec2 p, F&& f) const {
@@ -226,8 +277,8 @@ void CpuBackend::density_2d() {
     std::vector<int> list;
     list.swap(nb_lists_[size_t(t)]);
     list.clear();
-    const RecordingNeighbors2D nb{GridNeighbors2D{g, f.x, c_.support_2d}, &list};
-    const GridNeighbors2D bnb{gb, b.x, c_.support_2d};
+    const RecordingNeighbors2D nb{CpuNeighbors2D{g, f.x, c_.support_2d}, &list};
+    const CpuNeighbors2D bnb{gb, b.x, c_.support_2d};
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
       const size_t begin = list.size();
@@ -243,7 +294,7 @@ void CpuBackend::density_2d() {
 void CpuBackend::forces_2d() {
   const Fluid2D f = fluid2d();
   const Boundary2D b = boundary2d();
-  const GridNeighbors2D bnb{boundary_grid_view(), b.x, c_.support_2d};
+  const CpuNeighbors2D bnb{boundary_grid_view(), b.x, c_.support_2d};
   const int n = f.n;
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) {
