@@ -152,10 +152,15 @@ int main(int argc, char** argv) {
       const std::string dir = std::string(env && *env ? env : SWSPH_SOURCE_DIR) + "/scenes/";
       for (int k = 1; k <= 5; ++k) o.scenes.push_back(dir + "paper_scene" + std::to_string(k) + ".json");
     }
-    swsph::Solver probe(swsph::load_scene(o.scenes.front()), o.backend);
+    std::string backend, device;
+    {  // names only; its buffers are freed before the soak
+      swsph::Solver probe(swsph::load_scene(o.scenes.front()), o.backend);
+      backend = probe.backend_name();
+      device = probe.device_name();
+    }
     std::printf("soak: backend %s on %s, %ld steps per scene, checked every %ld\n",
-                probe.backend_name().c_str(), probe.device_name().c_str(), o.steps, o.every);
-    nlohmann::json out = {{"backend", probe.backend_name()}, {"device", probe.device_name()},
+                backend.c_str(), device.c_str(), o.steps, o.every);
+    nlohmann::json out = {{"backend", backend}, {"device", device},
                           {"steps", o.steps}, {"check_every", o.every}, {"mass_tol", o.mass_tol},
                           {"scenes", nlohmann::json::array()}};
     bool ok = true;

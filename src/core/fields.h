@@ -43,9 +43,9 @@ enum FieldRole : int { kState = 0, kScratch = 1 };
   X(Vec3, x, kState, "position at the start of the step")                               \
   X(Vec3, v, kState, "velocity")                                                        \
   X(Vec3, p, kState, "predicted position, corrected by the constraint iterations (= x between steps)") \
-  X(Vec3, dp, kScratch, "position correction of the current iteration")                 \
+  X(Vec3, dp, kScratch, "position correction of an iteration; the velocity change in finalize") \
   X(float, lambda, kScratch, "constraint multiplier")                                   \
-  X(float, rho, kScratch, "density of the current iteration")                           \
+  X(float, rho, kScratch, "density of the last iteration (the CPU keeps |omega| there in finalize)") \
   X(Vec3, omega, kScratch, "vorticity (for confinement)")                               \
   X(int, id, kState, "persistent particle id")
 

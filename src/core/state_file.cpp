@@ -12,6 +12,9 @@ namespace swsph {
 
 namespace {
 
+// The file is little-endian, written and read in the host's byte order.
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "state files are little-endian");
+
 constexpr char kMagic[8] = {'S', 'W', 'S', 'P', 'H', 'S', 'T', '\n'};
 
 // FNV-1a over the bytes of values fed one by one (no struct padding is ever hashed).
@@ -100,6 +103,13 @@ uint64_t scene_fingerprint(const Scene& s) {
   for (int k = 0; k < 3; ++k) f.add_floats({s.domain_min[size_t(k)], s.domain_max[size_t(k)]});
   const TerrainDesc& t = s.terrain;
   f.add(int(t.type));
+  f.add(t.nx);
+  f.add(t.nz);
+  f.add(uint64_t(t.bumps.size()));
+  f.add(uint64_t(t.heights.size()));
+  f.add(uint64_t(s.obstacles.size()));
+  f.add(uint64_t(s.water_2d.size()));
+  f.add(uint64_t(s.water_3d.size()));
   f.add_floats({t.height, t.slope_x, t.slope_z, t.map_min_x, t.map_min_z, t.map_max_x,
                 t.map_max_z, t.height_scale});
   for (const Bump& b : t.bumps) f.add_floats({b.cx, b.cz, b.radius, b.height});
@@ -147,7 +157,7 @@ void write_state_file(std::ostream& out, const StateFileHeader& h, const Particl
   if (!out) throw Error("writing the state failed (disk full or not writable?)");
 }
 
-ParticleState read_state_file(std::istream& in, uint64_t expect_fingerprint, StateFileHeader* hp,
+ParticleState read_state_file(std::istream& in, const StateFileExpect& expect, StateFileHeader* hp,
                               const std::string& what) {
   Reader r{in, what};
   char magic[sizeof kMagic];
@@ -160,7 +170,7 @@ ParticleState read_state_file(std::istream& in, uint64_t expect_fingerprint, Sta
            std::to_string(kStateFileVersion));
   StateFileHeader h;
   h.scene_fingerprint = r.get<uint64_t>("the header");
-  if (h.scene_fingerprint != expect_fingerprint)
+  if (h.scene_fingerprint != expect.fingerprint)
     r.fail("saved from another scene (its parameters, domain, terrain, obstacles or water differ "
            "from this solver's)");
   h.time = r.get<double>("the header");
@@ -168,9 +178,17 @@ ParticleState read_state_file(std::istream& in, uint64_t expect_fingerprint, Sta
   h.backend = r.text("the header");
   const int64_t n2 = r.get<int64_t>("the counts"), n3 = r.get<int64_t>("the counts");
   const int64_t nb = r.get<int64_t>("the counts"), ng = r.get<int64_t>("the counts");
-  if (n2 < 0 || n3 < 0 || nb < 0 || ng < 0 || n2 > (int64_t(1) << 31) || n3 > (int64_t(1) << 31) ||
-      nb > (int64_t(1) << 31) || ng > (int64_t(1) << 31))
-    r.fail("corrupt particle counts");
+  if (n2 != expect.n2)
+    r.fail("holds " + std::to_string(n2) + " 2D particles, this solver " + std::to_string(expect.n2));
+  if (nb != expect.n_boundary)
+    r.fail("holds " + std::to_string(nb) + " boundary particles, this solver " +
+           std::to_string(expect.n_boundary));
+  if (n3 < 0 || n3 > expect.capacity_3d)
+    r.fail("holds " + std::to_string(n3) + " 3D particles, max_particles_3d is " +
+           std::to_string(expect.capacity_3d));
+  if (ng < 0 || ng > expect.capacity_ghosts)
+    r.fail("holds " + std::to_string(ng) + " ghosts, max_ghosts is " +
+           std::to_string(expect.capacity_ghosts));
   ParticleState s;
   s.n2 = int(n2);
   s.n3 = int(n3);

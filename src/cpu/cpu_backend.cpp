@@ -4,8 +4,10 @@
 #include <fstream>
 #include <iomanip>
 #include <sstream>
-#include <emmintrin.h>
 #include <unistd.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 
 #include <memory>
 
@@ -161,6 +163,7 @@ namespace {
 // tested four at a time with SSE2. The test computes exactly length2(p - x_j) (the same float
 // subtractions, products and sum, no contraction), so the hits, their order and their (d, r^2)
 // are those of for_each_neighbor, to the bit: only the rejection of non-neighbours is faster.
+#ifdef __SSE2__
 template <class F>
 void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, float R, F&& f) {
   static_assert(sizeof(Vec2) == 2 * sizeof(float), "Vec2 is two packed floats");
@@ -193,6 +196,12 @@ void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, floa
     }
   });
 }
+#else
+template <class F>
+void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, float R, F&& f) {
+  for_each_neighbor(grid, pos, p, R, f);  // no SSE2 (not x86-64): the shared walk
+}
+#endif
 // The 2D neighbour visitor of the CPU stages (shallow_water.h's GridNeighbors2D, faster).
 struct CpuNeighbors2D {
   GridView2D grid;
@@ -279,7 +288,8 @@ void CpuBackend::density_2d() {
     list.clear();
     const RecordingNeighbors2D nb{CpuNeighbors2D{g, f.x, c_.support_2d}, &list};
     const CpuNeighbors2D bnb{gb, b.x, c_.support_2d};
-#pragma omp for schedule(static)
+    // dynamic: the neighbour counts follow the depth, and deep water piles up in places
+#pragma omp for schedule(dynamic, 512)
     for (int i = 0; i < n; ++i) {
       const size_t begin = list.size();
       store_density_2d(c_, f, i, ::swsph::density_2d(c_, nb, f, bnb, b, f.x[i], BackendSum{}));
@@ -296,7 +306,7 @@ void CpuBackend::forces_2d() {
   const Boundary2D b = boundary2d();
   const CpuNeighbors2D bnb{boundary_grid_view(), b.x, c_.support_2d};
   const int n = f.n;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 512)
   for (int i = 0; i < n; ++i) {
     const std::vector<int>& list = nb_lists_[size_t(nb_thread_[size_t(i)])];
     const ListNeighbors2D nb{list.data() + nb_begin_[size_t(i)], nb_count_[size_t(i)], f.x};

@@ -154,6 +154,7 @@ void CudaBackend::stage_done(int stage) {
   const int kind = side_work_after(stage);
   if (kind == kNumSideWork) return;
   SWSPH_CUDA(cudaEventRecord(ev_side_[kind], stream_));
+  side_ready_[kind] = true;
   if (kind == kSideNextSort2D && n2_ > 0) {
     fork_side(ev_side_[kind]);
     sort_keys_2d(side_, cub_temp_side_.get(), cub_temp_bytes_);
@@ -162,6 +163,7 @@ void CudaBackend::stage_done(int stage) {
 }
 
 void CudaBackend::join_side() const {
+  for (bool& r : side_ready_) r = false;  // fork points belong to the step that recorded them
   if (!side_pending_) return;
   SWSPH_CUDA(cudaEventRecord(ev_join_, side_));
   SWSPH_CUDA(cudaStreamWaitEvent(stream_, ev_join_, 0));
@@ -432,6 +434,9 @@ void CudaBackend::write_state(const ParticleState& s) {
   SWSPH_CUDA(cudaMemcpy(&k.n3_built, &counters_d_.get()->n3_built, sizeof(int),
                         cudaMemcpyDeviceToHost));
   put(counters_d_.get(), &k, sizeof k);
+  // cudaMemcpy from pageable memory may return before the copy lands; the backend's stream is
+  // non-blocking: nothing may run on it before the state is complete
+  SWSPH_CUDA(cudaDeviceSynchronize());
 }
 
 LiveCounters CudaBackend::live_counters() const {

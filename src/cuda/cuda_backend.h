@@ -154,6 +154,7 @@ class CudaBackend final : public Backend {
   bool side_on_ = false;
   mutable bool side_pending_ = false;
   cudaEvent_t ev_side_[kNumSideWork]{};  // where each kind of side work may start
+  mutable bool side_ready_[kNumSideWork]{};  // its event was recorded in this step
   cudaEvent_t ev_join_ = nullptr;
   DeviceArray<unsigned char> cub_temp_side_;
   bool graph_on_ = true;

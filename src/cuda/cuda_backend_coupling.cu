@@ -239,8 +239,9 @@ void CudaBackend::delete_and_couple() {
 
 void CudaBackend::ghosts() {
   if (n2_ == 0) return;
-  // On the side branch from the stage step_sequence.h names (graph mode).
-  const bool side = side_on_;
+  // On the side branch from the stage step_sequence.h names (graph mode), where that stage ran
+  // in this step; else (a caller running stages one by one) in order on the main stream.
+  const bool side = side_on_ && side_ready_[kSideGhosts];
   if (side) fork_side(ev_side_[kSideGhosts]);
   const cudaStream_t st = work_stream(side);
   const Fluid2D& f = f2_[cur2_];

@@ -231,6 +231,7 @@ void CudaBackend::swap_p_dp(int set) {
 void CudaBackend::set_buffer_state(int s) {
   cur2_ = s & 1;
   cur3_ = (s >> 1) & 1;
+  presorted_ = ((s >> 4) & 1) != 0;
   for (int k = 0; k < 2; ++k)
     if (pswap_[k] != ((s >> (2 + k)) & 1)) swap_p_dp(k);
 }

@@ -252,7 +252,10 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
       spawned += cpu.counters().n3d - before;
       snap(); compare_2d(t, "spawn", sc, sg); compare_3d(t, "spawn", sc, sg);
       expect_same_counters(xc, xg, "spawn");
-      for (const char* f : {"p", "dp", "lambda", "rho", "omega"}) field("spawn", true, f);
+      // the scratch fields agree only from identical inputs (free running, each backend's
+      // current 3D set holds its own leftovers: they are rewritten before they are read)
+      if (resync)
+        for (const char* f : {"p", "dp", "lambda", "rho", "omega"}) field("spawn", true, f);
     }
     sync(); cpu.integrate_2d(); gpu.integrate_2d();
     snap(); compare_2d(t, "integrate_2d", sc, sg);

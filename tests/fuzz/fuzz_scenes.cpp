@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -32,6 +33,10 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/lsan_interface.h>
+#endif
 
 #include "core/setup.h"
 #include "swsph/swsph.hpp"
@@ -194,7 +199,7 @@ bool finite_all(const std::vector<float>& v) {
   return true;
 }
 
-enum Exit : int { kOk = 0, kRefused = 10, kSkipped = 11, kNonFinite = 12, kOtherException = 13 };
+enum Exit : int { kOk = 0, kRefused = 10, kSkipped = 11, kNonFinite = 12, kOtherException = 13, kLeak = 14 };
 
 int run_case(const std::string& text, const std::string& origin, const Options& o) {
   try {
@@ -229,10 +234,15 @@ struct Outcome {
 Outcome run_isolated(const std::string& text, const std::string& origin, const Options& o) {
   std::fflush(nullptr);
   const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error(std::string("fork failed: ") + std::strerror(errno));
   if (pid == 0) {
     const int fd = open("/dev/null", O_WRONLY);
     if (fd >= 0 && !std::getenv("SWSPH_FUZZ_VERBOSE")) dup2(fd, 1);  // keep stderr (reports)
-    _exit(run_case(text, origin, o));
+    const int code = run_case(text, origin, o);
+#if defined(__SANITIZE_ADDRESS__)
+    if (__lsan_do_recoverable_leak_check() != 0) _exit(kLeak);  // _exit skips LeakSanitizer's own check
+#endif
+    _exit(code);
   }
   const auto t0 = std::chrono::steady_clock::now();
   for (;;) {
@@ -271,7 +281,7 @@ bool parse_args(int argc, char** argv, Options& o) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int main(int argc, char** argv) try {
   Options o;
   try {
     if (!parse_args(argc, argv, o)) {
@@ -329,10 +339,14 @@ int main(int argc, char** argv) {
     else if (r.code == kSkipped) ++skipped;
     else if (r.code == kNonFinite) report(text, "non-finite state after stepping", seed.first);
     else if (r.code == kOtherException) report(text, "an exception other than swsph::Error", seed.first);
+    else if (r.code == kLeak) report(text, "a memory leak (LeakSanitizer)", seed.first);
     else report(text, "exit code " + std::to_string(r.code) + " (a sanitizer report?)", seed.first);
   }
   std::printf("fuzz_scenes: %ld cases in %.1f s (seed %u): %ld ran, %ld refused by name, %ld skipped "
               "as too large, %ld failed\n",
               cases, elapsed(), o.seed, ok, refused, skipped, failed);
   return failed ? 1 : 0;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "fuzz_scenes: %s\n", e.what());
+  return 2;
 }
