@@ -9,6 +9,7 @@
 #include <string>
 
 #include "core/setup.h"
+#include "splash_basin.h"
 #include "core/step_sequence.h"
 #include "cpu/cpu_backend.h"
 #include "swsph/swsph.hpp"
@@ -17,33 +18,7 @@ namespace {
 
 using namespace swsph;
 
-// A basin with a raised dam and a falling 3D block: spawning, deletion and ghosts within tens
-// of steps.
-Scene basin() {
-  Scene s;
-  s.name = "state_basin";
-  s.domain_min = {0.0f, -0.2f, 0.0f};
-  s.domain_max = {1.2f, 1.2f, 0.6f};
-  Water2D dam;
-  dam.min_x = 0.0f; dam.max_x = 0.35f; dam.min_z = 0.0f; dam.max_z = 0.6f; dam.depth = 0.35f;
-  Water2D pool;
-  pool.min_x = 0.0f; pool.max_x = 1.2f; pool.min_z = 0.0f; pool.max_z = 0.6f; pool.depth = 0.1f;
-  s.water_2d = {dam, pool};
-  Water3D block;
-  block.min = {0.8f, 0.3f, 0.2f};
-  block.max = {1.0f, 0.45f, 0.4f};
-  block.velocity = {-0.3f, -1.0f, 0.0f};
-  s.water_3d = {block};
-  Params& p = s.params;
-  p.spacing_2d = 0.03f;
-  p.spacing_3d = 0.03f;
-  p.max_particles_3d = 8000;
-  p.max_ghosts = 20000;
-  p.gamma_3d = 1.0f;
-  p.gamma_top = 0.02f;
-  p.gamma_steep = 0.05f;
-  return s;
-}
+Scene basin() { return swsph_test::splash_basin(false); }
 
 struct CpuRun {
   SimConst c;
@@ -142,18 +117,7 @@ std::string temp_path(const std::string& name) {
 }
 
 void expect_same_snapshot(const Snapshot& a, const Snapshot& b) {
-  EXPECT_EQ(a.id2, b.id2);
-  EXPECT_EQ(a.x2, b.x2);
-  EXPECT_EQ(a.z2, b.z2);
-  EXPECT_EQ(a.y2, b.y2);
-  EXPECT_EQ(a.vx2, b.vx2);
-  EXPECT_EQ(a.mass2, b.mass2);
-  EXPECT_EQ(a.id3, b.id3);
-  EXPECT_EQ(a.x3, b.x3);
-  EXPECT_EQ(a.vy3, b.vy3);
-  EXPECT_EQ(a.xg, b.xg);
-  EXPECT_EQ(a.time, b.time);
-  EXPECT_EQ(a.step, b.step);
+  EXPECT_TRUE(swsph_test::same_snapshot(a, b));
 }
 
 TEST(SaveRestore, StepsEqualStepsSaveRestoreSteps) {

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "../splash_basin.h"
 #include "../test_util.h"
 #include "core/setup.h"
 #include "core/step_sequence.h"
@@ -47,42 +48,7 @@ std::string no_gpu_reason() {
     if (!why_.empty()) GTEST_SKIP() << why_;                \
   } while (0)
 
-// A basin with a dam of deeper water and a 3D block falling onto the surface: exercises every
-// stage (spawning where the surface rises, deletion and momentum transfer under the block,
-// ghosts where the surface moves fast, PBF collisions with walls and terrain).
-Scene splash_basin(bool bumps) {
-  Scene s;
-  s.name = "splash_basin";
-  s.domain_min = {0.0f, -0.2f, 0.0f};
-  s.domain_max = {1.6f, 1.5f, 1.0f};
-  Water2D dam;
-  dam.min_x = 0.0f; dam.max_x = 0.4f; dam.min_z = 0.0f; dam.max_z = 1.0f;
-  dam.depth = 0.45f;
-  Water2D pool;
-  pool.min_x = 0.0f; pool.max_x = 1.6f; pool.min_z = 0.0f; pool.max_z = 1.0f;
-  pool.depth = 0.15f;
-  s.water_2d = {dam, pool};
-  Water3D block;
-  block.min = {0.95f, 0.35f, 0.35f};
-  block.max = {1.25f, 0.6f, 0.65f};
-  block.velocity = {-0.5f, -1.0f, 0.2f};
-  s.water_3d = {block};
-  if (bumps) {
-    s.terrain.type = TerrainDesc::Type::Bumps;
-    s.terrain.bumps = {{0.8f, 0.5f, 0.2f, 0.05f}, {1.3f, 0.3f, 0.15f, 0.04f}};
-  }
-  Params& p = s.params;
-  p.spacing_2d = 0.025f;
-  p.spacing_3d = 0.025f;
-  p.max_particles_3d = 30000;
-  p.gamma_3d = 1.5f;
-  p.gamma_top = 0.02f;
-  p.gamma_steep = 0.05f;
-  p.k_top = 0.6f;
-  p.k_steep = 0.2f;
-  p.max_ghosts = 20000;
-  return s;
-}
+using swsph_test::splash_basin;
 
 StepPlan plan_of(const SimConst& c, const InitialState& init) {
   StepPlan p = make_step_plan(c, !init.x2.empty());
@@ -452,10 +418,7 @@ Aggregates aggregates(const Snapshot& s, float m3) {
 
 // ---- GPU: saved states ----
 
-bool same_snapshot(const Snapshot& a, const Snapshot& b) {
-  return a.id2 == b.id2 && a.x2 == b.x2 && a.z2 == b.z2 && a.vx2 == b.vx2 && a.mass2 == b.mass2 &&
-         a.id3 == b.id3 && a.x3 == b.x3 && a.vy3 == b.vy3 && a.step == b.step;
-}
+using swsph_test::same_snapshot;
 
 TEST(CudaState, SaveRestoreContinuesBitwiseAndCrossesBackends) {
   REQUIRE_GPU();
