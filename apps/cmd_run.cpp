@@ -1,4 +1,5 @@
 // swsph run SCENE: simulate, export frames, print a summary.
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -25,13 +26,29 @@ void make_dir(const std::string& d) {
   }
 }
 
+// The progress line: steps done, elapsed time, the real rate (export and rendering included) and
+// the time left at that rate.
 void progress(long done, long total, double elapsed) {
-  const int width = 40;
+  const int width = 30;
   const int fill = total > 0 ? int(width * done / total) : width;
-  std::fprintf(stderr, "\r[%.*s%*s] %ld/%ld steps  %.1f steps/s ", fill,
-               "########################################", width - fill, "", done, total,
-               elapsed > 0 ? double(done) / elapsed : 0.0);
+  const double rate = elapsed > 0 ? double(done) / elapsed : 0.0;
+  const double left = rate > 0 ? double(total - done) / rate : 0.0;
+  std::fprintf(stderr, "\r[%.*s%*s] %ld/%ld steps  %.0f s elapsed  %.1f steps/s  ETA %.0f s ",
+               fill, "##############################", width - fill, "", done, total, elapsed,
+               rate, left);
   std::fflush(stderr);
+}
+
+// SIGINT and SIGTERM end the run after the step in progress (and that step's exports): every
+// file written is whole (OutputFile), the summary is printed, the exit status is 128 + signal.
+volatile sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+void catch_stop_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
 }
 }  // namespace
 
@@ -42,6 +59,7 @@ int cmd_run(const Args& a) {
                a.has("help") ? stdout : stderr);
     return a.has("help") ? 0 : 2;
   }
+  catch_stop_signals();  // from here on, a signal ends the run at the next step boundary
   const swsph::Scene scene = swsph::load_scene(a.positional[0]);
   const std::string backend = a.get("backend", "auto");
   if (backend != "cpu" && backend != "cuda" && backend != "auto")
@@ -110,26 +128,35 @@ int cmd_run(const Args& a) {
   const auto t_start = std::chrono::steady_clock::now();
   if (!out.empty()) export_frame(0);
   if (mesher) render_frame(0);
-  for (long k = 1; k <= steps; ++k) {
+  long done = 0;
+  for (long k = 1; k <= steps && !g_stop_signal; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     solver.step();
+    done = k;
     sim_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!out.empty() && k % every == 0) export_frame(k);
     if (mesher && k % every == 0) render_frame(k);
     if (k % every == 0 || k == steps) max3d = std::max(max3d, solver.counters().n3d);
-    if (bar && (k % 10 == 0 || k == steps)) progress(k, steps, sim_seconds);
+    if (bar && (k % 10 == 0 || k == steps))
+      progress(k, steps,
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count());
   }
   if (bar) std::fputs("\n", stderr);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   const swsph::Counters c = solver.counters();
 
-  std::printf("summary: %ld steps, simulated %.3f s\n", steps, solver.time());
+  if (g_stop_signal)
+    std::printf("interrupted by %s after step %ld of %ld: every file written is complete\n",
+                g_stop_signal == SIGINT ? "SIGINT" : "SIGTERM", done, steps);
+  std::printf("summary: %ld steps, simulated %.3f s\n", done, solver.time());
   std::printf("  particles: %ld 2D, %ld 3D now (max seen %ld), %ld ghosts\n", c.n2d, c.n3d, max3d,
               c.n_ghosts);
   std::printf("  spawned %ld, deleted %ld, refused spawns %ld (capacity %d)\n", c.spawned, c.deleted,
               c.refused_spawns, scene.params.max_particles_3d);
-  std::printf("  steps per second: %.1f (simulation only), wall time %.2f s\n",
-              sim_seconds > 0 ? double(steps) / sim_seconds : 0.0, wall);
+  std::printf("  steps per second: %.1f (simulation only), %.1f with export and rendering, "
+              "wall time %.2f s\n",
+              sim_seconds > 0 ? double(done) / sim_seconds : 0.0,
+              wall > 0 ? double(done) / wall : 0.0, wall);
   if (!solver.stage_timers_available())
     std::printf("  time per stage: not measured (each step replays one CUDA graph; "
                 "SWSPH_CUDA_GRAPH=0 times the stages)\n");
@@ -137,13 +164,13 @@ int cmd_run(const Args& a) {
     std::printf("  time per stage (ms per step):\n");
   for (const auto& st : solver.stage_times())
     if (st.seconds > 0)
-      std::printf("    %-14s %8.3f\n", st.stage.c_str(), steps > 0 ? 1e3 * st.seconds / double(steps) : 0.0);
+      std::printf("    %-14s %8.3f\n", st.stage.c_str(), done > 0 ? 1e3 * st.seconds / double(done) : 0.0);
   if (!out.empty()) std::printf("  frames written to %s\n", out.c_str());
   if (rendered > 0)
     std::printf("  %ld pictures rendered to %s (%s mesher %.1f ms, mesh + picture %.1f ms per frame)\n",
                 rendered, render_dir.c_str(), mesher->name().c_str(), 1e3 * mesh_seconds / double(rendered),
                 1e3 * render_seconds / double(rendered));
-  return 0;
+  return g_stop_signal ? 128 + int(g_stop_signal) : 0;
 }
 
 }  // namespace swsph_cli

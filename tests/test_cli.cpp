@@ -141,3 +141,55 @@ TEST(Cli, RenderWritesAPictureAndAMeshPerFrame) {
   EXPECT_NE(run("run " + swsph_test::scene_path("dam_break_2d.json") +
                 " --steps 1 --render " + dir + " --mesh stl").code, 0);
 }
+
+// Ctrl-C (SIGINT) or SIGTERM during a run: the step in progress and its frame finish, the summary
+// is printed, the status is 128 + signal, and every frame under its final name is whole (files are
+// written as NAME.part and renamed; none is left behind).
+TEST(Cli, InterruptedRunLeavesOnlyWholeFiles) {
+  const std::string dir = testing::TempDir() + "/cli_interrupted";
+  std::system(("rm -rf " + dir).c_str());
+  for (const char* sig : {"INT", "TERM"}) {
+    const std::string out = dir + "_" + sig + ".txt", code = dir + "_" + sig + ".code";
+    const std::string cmd = "( " + std::string(SWSPH_CLI) + " run " +
+                            swsph_test::scene_path("dam_break_2d.json") + " --steps 1000000 --out " +
+                            dir + " --export-every 1 --ghosts --quiet >" + out +
+                            " 2>&1 & p=$!; sleep 2; kill -" + sig + " $p; wait $p; echo $? >" +
+                            code + " )";
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    std::ifstream cf(code);
+    int status = -1;
+    cf >> status;
+    EXPECT_EQ(status, std::string(sig) == "INT" ? 130 : 143) << sig;
+    std::ifstream of(out);
+    std::stringstream text;
+    text << of.rdbuf();
+    EXPECT_NE(text.str().find(std::string("interrupted by SIG") + sig), std::string::npos) << text.str();
+    EXPECT_NE(text.str().find("summary:"), std::string::npos) << text.str();
+  }
+  // every frame is a whole PLY: header, then exactly the vertex count's records (33 bytes each)
+  const std::string list = dir + "_files.txt";
+  std::system(("ls " + dir + " > " + list).c_str());
+  std::ifstream lf(list);
+  std::string name;
+  int frames = 0, partial = 0;
+  while (lf >> name) {
+    if (name.size() > 5 && name.substr(name.size() - 5) == ".part") ++partial;
+    if (name.rfind("frame_", 0) != 0 || name.size() < 4 || name.substr(name.size() - 4) != ".ply")
+      continue;
+    ++frames;
+    std::ifstream f(dir + "/" + name, std::ios::binary);
+    std::string line, all;
+    long n = -1;
+    while (std::getline(f, line)) {
+      all += line + "\n";
+      if (line.rfind("element vertex ", 0) == 0) n = std::stol(line.substr(15));
+      if (line == "end_header") break;
+    }
+    f.seekg(0, std::ios::end);
+    const long size = long(f.tellg());
+    ASSERT_GE(n, 0) << name;
+    EXPECT_EQ(size, long(all.size()) + 33 * n) << name << " is not whole";
+  }
+  EXPECT_GT(frames, 2);
+  EXPECT_EQ(partial, 0);
+}

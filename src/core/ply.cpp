@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "output_file.h"
 #include "swsph/error.hpp"
 #include "swsph/io.hpp"
 
@@ -10,8 +11,8 @@ namespace swsph {
 void write_ply(const std::string& path, const Snapshot& s, bool with_ghosts) {
   const size_t n2 = s.x2.size(), n3 = s.x3.size(), ng = with_ghosts ? s.xg.size() : 0;
   const size_t n = n2 + n3 + ng;
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) throw Error(path + ": cannot open for writing");
+  OutputFile out(path);
+  FILE* f = out.open("wb");
   std::fprintf(f,
                "ply\nformat binary_little_endian 1.0\ncomment swsph frame, step %ld, time %.6f\n"
                "element vertex %zu\nproperty float x\nproperty float y\nproperty float z\n"
@@ -36,8 +37,8 @@ void write_ply(const std::string& path, const Snapshot& s, bool with_ghosts) {
   for (size_t i = 0; i < ng; ++i)
     recs.push_back({s.xg[i], s.yg[i], s.zg[i], 0, 0, 0, 0, uint8_t(kGhost), -1});
   const size_t written = recs.empty() ? 0 : std::fwrite(recs.data(), sizeof(Rec), recs.size(), f);
-  const bool ok = written == recs.size() && std::fclose(f) == 0;
-  if (!ok) throw Error(path + ": write failed (disk full?)");
+  if (written != recs.size()) throw Error(path + ": write failed (disk full?)");
+  out.commit();
 }
 
 }  // namespace swsph

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <fstream>
 
+#include "output_file.h"
 #include "setup.h"
 #include "state_file.h"
 #include "step_sequence.h"
@@ -116,19 +117,15 @@ void Solver::save(const std::string& path) const {
   h.time = time_;
   h.steps = steps_;
   h.backend = backend_->name();
-  const std::string tmp = path + ".part";
+  OutputFile file(path);
   {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw Error("save: cannot write " + tmp + ": " + std::strerror(errno));
+    std::ofstream out(file.temp_path(), std::ios::binary | std::ios::trunc);
+    if (!out) throw Error("save: cannot write " + file.temp_path() + ": " + std::strerror(errno));
     write_state_file(out, h, s);
     out.close();
-    if (!out) throw Error("save: writing " + tmp + " failed: " + std::strerror(errno));
+    if (!out) throw Error("save: writing " + file.temp_path() + " failed: " + std::strerror(errno));
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw Error("save: cannot move " + tmp + " to " + path + ": " + why);
-  }
+  file.commit();
 }
 
 void Solver::restore(const std::string& path) {

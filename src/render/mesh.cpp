@@ -6,6 +6,7 @@
 #include <deque>
 #include <limits>
 
+#include "../core/output_file.h"
 #include "mesh_diagnostics.h"
 #include "ssm_internal.h"
 #include "swsph/error.hpp"
@@ -329,8 +330,8 @@ std::string cuda_mesher_unavailable_reason() {
 }
 
 void write_mesh_obj(const std::string& path, const Mesh& m) {
-  FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw Error(path + ": cannot open for writing");
+  OutputFile out(path);
+  FILE* f = out.open("w");
   std::fprintf(f, "# swsph screen space mesh: %zu vertices, %zu triangles\n", m.vertex_count(),
                m.triangle_count());
   for (size_t i = 0; i < m.vertex_count(); ++i)
@@ -349,12 +350,12 @@ void write_mesh_obj(const std::string& path, const Mesh& m) {
     else
       std::fprintf(f, "f %u %u %u\n", a, b, c);
   }
-  if (std::ferror(f) || std::fclose(f) != 0) throw Error(path + ": write failed (disk full?)");
+  out.commit();
 }
 
 void write_mesh_ply(const std::string& path, const Mesh& m) {
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) throw Error(path + ": cannot open for writing");
+  OutputFile out(path);
+  FILE* f = out.open("wb");
   const bool has_n = m.normals.size() == m.positions.size();
   std::fprintf(f,
                "ply\nformat binary_little_endian 1.0\ncomment swsph screen space mesh\n"
@@ -377,7 +378,8 @@ void write_mesh_ply(const std::string& path, const Mesh& m) {
     std::memcpy(&faces[13 * t + 1], &m.indices[3 * t], 12);
   }
   ok = ok && (faces.empty() || std::fwrite(faces.data(), 1, faces.size(), f) == faces.size());
-  ok = std::fclose(f) == 0 && ok;
+  if (!ok) throw Error(path + ": write failed (disk full?)");
+  out.commit();
   if (!ok) throw Error(path + ": write failed (disk full?)");
 }
 

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "../core/output_file.h"
 #include "ssm_internal.h"
 #include "swsph/error.hpp"
 #include "swsph/mesh.hpp"
@@ -378,13 +379,12 @@ Image render_image(const Mesh& water, const Scene& scene, const Camera& cam_in,
 }
 
 void write_png(const std::string& path, const Image& img) {
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) throw Error(path + ": cannot open for writing");
+  OutputFile out(path);
+  FILE* f = out.open("wb");
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
   png_infop info = png ? png_create_info_struct(png) : nullptr;
   if (!png || !info || setjmp(png_jmpbuf(png))) {
     png_destroy_write_struct(&png, &info);
-    std::fclose(f);
     throw Error(path + ": PNG write failed");
   }
   png_init_io(png, f);
@@ -396,7 +396,7 @@ void write_png(const std::string& path, const Image& img) {
     png_write_row(png, const_cast<png_bytep>(&img.rgb[size_t(y) * size_t(img.width) * 3]));
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
-  if (std::fclose(f) != 0) throw Error(path + ": write failed (disk full?)");
+  out.commit();
 }
 
 void render_png(const std::string& path, const Mesh& water, const Scene& scene, const Camera& cam,
