@@ -75,6 +75,7 @@ file(GLOB SWSPH_APP_SOURCES CONFIGURE_DEPENDS apps/*.cpp)
 add_executable(swsph_cli ${SWSPH_APP_SOURCES})
 set_target_properties(swsph_cli PROPERTIES OUTPUT_NAME swsph)
 target_link_libraries(swsph_cli PRIVATE swsph nlohmann_json::nlohmann_json)
+target_compile_definitions(swsph_cli PRIVATE SWSPH_VERSION="${PROJECT_VERSION}")
 
 include(GNUInstallDirs)
 install(TARGETS swsph swsph_cli EXPORT swsphTargets

@@ -17,6 +17,9 @@ struct Args {
 Args parse_args(int argc, char** argv, int first, const std::vector<std::string>& valued,
                 const std::vector<std::string>& flags);
 
+// The candidate nearest to `word` within edit distance 2, "" when none is that near.
+std::string closest(const std::string& word, const std::vector<std::string>& candidates);
+
 int cmd_run(const Args& a);
 int cmd_bench(const Args& a);
 

@@ -193,3 +193,22 @@ TEST(Cli, InterruptedRunLeavesOnlyWholeFiles) {
   EXPECT_GT(frames, 2);
   EXPECT_EQ(partial, 0);
 }
+
+TEST(Cli, VersionHelpAndSuggestions) {
+  const Result v = run("--version");
+  EXPECT_EQ(v.code, 0);
+  EXPECT_EQ(v.out.rfind("swsph ", 0), 0u) << v.out;
+  EXPECT_NE(v.out.find("backend cpu"), std::string::npos) << v.out;
+  const Result h = run("run -h");  // a help flag, not a scene file named "-h"
+  EXPECT_EQ(h.code, 0);
+  EXPECT_NE(h.out.find("usage: swsph run SCENE"), std::string::npos) << h.out;
+  const Result f = run("run " + swsph_test::scene_path("dam_break_2d.json") + " --stpes 3");
+  EXPECT_NE(f.code, 0);
+  EXPECT_NE(f.err.find("unknown option --stpes (did you mean --steps?)"), std::string::npos) << f.err;
+  const Result c = run("bnech");
+  EXPECT_NE(c.code, 0);
+  EXPECT_NE(c.err.find("did you mean 'bench'?"), std::string::npos) << c.err;
+  const Result far = run("run " + swsph_test::scene_path("dam_break_2d.json") + " --zzzzzzzz 3");
+  EXPECT_NE(far.code, 0);
+  EXPECT_EQ(far.err.find("did you mean"), std::string::npos) << far.err;
+}
