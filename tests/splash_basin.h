@@ -3,6 +3,9 @@
 // where the surface rises, deletion and momentum transfer under the block, ghosts where the
 // surface moves fast, PBF collisions with walls and terrain).
 #pragma once
+#include <cstdio>
+#include <string>
+
 #include "swsph/swsph.hpp"
 
 namespace swsph_test {
@@ -48,6 +51,36 @@ inline bool same_snapshot(const swsph::Snapshot& a, const swsph::Snapshot& b) {
          a.vz2 == b.vz2 && a.mass2 == b.mass2 && a.id3 == b.id3 && a.x3 == b.x3 &&
          a.y3 == b.y3 && a.z3 == b.z3 && a.vx3 == b.vx3 && a.vy3 == b.vy3 && a.vz3 == b.vz3 &&
          a.xg == b.xg && a.time == b.time && a.step == b.step;
+}
+
+// `before + after` steps in one run, and `before` steps, save, restore into a fresh solver (which
+// took a few steps of its own first), `after` steps; the file is removed.
+struct Resumed {
+  swsph::Snapshot whole, resumed;
+  swsph::Counters whole_counters, resumed_counters;
+  long steps_after_restore = -1;  // the restored solver's step count, before it runs on
+};
+inline Resumed resume_after_save(const swsph::Scene& s, const std::string& backend,
+                                 const std::string& path, int before, int after) {
+  Resumed r;
+  swsph::Solver whole(s, backend);
+  whole.run(before + after);
+  {
+    swsph::Solver first(s, backend);
+    first.run(before);
+    first.save(path);
+  }
+  swsph::Solver resumed(s, backend);
+  resumed.run(3);  // whatever it did before is replaced
+  resumed.restore(path);
+  r.steps_after_restore = resumed.steps();
+  resumed.run(after);
+  r.whole = whole.snapshot();
+  r.resumed = resumed.snapshot();
+  r.whole_counters = whole.counters();
+  r.resumed_counters = resumed.counters();
+  std::remove(path.c_str());
+  return r;
 }
 
 }  // namespace swsph_test

@@ -10,6 +10,7 @@
 
 #include "core/setup.h"
 #include "splash_basin.h"
+#include "test_util.h"
 #include "core/step_sequence.h"
 #include "cpu/cpu_backend.h"
 #include "swsph/swsph.hpp"
@@ -82,13 +83,8 @@ TEST(ParticleState, AStateThatDoesNotFitIsRefusedByName) {
   a.steps(5);
   ParticleState st;
   a.b.read_state(st, StateParts{});
-  auto refused = [&](ParticleState bad, const std::string& words) {
-    try {
-      a.b.write_state(bad);
-      ADD_FAILURE() << "accepted a state that should be refused (" << words << ")";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
-    }
+  auto refused = [&](const ParticleState& bad, const std::string& words) {
+    swsph_test::expect_error([&] { a.b.write_state(bad); }, words);
   };
   ParticleState two = st;
   two.resize(st.n2 + 1, st.n3);
@@ -121,27 +117,15 @@ void expect_same_snapshot(const Snapshot& a, const Snapshot& b) {
 }
 
 TEST(SaveRestore, StepsEqualStepsSaveRestoreSteps) {
-  const Scene s = basin();
-  const std::string path = temp_path("swsph_state_a.bin");
-  Solver whole(s, "cpu");
-  whole.run(70);
-  {
-    Solver first(s, "cpu");
-    first.run(30);
-    first.save(path);
-  }
-  Solver resumed(s, "cpu");
-  resumed.run(3);  // whatever it did before is replaced
-  resumed.restore(path);
-  EXPECT_EQ(resumed.steps(), 30);
-  resumed.run(40);
-  expect_same_snapshot(whole.snapshot(), resumed.snapshot());
-  const Counters a = whole.counters(), b = resumed.counters();
-  EXPECT_GT(a.spawned, 0);
-  EXPECT_EQ(a.spawned, b.spawned);
-  EXPECT_EQ(a.deleted, b.deleted);
-  EXPECT_EQ(a.n3d, b.n3d);
-  std::remove(path.c_str());
+  const swsph_test::Resumed r =
+      swsph_test::resume_after_save(basin(), "cpu", temp_path("swsph_state_a.bin"), 30, 40);
+  expect_same_snapshot(r.whole, r.resumed);
+  EXPECT_EQ(r.steps_after_restore, 30);
+  EXPECT_EQ(r.resumed.step, 70);
+  EXPECT_GT(r.whole_counters.spawned, 0);
+  EXPECT_EQ(r.whole_counters.spawned, r.resumed_counters.spawned);
+  EXPECT_EQ(r.whole_counters.deleted, r.resumed_counters.deleted);
+  EXPECT_EQ(r.whole_counters.n3d, r.resumed_counters.n3d);
 }
 
 TEST(SaveRestore, ABadFileIsRefusedByNameAndChangesNothing) {
@@ -160,12 +144,7 @@ TEST(SaveRestore, ABadFileIsRefusedByNameAndChangesNothing) {
   auto refused = [&](const std::string& bytes, const std::string& words) {
     const std::string p = temp_path("swsph_state_bad.bin");
     std::ofstream(p, std::ios::binary) << bytes;
-    try {
-      dst.restore(p);
-      ADD_FAILURE() << "accepted a bad state file (" << words << ")";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
-    }
+    swsph_test::expect_error([&] { dst.restore(p); }, words);
     std::remove(p.c_str());
   };
   refused("not a state at all, just text", "not a swsph state file");
@@ -180,18 +159,8 @@ TEST(SaveRestore, ABadFileIsRefusedByNameAndChangesNothing) {
   Scene other = s;
   other.params.gamma_3d = 1.25f;
   Solver elsewhere(other, "cpu");
-  try {
-    elsewhere.restore(path);
-    ADD_FAILURE() << "a state of another scene was accepted";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("another scene"), std::string::npos) << e.what();
-  }
-  try {
-    dst.restore(temp_path("no_such_state_file.bin"));
-    ADD_FAILURE() << "a missing file was accepted";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("cannot open"), std::string::npos) << e.what();
-  }
+  swsph_test::expect_error([&] { elsewhere.restore(path); }, "another scene");
+  swsph_test::expect_error([&] { dst.restore(temp_path("no_such_state_file.bin")); }, "cannot open");
   std::remove(path.c_str());
 }
 

@@ -3,6 +3,9 @@
 #include <cstdlib>
 #include <string>
 
+#include <gtest/gtest.h>
+
+#include "swsph/error.hpp"
 #include "swsph/solver.hpp"
 
 namespace swsph_test {
@@ -21,4 +24,15 @@ inline double total_mass(const swsph::Solver& solver) {
   for (float v : s.mass2) m += v;
   return m + double(s.x3.size()) * double(solver.scene().params.mass_3d());
 }
+// f() must throw swsph::Error with `words` in its message.
+template <class F>
+void expect_error(F&& f, const std::string& words) {
+  try {
+    f();
+    ADD_FAILURE() << "no error; expected one saying '" << words << "'";
+  } catch (const swsph::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace swsph_test

@@ -81,32 +81,21 @@ SWSPH_HD bool keep_going(F& f, A... a) {
 }
 }  // namespace detail
 
-// row(first, last) for each run of x-adjacent cells of the block (cell indices first..last, in
-// order). A grid whose empty cells have empty ranges at their place in the order (the host
-// counting sort) holds a run's particles in one index range [cell_start[first], cell_end[last]).
-template <class F>
-SWSPH_HD bool for_each_cell_row(const GridGeom2D& g, const CellBlock2D& b, F&& row) {
-  for (int z = b.z0; z <= b.z1; ++z)
-    if (!detail::keep_going(row, z * g.nx + b.x0, z * g.nx + b.x1)) return false;
-  return true;
-}
-template <class F>
-SWSPH_HD bool for_each_cell_row(const GridGeom3D& g, const CellBlock3D& b, F&& row) {
-  for (int z = b.z0; z <= b.z1; ++z)
-    for (int y = b.y0; y <= b.y1; ++y) {
-      const int r = (z * g.ny + y) * g.nx;
-      if (!detail::keep_going(row, r + b.x0, r + b.x1)) return false;
-    }
-  return true;
-}
 // cell(c) for each cell of the block, in the order above.
-template <class Geom, class Block, class F>
-SWSPH_HD bool for_each_cell(const Geom& g, const Block& b, F&& cell) {
-  return for_each_cell_row(g, b, [&](int first, int last) {
-    for (int c = first; c <= last; ++c)
-      if (!detail::keep_going(cell, c)) return false;
-    return true;
-  });
+template <class F>
+SWSPH_HD bool for_each_cell(const GridGeom2D& g, const CellBlock2D& b, F&& cell) {
+  for (int z = b.z0; z <= b.z1; ++z)
+    for (int x = b.x0; x <= b.x1; ++x)
+      if (!detail::keep_going(cell, z * g.nx + x)) return false;
+  return true;
+}
+template <class F>
+SWSPH_HD bool for_each_cell(const GridGeom3D& g, const CellBlock3D& b, F&& cell) {
+  for (int z = b.z0; z <= b.z1; ++z)
+    for (int y = b.y0; y <= b.y1; ++y)
+      for (int x = b.x0; x <= b.x1; ++x)
+        if (!detail::keep_going(cell, (z * g.ny + y) * g.nx + x)) return false;
+  return true;
 }
 
 namespace detail {

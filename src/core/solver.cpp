@@ -132,9 +132,9 @@ void Solver::restore(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error("restore: cannot open " + path + ": " + std::strerror(errno));
   StateFileHeader h;
-  const StateFileExpect expect{fingerprint_, backend_->count_2d(), backend_->count_boundary(),
-                               scene_.params.max_particles_3d, scene_.params.max_ghosts};
-  const ParticleState s = read_state_file(in, expect, &h, "restore: " + path);
+  const StateLimits limits{backend_->count_2d(), backend_->count_boundary(),
+                           scene_.params.max_particles_3d, scene_.params.max_ghosts};
+  const ParticleState s = read_state_file(in, fingerprint_, limits, &h, "restore: " + path);
   backend_->write_state(s);  // checks the counts first: nothing changes when it throws
   time_ = h.time;
   steps_ = long(h.steps);

@@ -22,26 +22,31 @@ ParticleState initial_particle_state(const InitialState& s) {
   return st;
 }
 
-void check_state_fits(const ParticleState& s, long n2, long n_boundary, long capacity_3d,
-                      long capacity_ghosts) {
-  auto refuse = [](const std::string& what) { throw Error("particle state: " + what); };
-  if (s.n2 != n2)
-    refuse("holds " + std::to_string(s.n2) + " 2D particles, the solver " + std::to_string(n2));
-  if (long(s.boundary_mass.size()) != n_boundary)
-    refuse("holds " + std::to_string(s.boundary_mass.size()) + " boundary masses, the solver has " +
-           std::to_string(n_boundary) + " boundary particles");
-  if (s.n3 < 0 || s.n3 > capacity_3d)
-    refuse("holds " + std::to_string(s.n3) + " 3D particles, more than max_particles_3d = " +
-           std::to_string(capacity_3d));
-  if (long(s.ghosts.size()) > capacity_ghosts)
-    refuse("holds " + std::to_string(s.ghosts.size()) + " ghosts, more than max_ghosts = " +
-           std::to_string(capacity_ghosts));
+void check_counts_fit(const std::string& what, long n2, long n_boundary, long n3, long n_ghosts,
+                      const StateLimits& lim) {
+  auto refuse = [&](const std::string& why) { throw Error(what + ": " + why); };
+  if (n2 != lim.n2)
+    refuse("holds " + std::to_string(n2) + " 2D particles, the solver " + std::to_string(lim.n2));
+  if (n_boundary != lim.n_boundary)
+    refuse("holds " + std::to_string(n_boundary) + " boundary masses, the solver has " +
+           std::to_string(lim.n_boundary) + " boundary particles");
+  if (n3 < 0 || n3 > lim.capacity_3d)
+    refuse("holds " + std::to_string(n3) + " 3D particles, more than max_particles_3d = " +
+           std::to_string(lim.capacity_3d));
+  if (n_ghosts < 0 || n_ghosts > lim.capacity_ghosts)
+    refuse("holds " + std::to_string(n_ghosts) + " ghosts, more than max_ghosts = " +
+           std::to_string(lim.capacity_ghosts));
+}
+
+void check_state_fits(const ParticleState& s, const StateLimits& lim) {
+  const std::string what = "particle state";
+  check_counts_fit(what, s.n2, long(s.boundary_mass.size()), s.n3, long(s.ghosts.size()), lim);
   if (s.counters.n3 != s.n3 || s.counters.n_ghosts != int(s.ghosts.size()))
-    refuse("its counters do not match its particle counts");
+    throw Error(what + ": its counters do not match its particle counts");
   bool sized = true;
   visit_fields_2d([&](FieldInfo, const auto& a) { sized &= long(a.size()) == long(s.n2); }, s.f2);
   visit_fields_3d([&](FieldInfo, const auto& a) { sized &= long(a.size()) == long(s.n3); }, s.f3);
-  if (!sized) refuse("a field array's length differs from its particle count");
+  if (!sized) throw Error(what + ": a field array's length differs from its particle count");
 }
 
 void fill_snapshot(const ParticleState& s, Snapshot& o) {

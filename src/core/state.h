@@ -12,6 +12,15 @@ namespace swsph {
 
 struct InitialState;
 
+// Which parts read_state copies: masks of fields (fields.h), the boundary masses, the ghosts.
+// The fields outside the masks come back empty.
+struct StateParts {
+  unsigned fields_2d = kAllFields;
+  unsigned fields_3d = kAllFields;
+  bool boundary = true;
+  bool ghosts = true;
+};
+
 struct ParticleState {
   int n2 = 0;                          // 2D particles (f2 arrays hold n2 entries)
   Fluid2DArrays<HostVector> f2;
@@ -23,20 +32,19 @@ struct ParticleState {
 
   Fluid2D view2d() { return f2.view(n2); }
   Fluid3D view3d() { return f3.view(n3, n3); }
-  void resize(int n2_, int n3_) {
+  // Sizes the fields of the masks (fields.h) to the counts and empties the others.
+  void resize(int n2_, int n3_, unsigned fields_2d = kAllFields, unsigned fields_3d = kAllFields) {
     n2 = n2_;
     n3 = n3_;
-    f2.resize(size_t(n2_));
-    f3.resize(size_t(n3_));
+    visit_fields_2d([&](FieldInfo fi, auto& a) {
+      if (fields_2d & field_bit(fi.index)) a.resize(size_t(n2_));
+      else a.clear();
+    }, f2);
+    visit_fields_3d([&](FieldInfo fi, auto& a) {
+      if (fields_3d & field_bit(fi.index)) a.resize(size_t(n3_));
+      else a.clear();
+    }, f3);
   }
-};
-
-// Which parts read_state copies: masks of fields (fields.h), the boundary masses, the ghosts.
-struct StateParts {
-  unsigned fields_2d = kAllFields;
-  unsigned fields_3d = kAllFields;
-  bool boundary = true;
-  bool ghosts = true;
 };
 
 // The parts the public Snapshot holds (fill_snapshot).
@@ -49,10 +57,16 @@ constexpr StateParts kSnapshotParts{
 // field zero, 3D particles as init_particle_3d makes them (ids 0..), no ghosts.
 ParticleState initial_particle_state(const InitialState& s);
 
-// Refuses, naming the mismatch, a state that a backend with these counts and capacities cannot
-// take (write_state of both backends).
-void check_state_fits(const ParticleState& s, long n2, long n_boundary, long capacity_3d,
-                      long capacity_ghosts);
+// What a solver's backend holds: the counts a state must have and the capacities it must fit.
+struct StateLimits {
+  long n2, n_boundary, capacity_3d, capacity_ghosts;
+};
+// Refuses (swsph::Error "WHAT: ..." naming the mismatch) counts that do not fit the limits: the
+// one check of write_state on both backends and of the state-file reader (before it allocates).
+void check_counts_fit(const std::string& what, long n2, long n_boundary, long n3, long n_ghosts,
+                      const StateLimits& lim);
+// check_counts_fit on a whole state, plus its counters and array lengths.
+void check_state_fits(const ParticleState& s, const StateLimits& lim);
 
 // The public snapshot of a state (the fields of kSnapshotParts).
 void fill_snapshot(const ParticleState& s, Snapshot& o);

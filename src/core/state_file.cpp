@@ -157,8 +157,8 @@ void write_state_file(std::ostream& out, const StateFileHeader& h, const Particl
   if (!out) throw Error("writing the state failed (disk full or not writable?)");
 }
 
-ParticleState read_state_file(std::istream& in, const StateFileExpect& expect, StateFileHeader* hp,
-                              const std::string& what) {
+ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const StateLimits& limits,
+                              StateFileHeader* hp, const std::string& what) {
   Reader r{in, what};
   char magic[sizeof kMagic];
   in.read(magic, sizeof magic);
@@ -170,7 +170,7 @@ ParticleState read_state_file(std::istream& in, const StateFileExpect& expect, S
            std::to_string(kStateFileVersion));
   StateFileHeader h;
   h.scene_fingerprint = r.get<uint64_t>("the header");
-  if (h.scene_fingerprint != expect.fingerprint)
+  if (h.scene_fingerprint != fingerprint)
     r.fail("saved from another scene (its parameters, domain, terrain, obstacles or water differ "
            "from this solver's)");
   h.time = r.get<double>("the header");
@@ -178,17 +178,7 @@ ParticleState read_state_file(std::istream& in, const StateFileExpect& expect, S
   h.backend = r.text("the header");
   const int64_t n2 = r.get<int64_t>("the counts"), n3 = r.get<int64_t>("the counts");
   const int64_t nb = r.get<int64_t>("the counts"), ng = r.get<int64_t>("the counts");
-  if (n2 != expect.n2)
-    r.fail("holds " + std::to_string(n2) + " 2D particles, this solver " + std::to_string(expect.n2));
-  if (nb != expect.n_boundary)
-    r.fail("holds " + std::to_string(nb) + " boundary particles, this solver " +
-           std::to_string(expect.n_boundary));
-  if (n3 < 0 || n3 > expect.capacity_3d)
-    r.fail("holds " + std::to_string(n3) + " 3D particles, max_particles_3d is " +
-           std::to_string(expect.capacity_3d));
-  if (ng < 0 || ng > expect.capacity_ghosts)
-    r.fail("holds " + std::to_string(ng) + " ghosts, max_ghosts is " +
-           std::to_string(expect.capacity_ghosts));
+  check_counts_fit(what, long(n2), long(nb), long(n3), long(ng), limits);
   ParticleState s;
   s.n2 = int(n2);
   s.n3 = int(n3);

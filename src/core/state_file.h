@@ -27,17 +27,12 @@ uint64_t scene_fingerprint(const Scene& s);
 
 // Writes the header and every field of the state (by the field table's names and sizes).
 void write_state_file(std::ostream& out, const StateFileHeader& h, const ParticleState& s);
-// What the reading solver holds: a file's counts are checked against it before any array is
-// allocated, so a corrupt count cannot ask for more memory than the solver's own state.
-struct StateFileExpect {
-  uint64_t fingerprint;  // scene_fingerprint() of the solver's scene
-  int64_t n2, n_boundary, capacity_3d, capacity_ghosts;
-};
-
 // Reads a file written by write_state_file. Refuses, naming why, a file that is not a state file,
-// of another format version, truncated, of another scene, with counts the solver cannot hold, or
-// whose fields are not this build's (name, element size). `what` names the file in messages.
-ParticleState read_state_file(std::istream& in, const StateFileExpect& expect, StateFileHeader* h,
-                              const std::string& what);
+// of another format version, truncated, of another scene than `fingerprint`, with counts that do
+// not fit `limits` (checked before any array is allocated, so a corrupt count cannot ask for more
+// memory than the solver's own state), or whose fields are not this build's (name, element
+// size). `what` names the file in messages.
+ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const StateLimits& limits,
+                              StateFileHeader* h, const std::string& what);
 
 }  // namespace swsph

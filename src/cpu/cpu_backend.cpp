@@ -105,7 +105,7 @@ void CpuBackend::upload(const InitialState& s, const SimConst& c) {
 
 void CpuBackend::read_state(ParticleState& o, const StateParts& parts) const {
   const int n3 = counters_.n3;
-  o.resize(n2_, n3);
+  o.resize(n2_, n3, parts.fields_2d, parts.fields_3d);
   visit_fields_2d(
       [&](FieldInfo fi, auto& to, const auto& from) {
         if (parts.fields_2d & field_bit(fi.index))
@@ -127,7 +127,7 @@ void CpuBackend::read_state(ParticleState& o, const StateParts& parts) const {
 }
 
 void CpuBackend::write_state(const ParticleState& s) {
-  check_state_fits(s, n2_, long(xb_.size()), cap3_, long(ghosts_.size()));
+  check_state_fits(s, {n2_, long(xb_.size()), cap3_, long(ghosts_.size())});
   visit_fields_2d([&](FieldInfo, auto& to, const auto& from) {
     std::copy(from.begin(), from.end(), to.begin());
   }, f2_, s.f2);

@@ -68,7 +68,7 @@ class CpuBackend final : public Backend {
   // 3D fluid, sized to capacity at upload (PBF stages: cpu_pbf.cpp)
   int cap3_ = 0;
   Fluid3DArrays<HostVector> f3_;
-  HostSparseGrid grid3_;
+  HostGrid grid3_;
   // PBF neighbour lists (compressed rows over the sorted 3D particles, built by build_grid_3d
   // from the predicted positions and kept for the step's iterations and finalize; the search
   // writes fixed-stride rows into nb_rows3_ first)

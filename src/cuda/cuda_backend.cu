@@ -392,7 +392,7 @@ void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
   stage(ghost_x_.get(), size_t(ng) * sizeof(Vec3));
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
 
-  o.resize(n2_, n3);
+  o.resize(n2_, n3, parts.fields_2d, parts.fields_3d);
   off = 0;
   auto take = [&](void* dst, size_t nbytes) {
     if (nbytes) std::memcpy(dst, p + off, nbytes);
@@ -412,7 +412,7 @@ void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
 }
 
 void CudaBackend::write_state(const ParticleState& s) {
-  check_state_fits(s, n2_, nb_, cap3_, capg_);
+  check_state_fits(s, {n2_, nb_, cap3_, capg_});
   join_side();
   presorted_ = false;
   list_ready_ = false;

@@ -425,22 +425,19 @@ TEST(CudaState, SaveRestoreContinuesBitwiseAndCrossesBackends) {
   const Scene s = splash_basin(false);
   const std::string dir = ::testing::TempDir().empty() ? "/tmp/" : ::testing::TempDir();
   const std::string pg = dir + "swsph_cuda_state.bin", pc = dir + "swsph_cpu_state.bin";
-  Solver whole(s, "cuda");
-  whole.run(70);
+  const swsph_test::Resumed r =
+      swsph_test::resume_after_save(s, "cuda", dir + "swsph_cuda_resume.bin", 30, 40);
+  EXPECT_TRUE(same_snapshot(r.whole, r.resumed))
+      << "CUDA: 70 steps differ from 30 + save + restore + 40";
+  EXPECT_EQ(r.whole_counters.spawned, r.resumed_counters.spawned);
   {
-    Solver first(s, "cuda");
-    first.run(30);
-    first.save(pg);
+    Solver gpu(s, "cuda");
+    gpu.run(30);
+    gpu.save(pg);
     Solver cpu(s, "cpu");
     cpu.run(30);
     cpu.save(pc);
   }
-  Solver resumed(s, "cuda");
-  resumed.restore(pg);
-  resumed.run(40);
-  EXPECT_TRUE(same_snapshot(whole.snapshot(), resumed.snapshot()))
-      << "CUDA: 70 steps differ from 30 + save + restore + 40";
-  EXPECT_EQ(whole.counters().spawned, resumed.counters().spawned);
   // a CPU state on the GPU and a GPU state on the CPU: the state arrives whole
   Solver g_from_c(s, "cuda"), c_from_g(s, "cpu");
   g_from_c.restore(pc);
