@@ -31,7 +31,9 @@ if(SWSPH_ENABLE_CUDA)
   check_language(CUDA)
   if(CMAKE_CUDA_COMPILER)
     if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
-      set(CMAKE_CUDA_ARCHITECTURES 90)
+      # a fat binary for the current generations (Turing, Ampere, Ada, Hopper) plus PTX that the
+      # driver compiles for newer ones; -DCMAKE_CUDA_ARCHITECTURES=90 builds for one GPU only
+      set(CMAKE_CUDA_ARCHITECTURES 75-real 80-real 86-real 89-real 90-real 90-virtual)
     endif()
     enable_language(CUDA)
     set(CMAKE_CUDA_STANDARD 17)
@@ -44,54 +46,128 @@ if(SWSPH_ENABLE_CUDA)
 endif()
 message(STATUS "swsph: CUDA backend ${SWSPH_HAVE_CUDA}")
 
+# Python: the interpreter the tests use and the bindings (python/) are built for. The system's
+# (Debian's, with its numpy, pytest and VTK packages) comes before one found first on PATH.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module)
+set(SWSPH_PYTHON "")
+if(Python3_Interpreter_FOUND)
+  set(SWSPH_PYTHON ${Python3_EXECUTABLE})
+endif()
+
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+include(GNUInstallDirs)
 
+# The library's code is compiled once, with hidden visibility (only SWSPH_API, include/swsph/
+# export.h, is exported), into an object library that makes two libraries:
+# - swsph: the product (shared by default: BUILD_SHARED_LIBS), installed, with every dependency
+#   private: a consumer needs neither the CUDA toolkit nor OpenMP, nlohmann_json, PNG or Eigen;
+# - swsph_dev: the same objects as a static library with src/ visible, for the tests and
+#   benchmarks, which reach the internals.
+option(BUILD_SHARED_LIBS "Build swsph as a shared library" ON)
 file(GLOB SWSPH_CORE_SOURCES CONFIGURE_DEPENDS src/*.cpp src/core/*.cpp src/cpu/*.cpp src/render/*.cpp)
-add_library(swsph ${SWSPH_CORE_SOURCES})
-add_library(swsph::swsph ALIAS swsph)
-target_include_directories(swsph PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:include>)
-target_link_libraries(swsph PRIVATE OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json PNG::PNG Eigen3::Eigen)
-target_compile_options(swsph PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra>)
+set(SWSPH_PRIVATE_DEPS OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json PNG::PNG Eigen3::Eigen)
+add_library(swsph_objects OBJECT ${SWSPH_CORE_SOURCES})
+target_include_directories(swsph_objects PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_compile_definitions(swsph_objects PRIVATE SWSPH_BUILDING=1 SWSPH_VERSION="${PROJECT_VERSION}")
+if(NOT BUILD_SHARED_LIBS)
+  target_compile_definitions(swsph_objects PUBLIC SWSPH_STATIC=1)
+endif()
+target_link_libraries(swsph_objects PRIVATE ${SWSPH_PRIVATE_DEPS})
+target_compile_options(swsph_objects PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra>)
+set_target_properties(swsph_objects PROPERTIES CXX_VISIBILITY_PRESET hidden
+  CUDA_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 
 if(SWSPH_HAVE_CUDA)
   file(GLOB SWSPH_CUDA_SOURCES CONFIGURE_DEPENDS src/cuda/*.cu src/cuda/*.cpp)
-  target_sources(swsph PRIVATE ${SWSPH_CUDA_SOURCES})
-  target_compile_definitions(swsph PRIVATE SWSPH_WITH_CUDA=1)
-  target_link_libraries(swsph PRIVATE CUDA::cudart_static)
-  target_compile_options(swsph PRIVATE
+  target_sources(swsph_objects PRIVATE ${SWSPH_CUDA_SOURCES})
+  string(REPLACE ";" " " SWSPH_CUDA_ARCH_LIST "${CMAKE_CUDA_ARCHITECTURES}")
+  target_compile_definitions(swsph_objects PRIVATE SWSPH_WITH_CUDA=1
+    SWSPH_CUDA_ARCHITECTURES="${SWSPH_CUDA_ARCH_LIST}")
+  list(APPEND SWSPH_PRIVATE_DEPS CUDA::cudart_static)
+  target_link_libraries(swsph_objects PRIVATE CUDA::cudart_static)
+  target_compile_options(swsph_objects PRIVATE
     $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr --extended-lambda -Xcudafe --diag_suppress=20012>)
-  set_target_properties(swsph PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
+  set_target_properties(swsph_objects PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
   if(NOT SWSPH_CUDA_FMAD)
-    target_compile_options(swsph PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false>)
+    target_compile_options(swsph_objects PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false>)
   endif()
 endif()
 
+add_library(swsph $<TARGET_OBJECTS:swsph_objects>)
+add_library(swsph::swsph ALIAS swsph)
+target_include_directories(swsph PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(swsph PRIVATE ${SWSPH_PRIVATE_DEPS})
+if(NOT BUILD_SHARED_LIBS)
+  target_compile_definitions(swsph INTERFACE SWSPH_STATIC=1)
+endif()
+# the soname follows the major version; static archives linked in (the CUDA runtime) stay hidden
+set_target_properties(swsph PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+if(BUILD_SHARED_LIBS)
+  target_link_options(swsph PRIVATE LINKER:--exclude-libs,ALL
+    LINKER:--version-script=${CMAKE_CURRENT_SOURCE_DIR}/cmake/swsph.map)
+  set_property(TARGET swsph APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmake/swsph.map)
+endif()
+
+add_library(swsph_dev STATIC $<TARGET_OBJECTS:swsph_objects>)
+target_include_directories(swsph_dev PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(swsph_dev PUBLIC ${SWSPH_PRIVATE_DEPS})
+if(NOT BUILD_SHARED_LIBS)
+  target_compile_definitions(swsph_dev PUBLIC SWSPH_STATIC=1)
+endif()
+
+# the command-line program uses the public API only, through the product library
 file(GLOB SWSPH_APP_SOURCES CONFIGURE_DEPENDS apps/*.cpp)
 add_executable(swsph_cli ${SWSPH_APP_SOURCES})
-set_target_properties(swsph_cli PROPERTIES OUTPUT_NAME swsph)
+set_target_properties(swsph_cli PROPERTIES OUTPUT_NAME swsph
+  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 target_link_libraries(swsph_cli PRIVATE swsph nlohmann_json::nlohmann_json)
 target_compile_definitions(swsph_cli PRIVATE SWSPH_VERSION="${PROJECT_VERSION}")
 
-include(GNUInstallDirs)
 install(TARGETS swsph swsph_cli EXPORT swsphTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY include/swsph DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT swsphTargets NAMESPACE swsph:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/swsph)
+# The CMake package: a consumer of the shared library finds nothing else (a C-only project
+# included); one of the static library needs the private dependencies too.
 include(CMakePackageConfigHelpers)
+if(BUILD_SHARED_LIBS)
+  set(SWSPH_CONFIG_DEPENDENCIES "")
+else()
+  set(SWSPH_CONFIG_DEPENDENCIES "include(CMakeFindDependencyMacro)\nfind_dependency(OpenMP)\nfind_dependency(nlohmann_json)\nfind_dependency(PNG)\nfind_dependency(Eigen3)\n")
+  if(SWSPH_HAVE_CUDA)
+    string(APPEND SWSPH_CONFIG_DEPENDENCIES "find_dependency(CUDAToolkit)\n")
+  endif()
+endif()
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/swsphConfig.cmake.in
-  "@PACKAGE_INIT@\ninclude(CMakeFindDependencyMacro)\nfind_dependency(OpenMP)\nfind_dependency(nlohmann_json)\nfind_dependency(PNG)\nfind_dependency(Eigen3)\nif(@SWSPH_HAVE_CUDA@)\n  find_dependency(CUDAToolkit)\nendif()\ninclude(\"\${CMAKE_CURRENT_LIST_DIR}/swsphTargets.cmake\")\n")
+  "@PACKAGE_INIT@\n${SWSPH_CONFIG_DEPENDENCIES}include(\"\${CMAKE_CURRENT_LIST_DIR}/swsphTargets.cmake\")\n")
 configure_package_config_file(${CMAKE_CURRENT_BINARY_DIR}/swsphConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/swsphConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/swsph)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/swsphConfigVersion.cmake COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/swsphConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/swsphConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/swsph)
+# pkg-config (cmake/swsph.pc.in)
+if(BUILD_SHARED_LIBS)
+  set(SWSPH_PC_CFLAGS "")
+  set(SWSPH_PC_LIBS_PRIVATE "")
+else()
+  set(SWSPH_PC_CFLAGS " -DSWSPH_STATIC=1")
+  set(SWSPH_PC_LIBS_PRIVATE "-lstdc++ -lgomp -lpng -lm")
+endif()
+file(RELATIVE_PATH SWSPH_PC_PREFIX_FROM_PCDIR /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)
+string(REGEX REPLACE "/$" "" SWSPH_PC_PREFIX_FROM_PCDIR "${SWSPH_PC_PREFIX_FROM_PCDIR}")
+configure_file(cmake/swsph.pc.in ${CMAKE_CURRENT_BINARY_DIR}/swsph.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/swsph.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
 if(SWSPH_BUILD_TESTS)
   enable_testing()

@@ -1,13 +1,15 @@
 // swsph run SCENE: simulate, export frames, print a summary.
 #include <signal.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <memory>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "cli.h"
 #include "swsph/swsph.hpp"
@@ -15,15 +17,16 @@
 namespace swsph_cli {
 
 namespace {
-void make_dir(const std::string& d) {
-  std::string cur;
-  for (size_t i = 0; i <= d.size(); ++i) {
-    if (i == d.size() || d[i] == '/') {
-      if (!cur.empty() && mkdir(cur.c_str(), 0755) != 0 && errno != EEXIST)
-        throw std::runtime_error("cannot create directory '" + cur + "'");
-    }
-    if (i < d.size()) cur += d[i];
+// "ply,vtk" -> {"ply", "vtk"}
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> v;
+  size_t a = 0;
+  while (a <= s.size()) {
+    const size_t b = std::min(s.find(',', a), s.size());
+    v.push_back(s.substr(a, b - a));
+    a = b + 1;
   }
+  return v;
 }
 
 // The progress line: steps done, elapsed time, the real rate (export and rendering included) and
@@ -54,16 +57,20 @@ void catch_stop_signals() {
 
 int cmd_run(const Args& a) {
   if (a.has("help") || a.positional.size() != 1) {
-    std::fputs("usage: swsph run SCENE [--backend cpu|cuda|auto] [--steps N] [--out DIR]\n"
-               "                 [--export-every K] [--ghosts] [--render DIR] [--mesh obj|ply] [--quiet]\n",
+    std::fputs("usage: swsph run SCENE [--backend cpu|cuda|cuda:N|auto] [--steps N] [--out DIR]\n"
+               "                 [--format ply,vtk] [--export-every K] [--ghosts] [--render DIR]\n"
+               "                 [--mesh obj|ply] [--quiet]\n"
+               "  --out DIR      frames every K steps (and step 0), with DIR/frames.json (manifest)\n"
+               "  --format LIST  frame formats, comma-separated: ply (default), vtk (.vtp files and\n"
+               "                 DIR/frames.pvd for ParaView)\n",
                a.has("help") ? stdout : stderr);
     return a.has("help") ? 0 : 2;
   }
   catch_stop_signals();  // from here on, a signal ends the run at the next step boundary
   const swsph::Scene scene = swsph::load_scene(a.positional[0]);
   const std::string backend = a.get("backend", "auto");
-  if (backend != "cpu" && backend != "cuda" && backend != "auto")
-    throw std::runtime_error("--backend: '" + backend + "' is not one of cpu, cuda, auto");
+  if (backend != "cpu" && backend != "cuda" && backend != "auto" && backend.compare(0, 5, "cuda:") != 0)
+    throw std::runtime_error("--backend: '" + backend + "' is not one of cpu, cuda, cuda:N, auto");
   const long steps = a.get_long("steps", scene.default_steps, 0, 100000000);
   const long every = a.get_long("export-every", 10, 1, 100000000);
   const std::string out = a.get("out");
@@ -78,6 +85,12 @@ int cmd_run(const Args& a) {
     throw std::runtime_error("--mesh: '" + mesh_format + "' is not one of obj, ply");
   if (a.has("mesh") && render_dir.empty())
     throw std::runtime_error("--mesh: needs --render DIR");
+  if (a.has("format") && out.empty()) throw std::runtime_error("--format: needs --out DIR");
+  const std::vector<std::string> formats = split_list(a.get("format", "ply"));
+  // the output directories are made and checked for writing before the solver is built
+  std::unique_ptr<swsph::FrameSeries> frames;
+  if (!out.empty()) frames = std::make_unique<swsph::FrameSeries>(out, scene, formats, a.has("ghosts"));
+  if (!render_dir.empty()) swsph::make_output_dir(render_dir);
 
   swsph::Solver solver(scene, backend);
   if (backend == "auto") {
@@ -93,18 +106,12 @@ int cmd_run(const Args& a) {
             << " 3D particles, " << c0.n_boundary << " boundary particles, " << steps
             << " steps of dt = " << scene.params.dt << " s\n";
 
-  if (!out.empty()) make_dir(out);
-  auto export_frame = [&](long k) {
-    char name[64];
-    std::snprintf(name, sizeof name, "/frame_%06ld.ply", k);
-    swsph::write_ply(out + name, solver.snapshot(), a.has("ghosts"));
-  };
+  auto export_frame = [&](long k) { frames->write(k, solver.snapshot(), solver.counters()); };
   std::unique_ptr<swsph::Mesher> mesher;
   swsph::Camera camera;
   double render_seconds = 0.0, mesh_seconds = 0.0;
   long rendered = 0;
   if (!render_dir.empty()) {
-    make_dir(render_dir);
     mesher = swsph::create_mesher(solver.backend_name() == "cuda" ? "cuda" : "cpu");
     camera = swsph::scene_camera(scene);
   }
@@ -126,7 +133,7 @@ int cmd_run(const Args& a) {
   long max3d = c0.n3d;
   double sim_seconds = 0.0;
   const auto t_start = std::chrono::steady_clock::now();
-  if (!out.empty()) export_frame(0);
+  if (frames) export_frame(0);
   if (mesher) render_frame(0);
   long done = 0;
   for (long k = 1; k <= steps && !g_stop_signal; ++k) {
@@ -134,7 +141,7 @@ int cmd_run(const Args& a) {
     solver.step();
     done = k;
     sim_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (!out.empty() && k % every == 0) export_frame(k);
+    if (frames && k % every == 0) export_frame(k);
     if (mesher && k % every == 0) render_frame(k);
     if (k % every == 0 || k == steps) max3d = std::max(max3d, solver.counters().n3d);
     if (bar && (k % 10 == 0 || k == steps))
@@ -165,7 +172,9 @@ int cmd_run(const Args& a) {
   for (const auto& st : solver.stage_times())
     if (st.seconds > 0)
       std::printf("    %-14s %8.3f\n", st.stage.c_str(), done > 0 ? 1e3 * st.seconds / double(done) : 0.0);
-  if (!out.empty()) std::printf("  frames written to %s\n", out.c_str());
+  if (frames)
+    std::printf("  %ld frames written to %s (manifest %s)\n", frames->frames_written(), out.c_str(),
+                frames->manifest_path().c_str());
   if (rendered > 0)
     std::printf("  %ld pictures rendered to %s (%s mesher %.1f ms, mesh + picture %.1f ms per frame)\n",
                 rendered, render_dir.c_str(), mesher->name().c_str(), 1e3 * mesh_seconds / double(rendered),

@@ -140,7 +140,7 @@ int main(int argc, char** argv) {
     }
     if (cmd == "run") {
       return swsph_cli::cmd_run(swsph_cli::parse_args(
-          argc, argv, 2, {"backend", "steps", "out", "export-every", "render", "mesh"},
+          argc, argv, 2, {"backend", "steps", "out", "format", "export-every", "render", "mesh"},
           {"ghosts", "quiet", "help"}));
     }
     if (cmd == "bench") {

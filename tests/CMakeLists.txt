@@ -7,7 +7,7 @@ file(GLOB SWSPH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_
 foreach(src ${SWSPH_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE swsph GTest::gtest_main OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+  target_link_libraries(${name} PRIVATE swsph_dev GTest::gtest_main OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_compile_definitions(${name} PRIVATE SWSPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
@@ -20,7 +20,7 @@ add_dependencies(test_cli swsph_cli)
 # of inputs that once found bugs; a bounded run is a test of the suite
 set(SWSPH_FUZZ_SECONDS 20 CACHE STRING "Seconds the fuzz test mutates scenes for")
 add_executable(fuzz_scenes ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_scenes.cpp)
-target_link_libraries(fuzz_scenes PRIVATE swsph nlohmann_json::nlohmann_json)
+target_link_libraries(fuzz_scenes PRIVATE swsph_dev nlohmann_json::nlohmann_json)
 target_include_directories(fuzz_scenes PRIVATE ${PROJECT_SOURCE_DIR}/src)
 add_test(NAME FuzzScenes
          COMMAND fuzz_scenes ${PROJECT_SOURCE_DIR}/scenes ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus
@@ -34,10 +34,28 @@ if(SWSPH_HAVE_CUDA)
     get_filename_component(name ${src} NAME_WE)
     set(name cuda_${name})
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE swsph GTest::gtest_main CUDA::cudart_static)
+    target_link_libraries(${name} PRIVATE swsph_dev GTest::gtest_main CUDA::cudart_static)
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
     target_compile_definitions(${name} PRIVATE SWSPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SWSPH_WITH_CUDA=1)
     target_compile_options(${name} PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr --extended-lambda>)
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 LABELS cuda)
   endforeach()
+endif()
+
+# consumers of the installed library: a C-only and a C++ CMake project and a pkg-config build
+# (not under the sanitizers: an instrumented library needs an instrumented program)
+if(NOT SWSPH_SANITIZE)
+  add_test(NAME InstalledLibraryConsumers
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/consumers)
+  set_tests_properties(InstalledLibraryConsumers PROPERTIES TIMEOUT 600)
+endif()
+
+# frames for DCC tools: PLY and VTK written by `swsph run`, read back by VTK's own reader
+# (skipped, exit 77, where VTK's Python module is missing)
+if(SWSPH_PYTHON)
+  add_test(NAME FramesReadBackByVtk
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/frames/run.sh $<TARGET_FILE:swsph_cli> ${SWSPH_PYTHON}
+                   ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/frames)
+  set_tests_properties(FramesReadBackByVtk PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()

@@ -2,6 +2,7 @@
 // made through it advances and hands out positions.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,9 @@ TEST(CApi, BadInputGivesCodesAndMessages) {
   const std::string scene = swsph_test::scene_path("dam_break_2d.json");
   EXPECT_EQ(swsph_create(scene.c_str(), "vulkan", &s), SWSPH_ERROR_BACKEND);
   EXPECT_NE(std::string(swsph_last_error()).find("vulkan"), std::string::npos);
+  EXPECT_EQ(swsph_create(scene.c_str(), "cuda:zero", &s), SWSPH_ERROR_BACKEND);
+  EXPECT_NE(std::string(swsph_last_error()).find("expected cuda:N"), std::string::npos)
+      << swsph_last_error();
   EXPECT_EQ(swsph_step(nullptr, 1), SWSPH_ERROR_INVALID_ARGUMENT);
 }
 
@@ -42,4 +46,46 @@ TEST(CApi, SolverStepsAndCopiesPositions) {
   for (size_t i = 0; i < n; ++i) max_x1 = std::max(max_x1, xyz[3 * i]);
   EXPECT_GT(max_x1, 0.05f);  // after 0.1 s the front has passed the dam
   swsph_destroy(s);
+}
+
+TEST(CApi, AbiVersionAndSizesMatchTheHeader) {
+  EXPECT_TRUE(swsph_abi_matches());
+  EXPECT_EQ(swsph_api_version(), SWSPH_C_API_VERSION);
+  EXPECT_EQ(swsph_sizeof_counts(), sizeof(swsph_counts));
+  EXPECT_EQ(sizeof(swsph_counts), 8 * sizeof(int64_t));  // fixed-width on every platform
+  EXPECT_EQ(std::string(swsph_version()).find('.') != std::string::npos, true);
+}
+
+TEST(CApi, CreateFromJsonTextEqualsTheFile) {
+  const std::string path = swsph_test::scene_path("dam_break_2d.json");
+  std::string text;
+  {
+    FILE* f = std::fopen(path.c_str(), "rb");
+    ASSERT_NE(f, nullptr);
+    char buf[4096];
+    size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
+    std::fclose(f);
+  }
+  swsph_solver *a = nullptr, *b = nullptr;
+  ASSERT_EQ(swsph_create(path.c_str(), "cpu", &a), SWSPH_OK) << swsph_last_error();
+  ASSERT_EQ(swsph_create_from_json(text.c_str(), "cpu", &b), SWSPH_OK) << swsph_last_error();
+  ASSERT_EQ(swsph_step(a, 10), SWSPH_OK);
+  ASSERT_EQ(swsph_step(b, 10), SWSPH_OK);
+  swsph_counts ca{}, cb{};
+  ASSERT_EQ(swsph_get_counts(a, &ca), SWSPH_OK);
+  ASSERT_EQ(swsph_get_counts(b, &cb), SWSPH_OK);
+  ASSERT_EQ(ca.n2d, cb.n2d);
+  std::vector<float> xa(3 * size_t(ca.n2d)), xb(xa.size());
+  size_t na = 0, nb = 0;
+  ASSERT_EQ(swsph_copy_positions(a, 0, xa.data(), size_t(ca.n2d), &na), SWSPH_OK);
+  ASSERT_EQ(swsph_copy_positions(b, 0, xb.data(), size_t(cb.n2d), &nb), SWSPH_OK);
+  EXPECT_EQ(xa, xb);  // the same scene, the same steps: the same water, bit for bit
+  swsph_destroy(a);
+  swsph_destroy(b);
+  // a broken text is refused as a scene error naming the problem
+  swsph_solver* c = nullptr;
+  EXPECT_EQ(swsph_create_from_json("{\"domain\": 3", "cpu", &c), SWSPH_ERROR_SCENE);
+  EXPECT_EQ(c, nullptr);
+  EXPECT_NE(std::string(swsph_last_error()).find("scene JSON"), std::string::npos);
 }

@@ -103,6 +103,20 @@ TEST(Cli, UsageErrorsAndHelp) {
   const Result no_dir = run("run " + swsph_test::scene_path("dam_break_2d.json") + " --steps 1 --out ''");
   EXPECT_NE(no_dir.code, 0);
   EXPECT_NE(no_dir.err.find("--out: needs a directory"), std::string::npos) << no_dir.err;
+  // the output directory is made and checked before the solver is built, with the OS's reason
+  const std::string file = testing::TempDir() + "/cli_not_a_dir";
+  { std::ofstream(file) << "x"; }
+  const Result blocked = run("run " + swsph_test::scene_path("dam_break_2d.json") +
+                             " --steps 1 --out " + file + "/frames");
+  EXPECT_EQ(blocked.code, 1);
+  EXPECT_NE(blocked.err.find("cannot create directory '" + file + "/frames': Not a directory"),
+            std::string::npos)
+      << blocked.err;
+  EXPECT_EQ(blocked.out.find("backend:"), std::string::npos) << "the solver was built first";
+  const Result fmt = run("run " + swsph_test::scene_path("dam_break_2d.json") + " --steps 1 --out " +
+                         testing::TempDir() + "/cli_fmt --format ply,obj");
+  EXPECT_NE(fmt.code, 0);
+  EXPECT_NE(fmt.err.find("unknown format 'obj' (expected ply, vtk)"), std::string::npos) << fmt.err;
   const Result p = run("params");
   EXPECT_EQ(p.code, 0);
   EXPECT_NE(p.out.find("spacing_2d"), std::string::npos);

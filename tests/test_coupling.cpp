@@ -369,7 +369,7 @@ TEST(SpawnStage, CapacityRefusesAndCountsInOrder) {
     EXPECT_EQ(a.x3[k], b.x3[k]);
     EXPECT_EQ(a.y3[k], b.y3[k]);
     EXPECT_EQ(a.vy3[k], b.vy3[k]);
-    EXPECT_EQ(b.id3[k], int(k));
+    EXPECT_EQ(b.id3[k], int(b.x2.size() + k));  // ids follow the 2D ids (bookkeeping.h)
   }
   // conserving mode (the default): 2D mass went into the accepted 3D particles only
   EXPECT_NEAR(mass_2d(b) + 25.0 * c_small.mass_3d, total0, 1e-5 * total0);
@@ -524,8 +524,11 @@ TEST(Run, ConservingModeKeepsTotalMassAndDropSettles) {
     const Counters c = sv.counters();
     if (k == 50) {
       spawned_before_impact = c.spawned;  // the still surface's own start-up, if any
-      const Snapshot sn = sv.snapshot();  // the drop's particles are ids 0 .. n0 - 1
-      EXPECT_EQ(std::count_if(sn.id3.begin(), sn.id3.end(), [&](int id) { return id < n0; }), n0)
+      const Snapshot sn = sv.snapshot();  // the drop's particles have the ids after the 2D ones
+      const long first = long(sn.x2.size());
+      EXPECT_EQ(std::count_if(sn.id3.begin(), sn.id3.end(),
+                              [&](int id) { return id >= first && id < first + n0; }),
+                n0)
           << "the drop was meant to be still in the air";
     }
     if (k % 50 == 0) EXPECT_NEAR(swsph_test::total_mass(sv), m0, 2e-5 * m0) << "step " << k;
@@ -563,9 +566,10 @@ TEST(Run, CapacityReachedRunsToTheEnd) {
   EXPECT_GT(c.refused_spawns, 0);
   EXPECT_NEAR(swsph_test::total_mass(sv), m0, 2e-5 * m0);
   const Snapshot sn = sv.snapshot();
-  std::vector<int> ids = sn.id3;
+  std::vector<int> ids = sn.id3;  // ids are unique across kinds (bookkeeping.h)
+  ids.insert(ids.end(), sn.id2.begin(), sn.id2.end());
   std::sort(ids.begin(), ids.end());
-  EXPECT_TRUE(std::adjacent_find(ids.begin(), ids.end()) == ids.end()) << "duplicate 3D ids";
+  EXPECT_TRUE(std::adjacent_find(ids.begin(), ids.end()) == ids.end()) << "duplicate ids";
   for (size_t k = 0; k < sn.x3.size(); ++k)
     ASSERT_TRUE(std::isfinite(sn.x3[k]) && std::isfinite(sn.y3[k]) && std::isfinite(sn.z3[k]));
   for (size_t i = 0; i < sn.x2.size(); ++i) ASSERT_TRUE(std::isfinite(sn.y2[i]));

@@ -124,6 +124,43 @@ TEST(SsmMath, SplatDepthAndBackProjection) {
 
 // One sphere: every vertex on the sphere's visible surface within a tolerance tied to the grid
 // spacing (node vertices much tighter: only the depth filter moves them).
+// The camera's matrices (OpenGL convention) reproduce project_point for points in front of the
+// camera: pixel from the NDC of P V p, depth from the view space z, and near/far map to -1/+1.
+TEST(SsmMath, CameraMatricesReproduceProjectPoint) {
+  const Camera cam = make_camera({2.0f, 3.0f, 5.0f}, {0.5f, 0.2f, -0.3f}, 800, 600, 50.0f);
+  const std::array<float, 16> V = view_matrix(cam), P = projection_matrix(cam, 0.5f, 40.0f);
+  auto mul = [](const std::array<float, 16>& m, const std::array<float, 4>& x) {
+    std::array<float, 4> y{};
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) y[size_t(r)] += m[size_t(4 * c + r)] * x[size_t(c)];  // column-major
+    return y;
+  };
+  int checked = 0;
+  for (float x = -2.0f; x <= 2.0f; x += 0.8f)
+    for (float y = -1.0f; y <= 2.0f; y += 0.6f)
+      for (float z = -3.0f; z <= 1.0f; z += 0.8f) {
+        float u, v, depth;
+        if (!project_point(cam, {x, y, z}, &u, &v, &depth)) continue;
+        const std::array<float, 4> e = mul(V, {x, y, z, 1.0f});
+        const std::array<float, 4> c = mul(P, e);
+        EXPECT_NEAR(-e[2], depth, 1e-4f * depth);
+        EXPECT_NEAR((c[0] / c[3] + 1.0f) * 0.5f * 800.0f, u, 2e-3f);
+        EXPECT_NEAR((1.0f - c[1] / c[3]) * 0.5f * 600.0f, v, 2e-3f);
+        ++checked;
+      }
+  EXPECT_GT(checked, 100);
+  // depth range: the near plane maps to NDC z = -1, the far plane to +1
+  const CameraFrame f = camera_frame(cam);
+  for (float d : {0.5f, 40.0f}) {
+    const std::array<float, 3> p = {f.eye[0] + d * f.forward[0], f.eye[1] + d * f.forward[1],
+                                    f.eye[2] + d * f.forward[2]};
+    const std::array<float, 4> c = mul(P, mul(V, {p[0], p[1], p[2], 1.0f}));
+    EXPECT_NEAR(c[2] / c[3], d < 1.0f ? -1.0f : 1.0f, 1e-4f);
+  }
+  EXPECT_THROW(projection_matrix(cam, 0.0f, 1.0f), Error);
+  EXPECT_THROW(projection_matrix(cam, 2.0f, 1.0f), Error);
+}
+
 TEST(Ssm, SphereVerticesLieOnTheVisibleSurface) {
   const float R = 0.5f;
   const Camera cam = make_camera({0.3f, 0.4f, 4.0f}, {0, 0, 0});

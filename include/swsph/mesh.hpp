@@ -5,6 +5,7 @@
 // OBJ/PLY mesh output and a small software renderer that writes shaded PNG pictures.
 // The algorithm, its parameters and the pictures: docs/rendering.md.
 #pragma once
+#include "swsph/export.h"
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -27,21 +28,28 @@ struct CameraFrame {
   float cx, cy;                                  // principal point (image centre), px
   int width, height;
 };
-CameraFrame camera_frame(const Camera& cam);
+SWSPH_API CameraFrame camera_frame(const Camera& cam);
 // World point -> pixel (u, v) and depth. False when the point is not in front of the camera.
-bool project_point(const Camera& cam, const std::array<float, 3>& p, float* u, float* v,
+SWSPH_API bool project_point(const Camera& cam, const std::array<float, 3>& p, float* u, float* v,
                    float* depth);
+// The same camera as 4 x 4 matrices, column-major, in the OpenGL convention, for an engine that
+// draws its own geometry over the pictures: view (world to a right-handed view space looking down
+// -z) and projection (to clip space, depth near..far mapped to -1..1; pixel u = (x_ndc + 1) W / 2,
+// v = (1 - y_ndc) H / 2 reproduce project_point). projection_matrix throws unless 0 < near < far.
+SWSPH_API std::array<float, 16> view_matrix(const Camera& cam);
+SWSPH_API std::array<float, 16> projection_matrix(const Camera& cam, float near_depth,
+                                                  float far_depth);
 // Pixel (u, v) at a depth -> world point.
-std::array<float, 3> unproject_pixel(const Camera& cam, float u, float v, float depth);
+SWSPH_API std::array<float, 3> unproject_pixel(const Camera& cam, float u, float v, float depth);
 // An elevated three-quarter view framing the scene's domain (used when the scene gives none).
-Camera default_camera(const Scene& scene);
+SWSPH_API Camera default_camera(const Scene& scene);
 // The scene's camera when given, else default_camera.
-Camera scene_camera(const Scene& scene);
+SWSPH_API Camera scene_camera(const Scene& scene);
 
 // ---------------------------------------------------------------------------------------------
 // Parameters of the mesher (Params' ssm_* values; docs/references.md section 8).
 
-struct MeshParams {
+struct SWSPH_API MeshParams {
   float grid_px = 2.0f;        // depth grid spacing h, px
   float zmax_ratio = 1.8f;     // depth-jump threshold z_max in units of the largest splat radius
   int filter_passes = 1;       // passes of the separable binomial depth filter
@@ -76,10 +84,10 @@ struct MeshPoints {
 // - ghosts (displaced surface points): r, likewise lowered.
 // - 3D particles: r = ssm_radius_ratio * spacing_3d / 2, at their positions.
 constexpr float kMaxFootprintRatio = 1.6f;
-float splat_radius_2d(const Params& p);
-float splat_radius_2d(const Params& p, float mass, float depth);  // with the footprint
-float splat_radius_3d(const Params& p);
-MeshPoints snapshot_points(const Snapshot& s, const Params& p, bool with_ghosts = true);
+SWSPH_API float splat_radius_2d(const Params& p);
+SWSPH_API float splat_radius_2d(const Params& p, float mass, float depth);  // with the footprint
+SWSPH_API float splat_radius_3d(const Params& p);
+SWSPH_API MeshPoints snapshot_points(const Snapshot& s, const Params& p, bool with_ghosts = true);
 
 // ---------------------------------------------------------------------------------------------
 // Output of one meshing: world-space vertices with unit normals (facing the camera) and
@@ -96,7 +104,7 @@ struct Mesh {
 
 // The depth grid after smoothing: nx x ny nodes, node (i, j) at pixel (i h, j h); depth is the
 // view depth of the visible splat surface, +infinity where no splat covers the node.
-struct DepthGrid {
+struct SWSPH_API DepthGrid {
   int nx = 0, ny = 0;
   float spacing_px = 0;
   std::vector<float> depth;
@@ -113,7 +121,7 @@ struct MeshStats {
   double device_seconds = 0;       // CUDA: device time from upload to the last kernel (events)
 };
 
-class Mesher {
+class SWSPH_API Mesher {
  public:
   virtual ~Mesher() = default;
   virtual std::string name() const = 0;  // "cpu" or "cuda"
@@ -132,13 +140,13 @@ class Mesher {
 };
 
 // "cpu", "cuda" (throws swsph::Error where no usable device or no CUDA build) or "auto".
-std::unique_ptr<Mesher> create_mesher(const std::string& backend = "cpu");
+SWSPH_API std::unique_ptr<Mesher> create_mesher(const std::string& backend = "cpu");
 // Why the CUDA mesher is not available ("" when it is).
-std::string cuda_mesher_unavailable_reason();
+SWSPH_API std::string cuda_mesher_unavailable_reason();
 
 // Mesh files: Wavefront OBJ (v, vn, f) and binary little-endian PLY (x y z nx ny nz, faces).
-void write_mesh_obj(const std::string& path, const Mesh& m);
-void write_mesh_ply(const std::string& path, const Mesh& m);
+SWSPH_API void write_mesh_obj(const std::string& path, const Mesh& m);
+SWSPH_API void write_mesh_ply(const std::string& path, const Mesh& m);
 
 // ---------------------------------------------------------------------------------------------
 // Pictures: a z-buffer software rasterizer. Terrain (from the scene's height function over the
@@ -162,11 +170,11 @@ struct Image {
   std::vector<uint8_t> mask;
 };
 
-Image render_image(const Mesh& water, const Scene& scene, const Camera& cam,
+SWSPH_API Image render_image(const Mesh& water, const Scene& scene, const Camera& cam,
                    const RenderOptions& opt = {});
-void write_png(const std::string& path, const Image& img);
+SWSPH_API void write_png(const std::string& path, const Image& img);
 // render_image + write_png.
-void render_png(const std::string& path, const Mesh& water, const Scene& scene, const Camera& cam,
+SWSPH_API void render_png(const std::string& path, const Mesh& water, const Scene& scene, const Camera& cam,
                 const RenderOptions& opt = {});
 
 }  // namespace swsph

@@ -3,6 +3,7 @@
 // `swsph params`. Defaults follow the paper (dt = 0.005, Table 1's scene-1 column) and Macklin &
 // Mueller 2013 for PBF; docs/equations.md (2D), docs/pbf.md (PBF) and docs/hybrid.md (coupling) say why each was chosen.
 #pragma once
+#include "swsph/export.h"
 #include <string>
 #include <vector>
 
@@ -87,17 +88,17 @@ struct ParamInfo {
 };
 
 // The table, in display order.
-const std::vector<ParamInfo>& params_table();
+SWSPH_API const std::vector<ParamInfo>& params_table();
 // Sets one parameter from a number (Real/Int/Bool) after validating type and range.
 // Throws swsph::Error naming the key and the problem.
-void set_param(Params& p, const std::string& name, double value);
-void set_param_bool(Params& p, const std::string& name, bool value);
-void set_param_choice(Params& p, const std::string& name, const std::string& value);
-double get_param(const Params& p, const std::string& name);
-std::string get_param_string(const Params& p, const std::string& name);
+SWSPH_API void set_param(Params& p, const std::string& name, double value);
+SWSPH_API void set_param_bool(Params& p, const std::string& name, bool value);
+SWSPH_API void set_param_choice(Params& p, const std::string& name, const std::string& value);
+SWSPH_API double get_param(const Params& p, const std::string& name);
+SWSPH_API std::string get_param_string(const Params& p, const std::string& name);
 // Checks relations between parameters (gamma_top <= gamma_steep, ...). Throws swsph::Error.
-void validate(const Params& p);
+SWSPH_API void validate(const Params& p);
 // The help text of `swsph params`.
-std::string params_help();
+SWSPH_API std::string params_help();
 
 }  // namespace swsph

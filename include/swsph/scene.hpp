@@ -2,6 +2,7 @@
 // parameters. Loaded from JSON (schema: docs/scene-format.md); every problem is reported as a
 // swsph::Error naming the key and what is wrong.
 #pragma once
+#include "swsph/export.h"
 #include <array>
 #include <string>
 #include <vector>
@@ -79,12 +80,12 @@ struct Scene {
 };
 
 // Parses and validates a scene file. Throws swsph::Error("FILE: key: problem").
-Scene load_scene(const std::string& path);
+SWSPH_API Scene load_scene(const std::string& path);
 // Parses from text; `origin` names the source in messages and resolves relative paths.
-Scene parse_scene(const std::string& json_text, const std::string& origin);
+SWSPH_API Scene parse_scene(const std::string& json_text, const std::string& origin);
 // Checks a scene built in code (the loader calls it too). Throws swsph::Error.
-void validate_scene(const Scene& s);
+SWSPH_API void validate_scene(const Scene& s);
 // Terrain height H(x, z) of a scene (obstacles excluded).
-float terrain_height(const TerrainDesc& t, float x, float z);
+SWSPH_API float terrain_height(const TerrainDesc& t, float x, float z);
 
 }  // namespace swsph

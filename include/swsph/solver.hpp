@@ -1,6 +1,7 @@
 // The solver: built from a scene and a backend choice ("cpu", "cuda" or "auto"), it advances the
 // hybrid 2D shallow-water + 3D PBF simulation one step at a time.
 #pragma once
+#include "swsph/export.h"
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -40,20 +41,22 @@ struct StageTime {
 };
 
 // Backends compiled in and usable now ("cpu" always; "cuda" where built and a device exists).
-std::vector<std::string> available_backends();
+SWSPH_API std::vector<std::string> available_backends();
 // Why "cuda" is not available ("" when it is).
-std::string cuda_unavailable_reason();
+SWSPH_API std::string cuda_unavailable_reason();
 
 class Backend;
 struct StepPlan;
 
 // How a solver is built (for embedding; Solver(scene, backend) is the short form).
 struct SolverOptions {
-  std::string backend = "auto";  // "cpu", "cuda" or "auto"
+  std::string backend = "auto";  // "cpu", "cuda", "cuda:N" (device N) or "auto"
   void* cuda_stream = nullptr;   // a cudaStream_t for the CUDA backend's work (null: its own
                                  // non-blocking stream); must not be the legacy default stream
   bool cuda_graph = true;        // replay each step as one captured CUDA graph (also turned off
                                  // by the environment variable SWSPH_CUDA_GRAPH=0)
+  int cuda_device = -1;          // the CUDA device (-1: the calling thread's current one, 0 unless
+                                 // the caller chose another); "cuda:N" sets it
 };
 
 // Raw CUDA device pointers to the particle arrays of the CUDA backend, for rendering without a
@@ -80,9 +83,10 @@ struct DeviceArrays {
   const float* ghosts = nullptr;   // (x, y, z) triples
 };
 
-class Solver {
+class SWSPH_API Solver {
  public:
-  // backend: "cpu", "cuda" or "auto" (cuda where usable, else cpu). Throws swsph::Error.
+  // backend: "cpu", "cuda", "cuda:N" or "auto" (cuda where usable, else cpu). Throws
+  // swsph::Error. A CUDA solver may be driven from any thread: each call makes its device current.
   Solver(const Scene& scene, const std::string& backend = "auto");
   Solver(const Scene& scene, const SolverOptions& options);
   ~Solver();

@@ -4,12 +4,16 @@
 #ifndef SWSPH_C_H
 #define SWSPH_C_H
 #include <stddef.h>
+#include <stdint.h>
+
+#include "swsph/export.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-#define SWSPH_C_API_VERSION 1
+/* 2: counts are int64_t; swsph_sizeof_counts, swsph_version, swsph_create_from_json added */
+#define SWSPH_C_API_VERSION 2
 
 typedef struct swsph_solver swsph_solver; /* opaque */
 
@@ -22,22 +26,34 @@ typedef enum {
 } swsph_status;
 
 typedef struct {
-  long n2d, n3d, n_ghosts, n_boundary;
-  long spawned, refused_spawns, deleted, ghosts_dropped;
+  int64_t n2d, n3d, n_ghosts, n_boundary;
+  int64_t spawned, refused_spawns, deleted, ghosts_dropped;
 } swsph_counts;
 
-int swsph_api_version(void);
-/* Creates a solver from a scene file; backend is "cpu", "cuda" or "auto". */
-swsph_status swsph_create(const char* scene_path, const char* backend, swsph_solver** out);
-void swsph_destroy(swsph_solver* s);
-swsph_status swsph_step(swsph_solver* s, int steps);
-swsph_status swsph_get_counts(const swsph_solver* s, swsph_counts* out);
+/* What the linked library was built with: an engine compares these with the header it compiled
+ * against (swsph_abi_matches below does). */
+SWSPH_API int swsph_api_version(void);
+SWSPH_API size_t swsph_sizeof_counts(void);
+SWSPH_API const char* swsph_version(void); /* the library's version, "MAJOR.MINOR.PATCH" */
+static inline int swsph_abi_matches(void) {
+  return swsph_api_version() == SWSPH_C_API_VERSION && swsph_sizeof_counts() == sizeof(swsph_counts);
+}
+
+/* Creates a solver from a scene file; backend is "cpu", "cuda", "cuda:N" (device N) or "auto". */
+SWSPH_API swsph_status swsph_create(const char* scene_path, const char* backend, swsph_solver** out);
+/* The same from the text of a scene (JSON); relative paths in it resolve from the working
+ * directory. */
+SWSPH_API swsph_status swsph_create_from_json(const char* scene_json, const char* backend,
+                                              swsph_solver** out);
+SWSPH_API void swsph_destroy(swsph_solver* s);
+SWSPH_API swsph_status swsph_step(swsph_solver* s, int steps);
+SWSPH_API swsph_status swsph_get_counts(const swsph_solver* s, swsph_counts* out);
 /* Copies positions (x, y, z interleaved) of 2D surface points (kind 0), 3D particles (kind 1) or
  * ghosts (kind 2) into xyz, which holds capacity points; *count receives the number written. */
-swsph_status swsph_copy_positions(const swsph_solver* s, int kind, float* xyz, size_t capacity,
-                                  size_t* count);
-const char* swsph_backend_name(const swsph_solver* s);
-const char* swsph_last_error(void);
+SWSPH_API swsph_status swsph_copy_positions(const swsph_solver* s, int kind, float* xyz,
+                                            size_t capacity, size_t* count);
+SWSPH_API const char* swsph_backend_name(const swsph_solver* s);
+SWSPH_API const char* swsph_last_error(void);
 
 #ifdef __cplusplus
 }

@@ -91,6 +91,9 @@ class Backend {
 
   // Raw device pointers for embedding (false and nothing filled on a host backend).
   virtual bool device_arrays(DeviceArrays* /*out*/) const { return false; }
+  // Makes the backend's device the calling thread's current one (the Solver calls it on entry,
+  // so a solver on device N may be driven from any thread; nothing to do on the CPU).
+  virtual void make_current() const {}
 };
 
 // The backends this build holds, in the order "auto" prefers them (src/backends.cpp).

@@ -17,11 +17,17 @@ struct LiveCounters {
   unsigned long long ghosts_dropped;  // ghosts beyond the ghost capacity
 };
 
-// The counters of a state that holds n3 3D particles with ids 0 .. n3-1 and nothing else.
-SWSPH_HD LiveCounters initial_counters(int n3) {
+// Particle ids are unique across kinds and kept for a particle's lifetime: the n2 2D particles
+// have ids 0 .. n2-1, the initial 3D particles n2 .. n2+n3-1, and each spawned 3D particle the
+// next id after those (a deleted particle's id is not handed out again).
+SWSPH_HD int initial_id_2d(int i) { return i; }
+SWSPH_HD int initial_id_3d(int n2, int i) { return n2 + i; }
+// The counters of a state that holds n2 2D and n3 3D particles with their initial ids and
+// nothing else.
+SWSPH_HD LiveCounters initial_counters(int n2, int n3) {
   LiveCounters k{};
   k.n3 = n3;
-  k.next_id3 = n3;
+  k.next_id3 = initial_id_3d(n2, n3);
   return k;
 }
 

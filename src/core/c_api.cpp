@@ -35,14 +35,22 @@ swsph_status guarded(swsph_status code, F&& f) {
 extern "C" {
 
 int swsph_api_version(void) { return SWSPH_C_API_VERSION; }
+size_t swsph_sizeof_counts(void) { return sizeof(swsph_counts); }
+const char* swsph_version(void) { return SWSPH_VERSION; }
 
-swsph_status swsph_create(const char* scene_path, const char* backend, swsph_solver** out) {
-  if (!scene_path || !backend || !out)
-    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_create: null argument");
+}  // extern "C"
+
+namespace {
+// A solver for a scene that `load` reads (a file or a text).
+template <class Load>
+swsph_status create_solver(const char* what, const char* source, const char* backend,
+                           swsph_solver** out, Load&& load) {
+  if (!source || !backend || !out)
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, std::string(what) + ": null argument");
   *out = nullptr;
   swsph::Scene scene;
   const swsph_status st = guarded(SWSPH_ERROR_SCENE, [&] {
-    scene = swsph::load_scene(scene_path);
+    scene = load(source);
     return SWSPH_OK;
   });
   if (st != SWSPH_OK) return st;
@@ -53,6 +61,20 @@ swsph_status swsph_create(const char* scene_path, const char* backend, swsph_sol
     *out = h.release();
     return SWSPH_OK;
   });
+}
+}  // namespace
+
+extern "C" {
+
+swsph_status swsph_create(const char* scene_path, const char* backend, swsph_solver** out) {
+  return create_solver("swsph_create", scene_path, backend, out,
+                       [](const char* p) { return swsph::load_scene(p); });
+}
+
+swsph_status swsph_create_from_json(const char* scene_json, const char* backend,
+                                    swsph_solver** out) {
+  return create_solver("swsph_create_from_json", scene_json, backend, out,
+                       [](const char* t) { return swsph::parse_scene(t, "scene JSON"); });
 }
 
 void swsph_destroy(swsph_solver* s) { delete s; }
@@ -69,8 +91,8 @@ swsph_status swsph_get_counts(const swsph_solver* s, swsph_counts* out) {
   if (!s || !out) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_get_counts: null argument");
   return guarded(SWSPH_ERROR_BACKEND, [&] {
     const swsph::Counters c = s->solver->counters();
-    *out = {c.n2d, c.n3d, c.n_ghosts, c.n_boundary, c.spawned, c.refused_spawns, c.deleted,
-            c.ghosts_dropped};
+    *out = {int64_t(c.n2d),     int64_t(c.n3d),     int64_t(c.n_ghosts),       int64_t(c.n_boundary),
+            int64_t(c.spawned), int64_t(c.refused_spawns), int64_t(c.deleted), int64_t(c.ghosts_dropped)};
     return SWSPH_OK;
   });
 }

@@ -37,7 +37,20 @@ std::vector<std::string> available_backends() {
 }
 
 namespace {
-std::unique_ptr<Backend> make_backend(const SolverOptions& o) {
+// "cuda:N" is backend "cuda" on device N.
+SolverOptions with_device(SolverOptions o) {
+  const std::string& b = o.backend;
+  if (b.compare(0, 5, "cuda:") != 0) return o;
+  const std::string n = b.substr(5);
+  if (n.empty() || n.size() > 4 || n.find_first_not_of("0123456789") != std::string::npos)
+    throw Error("backend '" + b + "': expected cuda:N with N a device number (0, 1, ...)");
+  o.backend = "cuda";
+  o.cuda_device = std::stoi(n);
+  return o;
+}
+
+std::unique_ptr<Backend> make_backend(const SolverOptions& options) {
+  const SolverOptions o = with_device(options);
   const std::string& which = o.backend;
   if (which == "auto") {  // the first usable one, in the table's order of preference
     for (const BackendFactory& f : backend_factories())
@@ -58,7 +71,11 @@ std::unique_ptr<Backend> make_backend(const SolverOptions& o) {
 }  // namespace
 
 Solver::Solver(const Scene& scene, const std::string& backend)
-    : Solver(scene, SolverOptions{backend, nullptr, true}) {}
+    : Solver(scene, [&] {
+        SolverOptions o;
+        o.backend = backend;
+        return o;
+      }()) {}
 
 Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene) {
   validate_scene(scene_);
@@ -77,6 +94,7 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
 Solver::~Solver() = default;
 
 void Solver::step() {
+  backend_->make_current();
   backend_->run_step([&] { step_sequence(*backend_, *plan_); });
   time_ += scene_.params.dt;
   ++steps_;
@@ -88,10 +106,14 @@ void Solver::run(int n) {
 
 std::string Solver::backend_name() const { return backend_->name(); }
 std::string Solver::device_name() const { return backend_->device_name(); }
-Counters Solver::counters() const { return backend_->counters(); }
+Counters Solver::counters() const {
+  backend_->make_current();
+  return backend_->counters();
+}
 
 Snapshot Solver::snapshot() const {
   Snapshot s;
+  backend_->make_current();
   backend_->download(s);
   s.time = time_;
   s.step = steps_;
@@ -101,16 +123,21 @@ Snapshot Solver::snapshot() const {
 bool Solver::stage_timers_available() const { return backend_->stage_timers_available(); }
 
 std::vector<StageTime> Solver::stage_times() const {
+  backend_->make_current();
   const std::vector<double> sec = backend_->stage_seconds();
   std::vector<StageTime> v;
   for (int k = 0; k < kNumStages; ++k) v.push_back({stage_name(k), sec[size_t(k)]});
   return v;
 }
 
-void Solver::reset_stage_times() { backend_->reset_timers(); }
+void Solver::reset_stage_times() {
+  backend_->make_current();
+  backend_->reset_timers();
+}
 
 void Solver::save(const std::string& path) const {
   ParticleState s;
+  backend_->make_current();
   backend_->read_state(s, StateParts{});
   StateFileHeader h;
   h.scene_fingerprint = fingerprint_;
@@ -135,6 +162,7 @@ void Solver::restore(const std::string& path) {
   const StateLimits limits{backend_->count_2d(), backend_->count_boundary(),
                            scene_.params.max_particles_3d, scene_.params.max_ghosts};
   const ParticleState s = read_state_file(in, fingerprint_, limits, &h, "restore: " + path);
+  backend_->make_current();
   backend_->write_state(s);  // checks the counts first: nothing changes when it throws
   time_ = h.time;
   steps_ = long(h.steps);
@@ -142,6 +170,7 @@ void Solver::restore(const std::string& path) {
 
 DeviceArrays Solver::device_arrays() const {
   DeviceArrays d;
+  backend_->make_current();
   backend_->device_arrays(&d);
   return d;
 }

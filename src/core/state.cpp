@@ -13,12 +13,12 @@ ParticleState initial_particle_state(const InitialState& s) {
     f.x[i] = s.x2[size_t(i)];
     f.u[i] = s.u2[size_t(i)];
     f.m[i] = s.m2[size_t(i)];
-    f.id[i] = i;
+    f.id[i] = initial_id_2d(i);
   }
   const Fluid3D g = st.view3d();
-  for (int i = 0; i < g.n; ++i) init_particle_3d(g, i, s.x3[size_t(i)], s.v3[size_t(i)], i);
+  for (int i = 0; i < g.n; ++i) init_particle_3d(g, i, s.x3[size_t(i)], s.v3[size_t(i)], initial_id_3d(f.n, i));
   st.boundary_mass.assign(s.boundary.size(), 0.0f);
-  st.counters = initial_counters(st.n3);
+  st.counters = initial_counters(st.n2, st.n3);
   return st;
 }
 

@@ -126,6 +126,7 @@ bool env_flag_off(const char* name) {
 // construction, buffers
 
 CudaBackend::CudaBackend(const CudaOptions& opt) {
+  if (opt.device >= 0) SWSPH_CUDA(cudaSetDevice(opt.device));
   SWSPH_CUDA(cudaGetDevice(&device_));
   if (opt.stream) {
     stream_ = opt.stream;
@@ -172,6 +173,7 @@ void CudaBackend::join_side() const {
 
 CudaBackend::~CudaBackend() {
   // No throwing here: errors while tearing down are ignored.
+  cudaSetDevice(device_);
   if (side_) cudaStreamSynchronize(side_);
   if (stream_) cudaStreamSynchronize(stream_);
   for (GraphEntry& g : graphs_) cudaGraphExecDestroy(g.exec);
@@ -196,6 +198,8 @@ CudaBackend::~CudaBackend() {
   if (pinned_counters_) cudaFreeHost(pinned_counters_);
   if (own_stream_) cudaStreamDestroy(stream_);
 }
+
+void CudaBackend::make_current() const { SWSPH_CUDA(cudaSetDevice(device_)); }
 
 std::string CudaBackend::device_name() const {
   cudaDeviceProp p{};

@@ -68,6 +68,7 @@ struct DeviceCounters {
 };
 
 struct CudaOptions {
+  int device = -1;                // the CUDA device (-1: the thread's current one)
   cudaStream_t stream = nullptr;  // the caller's stream; null: the backend creates its own
   bool graph = true;              // capture the step once, replay it (SWSPH_CUDA_GRAPH=0: off)
 };
@@ -105,6 +106,7 @@ class CudaBackend final : public Backend {
 
   void stage_done(int stage) override;
   void run_step(const std::function<void()>& sequence) override;
+  void make_current() const override;
   bool stage_timers_available() const override { return !graph_on_; }
   void timer_begin(int stage) override;
   void timer_end(int stage) override;

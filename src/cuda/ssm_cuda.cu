@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "../render/ssm_internal.h"
+#include "cuda_device.h"
 #include "swsph/error.hpp"
 
 namespace swsph {
@@ -392,14 +393,8 @@ class CudaMesher final : public Mesher {
 }  // namespace
 
 std::string cuda_mesher_reason() {
-  int count = 0;
-  const cudaError_t e = cudaGetDeviceCount(&count);
-  if (e != cudaSuccess) {
-    cudaGetLastError();
-    return std::string("no usable CUDA device (") + cudaGetErrorString(e) + ")";
-  }
-  if (count == 0) return "no CUDA device found";
-  return "";
+  std::string why;
+  return cuda_device_usable(-1, &why) ? std::string() : why;
 }
 
 std::unique_ptr<Mesher> make_cuda_mesher() {

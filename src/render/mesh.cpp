@@ -6,6 +6,8 @@
 #include <deque>
 #include <limits>
 
+#include <Eigen/Dense>
+
 #include "../core/output_file.h"
 #include "mesh_diagnostics.h"
 #include "ssm_internal.h"
@@ -17,25 +19,24 @@ namespace swsph {
 namespace {
 Vec3 v3(const std::array<float, 3>& a) { return {a[0], a[1], a[2]}; }
 std::array<float, 3> arr(Vec3 v) { return {v.x, v.y, v.z}; }
-Vec3 normalized(Vec3 v) {
-  const float l = length(v);
-  return l > 0 ? (1.0f / l) * v : v;
-}
 }  // namespace
 
+// The camera's orthonormal frame (Eigen, host side): forward towards the target, right
+// horizontal (world up is +y), up completing the right-handed frame.
 CameraFrame camera_frame(const Camera& cam) {
-  const Vec3 eye = v3(cam.position);
-  Vec3 fwd = normalized(v3(cam.target) - eye);
-  if (length(fwd) == 0) fwd = {0, 0, -1};
-  Vec3 right = cross(fwd, Vec3{0, 1, 0});
-  if (length(right) < 1e-6f) right = cross(fwd, Vec3{0, 0, -1});  // looking straight up/down
-  right = normalized(right);
-  const Vec3 up = cross(right, fwd);
+  using Eigen::Vector3f;
+  const Vector3f eye = Eigen::Map<const Vector3f>(cam.position.data());
+  Vector3f fwd = (Eigen::Map<const Vector3f>(cam.target.data()) - eye).normalized();
+  if (fwd.norm() == 0) fwd = -Vector3f::UnitZ();
+  Vector3f right = fwd.cross(Vector3f::UnitY());
+  if (right.norm() < 1e-6f) right = fwd.cross(-Vector3f::UnitZ());  // looking straight up/down
+  right.normalize();
+  const Vector3f up = right.cross(fwd);
   CameraFrame f;
-  f.eye = arr(eye);
-  f.right = arr(right);
-  f.up = arr(up);
-  f.forward = arr(fwd);
+  Vector3f::Map(f.eye.data()) = eye;
+  Vector3f::Map(f.right.data()) = right;
+  Vector3f::Map(f.up.data()) = up;
+  Vector3f::Map(f.forward.data()) = fwd;
   const float half = 0.5f * cam.fov_deg * 3.14159265358979f / 180.0f;
   f.focal_px = 0.5f * float(cam.height) / std::tan(half);
   f.cx = 0.5f * float(cam.width);
@@ -43,6 +44,35 @@ CameraFrame camera_frame(const Camera& cam) {
   f.width = cam.width;
   f.height = cam.height;
   return f;
+}
+
+std::array<float, 16> view_matrix(const Camera& cam) {
+  const CameraFrame f = camera_frame(cam);
+  using Eigen::Vector3f;
+  Eigen::Matrix4f m = Eigen::Matrix4f::Identity();  // rows: right, up, -forward (view looks down -z)
+  m.block<1, 3>(0, 0) = Vector3f::Map(f.right.data()).transpose();
+  m.block<1, 3>(1, 0) = Vector3f::Map(f.up.data()).transpose();
+  m.block<1, 3>(2, 0) = -Vector3f::Map(f.forward.data()).transpose();
+  m.block<3, 1>(0, 3) = -m.block<3, 3>(0, 0) * Vector3f::Map(f.eye.data());
+  std::array<float, 16> out;
+  Eigen::Matrix4f::Map(out.data()) = m;  // column-major
+  return out;
+}
+
+std::array<float, 16> projection_matrix(const Camera& cam, float near_depth, float far_depth) {
+  if (!(near_depth > 0) || !(far_depth > near_depth))
+    throw Error("projection_matrix: need 0 < near < far (got " + std::to_string(near_depth) + ", " +
+                std::to_string(far_depth) + ")");
+  const CameraFrame f = camera_frame(cam);
+  Eigen::Matrix4f p = Eigen::Matrix4f::Zero();
+  p(0, 0) = 2.0f * f.focal_px / float(f.width);   // the pinhole of project_point, in NDC
+  p(1, 1) = 2.0f * f.focal_px / float(f.height);
+  p(2, 2) = -(far_depth + near_depth) / (far_depth - near_depth);
+  p(2, 3) = -2.0f * far_depth * near_depth / (far_depth - near_depth);
+  p(3, 2) = -1.0f;
+  std::array<float, 16> out;
+  Eigen::Matrix4f::Map(out.data()) = p;
+  return out;
 }
 
 namespace ssm {

@@ -296,6 +296,35 @@ TEST(CudaSwitch, CudaRefusedWithoutDeviceAutoFallsBack) {
   }
 }
 
+// "cuda:N" picks device N; a device that does not exist, or a malformed N, is refused by name.
+TEST(CudaSwitch, DeviceSelection) {
+  const Scene s = load_scene(swsph_test::scene_path("dam_break_2d.json"));
+  auto refused = [&](const std::string& backend, const std::string& part) {
+    try {
+      Solver bad(s, backend);
+      ADD_FAILURE() << backend << " accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+    }
+  };
+  refused("cuda:x", "expected cuda:N");
+  refused("cuda:", "expected cuda:N");
+  if (!no_gpu_reason().empty()) {
+    refused("cuda:0", "backend 'cuda' is not available");
+    return;
+  }
+  int count = 0;
+  ASSERT_EQ(cudaGetDeviceCount(&count), cudaSuccess);
+  refused("cuda:" + std::to_string(count), "does not exist");
+  Solver a(s, "cuda:0"), b(s, "cuda");
+  a.run(20);
+  b.run(20);
+  const Snapshot sa = a.snapshot(), sb = b.snapshot();
+  EXPECT_EQ(sa.x2, sb.x2);  // device 0 is the default device
+  EXPECT_EQ(sa.depth2, sb.depth2);
+  std::printf("devices: %d; cuda:0 is %s\n", count, a.device_name().c_str());
+}
+
 TEST(CudaErrors, FailedCallBecomesErrorNamingTheCall) {
   try {
     SWSPH_CUDA(cudaMemcpy(nullptr, reinterpret_cast<void*>(16), 64, cudaMemcpyDeviceToHost));
