@@ -169,6 +169,32 @@ string(REGEX REPLACE "/$" "" SWSPH_PC_PREFIX_FROM_PCDIR "${SWSPH_PC_PREFIX_FROM_
 configure_file(cmake/swsph.pc.in ${CMAKE_CURRENT_BINARY_DIR}/swsph.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/swsph.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
+# Python bindings (python/, pybind11 from Debian): the module `swsph`, built into
+# build/python (import swsph with PYTHONPATH=build/python) and installed into
+# LIBDIR/pythonX.Y/dist-packages (on sys.path for the /usr/local prefix on Debian).
+option(SWSPH_BUILD_PYTHON "Build the Python module (where pybind11 and Python are found)" ON)
+set(SWSPH_HAVE_PYTHON_MODULE OFF)
+if(SWSPH_BUILD_PYTHON AND Python3_Development.Module_FOUND AND NOT SWSPH_SANITIZE)
+  find_package(pybind11 CONFIG QUIET)
+  if(pybind11_FOUND)
+    pybind11_add_module(swsph_python python/swsph_module.cpp)
+    target_link_libraries(swsph_python PRIVATE swsph)
+    target_compile_definitions(swsph_python PRIVATE SWSPH_VERSION="${PROJECT_VERSION}")
+    set(SWSPH_PYTHON_INSTALL_DIR
+      ${CMAKE_INSTALL_LIBDIR}/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages
+      CACHE STRING "Where the Python module is installed, relative to the prefix")
+    file(RELATIVE_PATH SWSPH_PYTHON_TO_LIB /p/${SWSPH_PYTHON_INSTALL_DIR} /p/${CMAKE_INSTALL_LIBDIR})
+    set_target_properties(swsph_python PROPERTIES OUTPUT_NAME swsph
+      LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python
+      INSTALL_RPATH "$ORIGIN/${SWSPH_PYTHON_TO_LIB}")
+    install(TARGETS swsph_python LIBRARY DESTINATION ${SWSPH_PYTHON_INSTALL_DIR})
+    set(SWSPH_HAVE_PYTHON_MODULE ON)
+  else()
+    message(STATUS "swsph: pybind11 not found, the Python module is not built")
+  endif()
+endif()
+message(STATUS "swsph: Python module ${SWSPH_HAVE_PYTHON_MODULE}")
+
 if(SWSPH_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -47,7 +47,7 @@ endif()
 if(NOT SWSPH_SANITIZE)
   add_test(NAME InstalledLibraryConsumers
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR}
-                   ${CMAKE_CURRENT_BINARY_DIR}/consumers)
+                   ${CMAKE_CURRENT_BINARY_DIR}/consumers ${SWSPH_PYTHON})
   set_tests_properties(InstalledLibraryConsumers PROPERTIES TIMEOUT 600)
 endif()
 
@@ -58,4 +58,12 @@ if(SWSPH_PYTHON)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/frames/run.sh $<TARGET_FILE:swsph_cli> ${SWSPH_PYTHON}
                    ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/frames)
   set_tests_properties(FramesReadBackByVtk PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+endif()
+
+# the Python module, by pytest (python3-pytest), with the module of this build on PYTHONPATH
+if(SWSPH_HAVE_PYTHON_MODULE)
+  add_test(NAME PythonModule
+           COMMAND ${SWSPH_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(PythonModule PROPERTIES TIMEOUT 600
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SWSPH_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endif()

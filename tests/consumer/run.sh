@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Installs the built swsph into a fresh prefix and builds three consumers against it, as a user
 # would: a C-only CMake project, a C++ CMake project, and a C program compiled with pkg-config
-# flags only. Each runs and checks what it computed. Usage: run.sh BUILD_DIR WORK_DIR
+# flags only. Each runs and checks what it computed. The Python module, where built, is imported
+# from the prefix too. Usage: run.sh BUILD_DIR WORK_DIR [PYTHON]
 set -euo pipefail
 build=$1
 work=$2
+python=${3:-}
 here=$(cd "$(dirname "$0")" && pwd)
 rm -rf "$work"
 mkdir -p "$work"
@@ -30,6 +32,21 @@ export PKG_CONFIG_PATH=$libdir
 cc "$here/c/main.c" -o "$work/consumer_pc" $(pkg-config --cflags --libs swsph) -lm \
   -Wl,-rpath,"$(pkg-config --variable=libdir swsph)"
 "$work/consumer_pc"
+# the installed Python module imports from its install folder and finds its library
+module=$(find "$prefix" -name 'swsph.cpython*.so' | head -1)
+if [ -n "$module" ] && [ -n "$python" ]; then
+  (cd "$work" && PYTHONPATH=$(dirname "$module") "$python" -c "
+import swsph
+assert swsph.__file__.startswith('$prefix'), swsph.__file__
+s = swsph.Solver({'domain': {'min': [0, -1, 0], 'max': [1, 1, 1]},
+                  'water_2d': [{'shape': 'rectangle', 'min': [0, 0], 'max': [1, 1], 'depth': 0.2}],
+                  'params': {'spacing_2d': 0.05, 'max_particles_3d': 0}}, 'cpu')
+m0 = s.particles_2d()['mass'].sum()
+s.step(10)
+assert abs(s.particles_2d()['mass'].sum() - m0) <= 1e-6 * m0
+print('installed python module: swsph', swsph.__version__, 'from', swsph.__file__)
+")
+fi
 # the library exports only its API: the C functions and namespace swsph
 lib=$(find "$prefix" -name 'libswsph.so.*.*.*' | head -1)
 if [ -n "$lib" ]; then
