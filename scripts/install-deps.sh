@@ -2,7 +2,8 @@
 # Installs the Debian 12 packages swsph builds with, when any is missing (needs root for apt-get).
 set -euo pipefail
 pkgs=(cmake g++ make pkg-config libgtest-dev libbenchmark-dev nlohmann-json3-dev libeigen3-dev
-      libpng-dev pybind11-dev python3-dev python3-numpy python3-pytest python3-vtk9)
+      libpng-dev pybind11-dev python3-dev python3-numpy python3-pytest python3-vtk9 libopenvdb-dev
+      libboost-dev)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -67,3 +67,12 @@ if(SWSPH_HAVE_PYTHON_MODULE)
   set_tests_properties(PythonModule PROPERTIES TIMEOUT 600
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SWSPH_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endif()
+
+# VDB frames read back by OpenVDB (only where the library was built with it)
+if(SWSPH_HAVE_OPENVDB)
+  add_executable(test_vdb_frames ${CMAKE_CURRENT_SOURCE_DIR}/vdb/test_vdb_frames.cpp)
+  target_link_libraries(test_vdb_frames PRIVATE swsph_dev GTest::gtest_main)
+  target_include_directories(test_vdb_frames SYSTEM PRIVATE ${SWSPH_OPENVDB_INCLUDE_DIR} ${SWSPH_BOOST_INCLUDE_DIR})
+  target_compile_definitions(test_vdb_frames PRIVATE SWSPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(test_vdb_frames DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()

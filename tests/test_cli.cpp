@@ -116,7 +116,7 @@ TEST(Cli, UsageErrorsAndHelp) {
   const Result fmt = run("run " + swsph_test::scene_path("dam_break_2d.json") + " --steps 1 --out " +
                          testing::TempDir() + "/cli_fmt --format ply,obj");
   EXPECT_NE(fmt.code, 0);
-  EXPECT_NE(fmt.err.find("unknown format 'obj' (expected ply, vtk)"), std::string::npos) << fmt.err;
+  EXPECT_NE(fmt.err.find("unknown format 'obj' (expected ply, vtk"), std::string::npos) << fmt.err;
   const Result p = run("params");
   EXPECT_EQ(p.code, 0);
   EXPECT_NE(p.out.find("spacing_2d"), std::string::npos);

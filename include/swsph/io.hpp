@@ -6,6 +6,9 @@
 // - PLY: binary little-endian, named per-vertex properties (Blender, Houdini, three.js).
 // - VTK: XML PolyData (.vtp, raw binary appended data, one vertex cell per point) with every
 //   attribute a named point array and the time as field data (ParaView, VTK, PyVista).
+// - VDB (where the build has OpenVDB): a narrow-band level set of the water, grid "surface"
+//   (Houdini, Blender); 2D particles count as water columns from the terrain to the surface, 3D
+//   particles as spheres of one spacing (src/core/frames_vdb.cpp).
 // FrameSeries writes a run's frames into a directory with a .pvd collection (frame times, for
 // ParaView) and a JSON manifest (frames, times, counts, files, units, scene) kept up to date
 // after every frame. Every file is written whole (a temporary renamed when complete).
@@ -21,8 +24,11 @@ namespace swsph {
 
 SWSPH_API void write_ply(const std::string& path, const Snapshot& s, bool with_ghosts);
 SWSPH_API void write_vtp(const std::string& path, const Snapshot& s, bool with_ghosts);
+// Throws swsph::Error where the build has no OpenVDB (frame_formats() lists "vdb" where it has).
+SWSPH_API void write_vdb(const std::string& path, const Snapshot& s, const Params& p);
+SWSPH_API float vdb_voxel_size(const Params& p);  // m: half the smaller particle spacing
 
-// The frame formats this build writes ("ply", "vtk").
+// The frame formats this build writes ("ply", "vtk", and "vdb" where built with OpenVDB).
 SWSPH_API std::vector<std::string> frame_formats();
 
 class SWSPH_API FrameSeries {

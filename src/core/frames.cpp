@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <algorithm>
 #include <nlohmann/json.hpp>
 #include <vector>
 
@@ -164,7 +165,22 @@ void write_vtp(const std::string& path, const Snapshot& s, bool with_ghosts) {
   out.commit();
 }
 
-std::vector<std::string> frame_formats() { return {"ply", "vtk"}; }
+#if !defined(SWSPH_WITH_OPENVDB)
+// The optional OpenVDB component is absent from this build: the format is refused by name.
+float vdb_voxel_size(const Params& p) { return 0.5f * std::min(p.spacing_2d, p.spacing_3d); }
+void write_vdb(const std::string& path, const Snapshot&, const Params&) {
+  throw Error(path + ": format 'vdb' is not available: this build has no OpenVDB (install "
+              "libopenvdb-dev and libboost-dev, then reconfigure)");
+}
+#endif
+
+std::vector<std::string> frame_formats() {
+#if defined(SWSPH_WITH_OPENVDB)
+  return {"ply", "vtk", "vdb"};
+#else
+  return {"ply", "vtk"};
+#endif
+}
 
 void make_output_dir(const std::string& dir) {
   if (dir.empty()) throw Error("output directory: empty name");
@@ -185,7 +201,8 @@ void make_output_dir(const std::string& dir) {
 
 struct FrameSeries::Impl {
   std::string dir;
-  bool ply = false, vtk = false, with_ghosts = false;
+  Params params;
+  bool ply = false, vtk = false, vdb = false, with_ghosts = false;
   nlohmann::json manifest;
   std::vector<std::pair<double, std::string>> vtk_frames;  // (time, file) for the .pvd
 };
@@ -193,15 +210,21 @@ struct FrameSeries::Impl {
 FrameSeries::FrameSeries(const std::string& dir, const Scene& scene,
                          const std::vector<std::string>& formats, bool with_ghosts)
     : impl_(std::make_unique<Impl>()) {
-  if (formats.empty()) throw Error("frames: no format given (expected ply, vtk)");
+  const std::vector<std::string> known = frame_formats();
+  std::string names;
+  for (const std::string& k : known) names += (names.empty() ? "" : ", ") + k;
+  if (formats.empty()) throw Error("frames: no format given (expected " + names + ")");
   for (const std::string& f : formats) {
-    if (f == "ply") impl_->ply = true;
-    else if (f == "vtk") impl_->vtk = true;
-    else if (f == "vdb")
-      throw Error("frames: format 'vdb' is not available: this build has no OpenVDB");
-    else
-      throw Error("frames: unknown format '" + f + "' (expected ply, vtk)");
+    if (std::find(known.begin(), known.end(), f) == known.end()) {
+      if (f == "vdb")
+        throw Error("frames: format 'vdb' is not available: this build has no OpenVDB");
+      throw Error("frames: unknown format '" + f + "' (expected " + names + ")");
+    }
+    impl_->ply |= f == "ply";
+    impl_->vtk |= f == "vtk";
+    impl_->vdb |= f == "vdb";
   }
+  impl_->params = scene.params;
   make_output_dir(dir);
   impl_->dir = dir;
   impl_->with_ghosts = with_ghosts;
@@ -223,6 +246,9 @@ FrameSeries::FrameSeries(const std::string& dir, const Scene& scene,
        {"description", "unique across kinds, kept for a particle's lifetime; -1 for ghosts"}},
   });
   m["ghosts"] = with_ghosts;
+  if (impl_->vdb)
+    m["vdb"] = {{"grid", "surface"}, {"class", "level set"}, {"voxel_size", vdb_voxel_size(scene.params)},
+                {"description", "narrow-band signed distance (m) of the water: negative inside"}};
   m["frames"] = nlohmann::json::array();
 }
 
@@ -254,6 +280,10 @@ void FrameSeries::write(long index, const Snapshot& s, const Counters& c) {
                    file.c_str());
     std::fprintf(f, "  </Collection>\n</VTKFile>\n");
     pvd.commit();
+  }
+  if (d.vdb) {
+    write_vdb(d.dir + "/" + base + ".vdb", s, d.params);
+    files["vdb"] = std::string(base) + ".vdb";
   }
   d.manifest["frames"].push_back(
       {{"index", index},
