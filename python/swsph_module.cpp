@@ -88,6 +88,7 @@ PYBIND11_MODULE(swsph, m) {
   py::register_exception<Error>(m, "Error", PyExc_RuntimeError);
   m.def("available_backends", &available_backends, "Backends usable on this machine.");
   m.def("cuda_unavailable_reason", &cuda_unavailable_reason);
+  m.def("run_time_params", &run_time_params, "Parameters a running solver may change.");
 
   py::class_<Scene>(m, "Scene", "A scene: domain, terrain, water, parameters (see docs/scenes.md).")
       .def_readonly("name", &Scene::name)
@@ -213,6 +214,17 @@ PYBIND11_MODULE(swsph, m) {
            py::arg("width") = 640, py::arg("height") = 360,
            "Meshes the water (Screen Space Meshes) and renders it with the scene's camera: "
            "(rgb (h, w, 3) uint8, mask (h, w): 0 sky, 1 terrain, 2 water).")
+      .def("set_param",
+           [](Solver& s, const std::string& name, const py::object& value) {
+             if (py::isinstance<py::bool_>(value))
+               s.set_param(name, value.cast<bool>() ? "true" : "false");
+             else if (py::isinstance<py::str>(value))
+               s.set_param(name, value.cast<std::string>());
+             else
+               s.set_param(name, value.cast<double>());
+           },
+           py::arg("name"), py::arg("value"),
+           "Sets a run-time parameter (swsph.run_time_params()) from the next step on.")
       .def("save", &Solver::save, py::arg("path"))
       .def("restore", &Solver::restore, py::arg("path"))
       .def("write_frame",

@@ -89,3 +89,43 @@ TEST(CApi, CreateFromJsonTextEqualsTheFile) {
   EXPECT_EQ(c, nullptr);
   EXPECT_NE(std::string(swsph_last_error()).find("scene JSON"), std::string::npos);
 }
+
+TEST(CApi, RunTimeParametersAndSavedStates) {
+  const std::string scene = swsph_test::scene_path("paper_scene1.json");
+  swsph_solver *a = nullptr, *b = nullptr;
+  ASSERT_EQ(swsph_create(scene.c_str(), "cpu", &a), SWSPH_OK) << swsph_last_error();
+  ASSERT_EQ(swsph_step(a, 5), SWSPH_OK);
+  EXPECT_EQ(swsph_set_param(a, "spacing_2d", 0.1), SWSPH_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(swsph_last_error()).find("cannot change while the solver runs"),
+            std::string::npos)
+      << swsph_last_error();
+  EXPECT_EQ(swsph_set_param(a, "gravity", 4.0), SWSPH_OK) << swsph_last_error();
+  EXPECT_EQ(swsph_set_param_text(a, "wall_contact", "slip"), SWSPH_OK) << swsph_last_error();
+  EXPECT_EQ(swsph_set_param_text(a, "wall_contact", "glue"), SWSPH_ERROR_INVALID_ARGUMENT);
+  double g = 0, wc = 0;
+  ASSERT_EQ(swsph_get_param(a, "gravity", &g), SWSPH_OK);
+  ASSERT_EQ(swsph_get_param(a, "wall_contact", &wc), SWSPH_OK);
+  EXPECT_EQ(g, 4.0);
+  EXPECT_EQ(wc, 1.0);  // the index of "slip"
+  const std::string path = testing::TempDir() + "/c_api.state";
+  ASSERT_EQ(swsph_save(a, path.c_str()), SWSPH_OK) << swsph_last_error();
+  ASSERT_EQ(swsph_step(a, 5), SWSPH_OK);
+  ASSERT_EQ(swsph_create(scene.c_str(), "cpu", &b), SWSPH_OK);
+  ASSERT_EQ(swsph_restore(b, path.c_str()), SWSPH_OK) << swsph_last_error();
+  ASSERT_EQ(swsph_get_param(b, "gravity", &g), SWSPH_OK);
+  EXPECT_EQ(g, 4.0);  // the saved state carried it
+  ASSERT_EQ(swsph_step(b, 5), SWSPH_OK);
+  swsph_counts ca{}, cb{};
+  ASSERT_EQ(swsph_get_counts(a, &ca), SWSPH_OK);
+  ASSERT_EQ(swsph_get_counts(b, &cb), SWSPH_OK);
+  EXPECT_EQ(ca.n3d, cb.n3d);
+  std::vector<float> xa(3 * size_t(ca.n3d) + 3), xb(xa.size());
+  size_t na = 0, nb = 0;
+  ASSERT_EQ(swsph_copy_positions(a, 1, xa.data(), xa.size() / 3, &na), SWSPH_OK);
+  ASSERT_EQ(swsph_copy_positions(b, 1, xb.data(), xb.size() / 3, &nb), SWSPH_OK);
+  EXPECT_EQ(xa, xb);
+  EXPECT_EQ(swsph_restore(b, "/no/such.state"), SWSPH_ERROR_SCENE);
+  swsph_destroy(a);
+  swsph_destroy(b);
+  std::remove(path.c_str());
+}

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "swsph/error.hpp"
+#include "swsph/scene.hpp"
 #include "swsph/solver.hpp"
 
 namespace swsph_test {
@@ -16,6 +17,18 @@ inline std::string source_dir() {
   return env && *env ? std::string(env) : std::string(SWSPH_SOURCE_DIR);
 }
 inline std::string scene_path(const std::string& name) { return source_dir() + "/scenes/" + name; }
+
+// A rectangle of 2D water, depth `depth`, over [x0, x1] x [z0, z1].
+inline swsph::Water2D water_rectangle(float x0, float z0, float x1, float z1, float depth) {
+  swsph::Water2D w;
+  w.shape = swsph::Water2D::Shape::Rectangle;
+  w.min_x = x0;
+  w.min_z = z0;
+  w.max_x = x1;
+  w.max_z = z1;
+  w.depth = depth;
+  return w;
+}
 
 // Water mass over the 2D and 3D particles of a solver's state (a host copy).
 inline double total_mass(const swsph::Solver& solver) {

@@ -85,6 +85,7 @@ struct ParamInfo {
   double def, min, max;            // for Choice: index of the default
   std::vector<std::string> choices;
   std::string description;
+  bool run_time = false;  // may change between steps of a running solver (Solver::set_param)
 };
 
 // The table, in display order.
@@ -96,6 +97,11 @@ SWSPH_API void set_param_bool(Params& p, const std::string& name, bool value);
 SWSPH_API void set_param_choice(Params& p, const std::string& name, const std::string& value);
 SWSPH_API double get_param(const Params& p, const std::string& name);
 SWSPH_API std::string get_param_string(const Params& p, const std::string& name);
+// Sets a parameter from its number as get_param gives it (a choice's index, a boolean's 0 or 1,
+// else the value), with set_param's checks.
+SWSPH_API void set_param_value(Params& p, const std::string& name, double value);
+// The parameters that may change while a solver runs (ParamInfo::run_time), in table order.
+SWSPH_API std::vector<std::string> run_time_params();
 // Checks relations between parameters (gamma_top <= gamma_steep, ...). Throws swsph::Error.
 SWSPH_API void validate(const Params& p);
 // The help text of `swsph params`.

@@ -109,6 +109,16 @@ class SWSPH_API Solver {
   std::vector<StageTime> stage_times() const;
   void reset_stage_times();
 
+  // Run-time parameters (run_time_params(), `swsph params` marks them): set between steps, taking
+  // effect from the next step, on both backends alike. A parameter that fixes what the solver
+  // built (a spacing, a capacity, ...) is refused naming it, as are an unknown name and a value
+  // out of range or breaking a relation between parameters; nothing changes then. The value as a
+  // number (a boolean 0 or 1, a choice its index) or, for choices and booleans, as text. Saved
+  // states carry them (save/restore). Throws swsph::Error.
+  void set_param(const std::string& name, double value);
+  void set_param(const std::string& name, const std::string& value);
+  const Params& params() const { return scene_.params; }
+
   // The CUDA backend's device arrays (DeviceArrays above; all null on the CPU backend).
   DeviceArrays device_arrays() const;
 
@@ -125,7 +135,8 @@ class SWSPH_API Solver {
   Scene scene_;
   std::unique_ptr<Backend> backend_;
   std::unique_ptr<StepPlan> plan_;  // the stages a step runs (src/core/step_sequence.h)
-  uint64_t fingerprint_ = 0;        // of the scene, for saved states
+  uint64_t fingerprint_ = 0;        // of the scene as built, for saved states
+  void apply_params(const Params& p);
   double time_ = 0.0;
   long steps_ = 0;
 };

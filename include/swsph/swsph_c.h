@@ -12,7 +12,8 @@
 extern "C" {
 #endif
 
-/* 2: counts are int64_t; swsph_sizeof_counts, swsph_version, swsph_create_from_json added */
+/* 2: counts are int64_t; swsph_sizeof_counts, swsph_version, swsph_create_from_json, run-time
+ * parameters, save and restore added */
 #define SWSPH_C_API_VERSION 2
 
 typedef struct swsph_solver swsph_solver; /* opaque */
@@ -53,6 +54,17 @@ SWSPH_API swsph_status swsph_get_counts(const swsph_solver* s, swsph_counts* out
 SWSPH_API swsph_status swsph_copy_positions(const swsph_solver* s, int kind, float* xyz,
                                             size_t capacity, size_t* count);
 SWSPH_API const char* swsph_backend_name(const swsph_solver* s);
+/* Run-time parameters (`swsph params` marks them "[run time]"): set between steps; a parameter
+ * that cannot change while the solver runs, an unknown one or a bad value is refused with
+ * SWSPH_ERROR_INVALID_ARGUMENT and a message naming it, and nothing changes. A choice or boolean
+ * is set by text ("slip", "true") with swsph_set_param_text, or by its index / 0 or 1. */
+SWSPH_API swsph_status swsph_set_param(swsph_solver* s, const char* name, double value);
+SWSPH_API swsph_status swsph_set_param_text(swsph_solver* s, const char* name, const char* value);
+SWSPH_API swsph_status swsph_get_param(const swsph_solver* s, const char* name, double* value);
+/* The whole state to a file and back (restore continues bit for bit on the saving backend; any
+ * backend reads any backend's file; a file of another scene or version is refused by name). */
+SWSPH_API swsph_status swsph_save(const swsph_solver* s, const char* path);
+SWSPH_API swsph_status swsph_restore(swsph_solver* s, const char* path);
 SWSPH_API const char* swsph_last_error(void);
 
 #ifdef __cplusplus

@@ -41,6 +41,9 @@ class Backend {
   // Takes the constants and sizes every buffer once (3D and ghost arrays at their capacities:
   // nothing is allocated per step), then writes initial_particle_state(s).
   virtual void upload(const InitialState& s, const SimConst& c) = 0;
+  // New constants between steps (run-time parameters, Solver::set_param): the same scene, so the
+  // same sizes and grids; only values change. The backend keeps its own device pointers in them.
+  virtual void set_constants(const SimConst& c) = 0;
   // Host copy of the parts of the particle state asked for (state.h).
   virtual void read_state(ParticleState& out, const StateParts& parts) const = 0;
   // Sets the whole particle state (every field, boundary masses, ghosts, counters): a saved

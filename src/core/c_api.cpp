@@ -120,6 +120,47 @@ swsph_status swsph_copy_positions(const swsph_solver* s, int kind, float* xyz, s
 
 const char* swsph_backend_name(const swsph_solver* s) { return s ? s->backend.c_str() : ""; }
 
+swsph_status swsph_set_param(swsph_solver* s, const char* name, double value) {
+  if (!s || !name) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_set_param: null argument");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    s->solver->set_param(name, value);
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_set_param_text(swsph_solver* s, const char* name, const char* value) {
+  if (!s || !name || !value)
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_set_param_text: null argument");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    s->solver->set_param(name, std::string(value));
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_get_param(const swsph_solver* s, const char* name, double* value) {
+  if (!s || !name || !value) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_get_param: null argument");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    *value = swsph::get_param(s->solver->params(), name);
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_save(const swsph_solver* s, const char* path) {
+  if (!s || !path) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_save: null argument");
+  return guarded(SWSPH_ERROR_BACKEND, [&] {
+    s->solver->save(path);
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_restore(swsph_solver* s, const char* path) {
+  if (!s || !path) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_restore: null argument");
+  return guarded(SWSPH_ERROR_SCENE, [&] {
+    s->solver->restore(path);
+    return SWSPH_OK;
+  });
+}
+
 const char* swsph_last_error(void) { return g_last_error.c_str(); }
 
 }  // extern "C"

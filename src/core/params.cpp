@@ -177,13 +177,52 @@ std::string range_text(const ParamInfo& i) {
 
 }  // namespace
 
+// The parameters that may change between steps: they enter a step only through the constants
+// (SimConst: Params and what make_sim_const derives from it), never through buffer sizes, grid
+// geometry, particle masses, the filled lattice or the set of stages a step runs. The others
+// (spacings, kernel ratios, rest density, capacities, ghosts on/off, radius_ratio_2d) fix what
+// the solver built.
+const char* const kRunTimeParams[] = {
+    "dt", "gravity", "ext_accel_x", "ext_accel_z", "viscosity_2d", "speed_limit_2d",
+    "wall_contact", "pbf_iterations", "pbf_gradient", "pbf_relaxation", "scorr_k", "scorr_n",
+    "scorr_dq", "xsph_c", "vorticity_eps", "collision_restitution", "collision_friction",
+    "alpha_height", "gamma_3d", "gamma_top", "gamma_steep", "k_top", "k_steep", "mass_mode",
+    "delete_radius_ratio", "k_ghost", "gamma_ghost_ratio", "ssm_grid_px", "ssm_radius_ratio",
+    "ssm_zmax_ratio", "ssm_filter_passes", "ssm_silhouette_passes"};
+
 const std::vector<ParamInfo>& params_table() {
   static const std::vector<ParamInfo> infos = [] {
     std::vector<ParamInfo> v;
-    for (const auto& e : entries()) v.push_back(e.info);
+    for (const auto& e : entries()) {
+      v.push_back(e.info);
+      for (const char* r : kRunTimeParams) v.back().run_time |= e.info.name == r;
+    }
     return v;
   }();
   return infos;
+}
+
+std::vector<std::string> run_time_params() {
+  std::vector<std::string> v;
+  for (const ParamInfo& i : params_table())
+    if (i.run_time) v.push_back(i.name);
+  return v;
+}
+
+void set_param_value(Params& p, const std::string& name, double value) {
+  const Entry& e = find(name);
+  if (e.info.type == ParamInfo::Type::Bool) {
+    if (value != 0.0 && value != 1.0)
+      throw Error("parameter '" + name + "': expected 0 or 1, got " + std::to_string(value));
+    return set_param_bool(p, name, value == 1.0);
+  }
+  if (e.info.type == ParamInfo::Type::Choice) {
+    const double n = double(e.info.choices.size());
+    if (!(value >= 0 && value < n && value == std::floor(value)))
+      throw Error("parameter '" + name + "': choice index " + std::to_string(value) + " out of range");
+    return e.set_choice(p, int(value));
+  }
+  set_param(p, name, value);
 }
 
 void set_param(Params& p, const std::string& name, double value) {
@@ -274,10 +313,12 @@ void validate(const Params& p) {
 
 std::string params_help() {
   std::ostringstream s;
-  s << "Parameters (scene file key \"params\"; name, unit, default, range, description):\n\n";
+  s << "Parameters (scene file key \"params\"; name, unit, default, range, description; [run time]:\n"
+       "may change while a solver runs, Solver::set_param):\n\n";
   for (const auto& i : params_table()) {
     s << "  " << i.name;
     if (!i.unit.empty() && i.unit != "1") s << " [" << i.unit << "]";
+    if (i.run_time) s << " [run time]";
     s << "\n      default ";
     if (i.type == ParamInfo::Type::Choice) {
       s << "\"" << i.choices[size_t(i.def)] << "\", one of";

@@ -70,6 +70,22 @@ std::unique_ptr<Backend> make_backend(const SolverOptions& options) {
 }
 }  // namespace
 
+namespace {
+void require_run_time(const std::string& name) {
+  for (const ParamInfo& i : params_table())
+    if (i.name == name) {
+      if (i.run_time) return;
+      std::string names;
+      for (const std::string& n : run_time_params()) names += (names.empty() ? "" : ", ") + n;
+      throw Error("set_param: parameter '" + name +
+                  "' cannot change while the solver runs (it fixes buffer sizes, grids, particle "
+                  "masses or the filled lattice: build a new solver); the run-time parameters are " +
+                  names);
+    }
+  throw Error("set_param: unknown parameter '" + name + "' (see `swsph params`)");
+}
+}  // namespace
+
 Solver::Solver(const Scene& scene, const std::string& backend)
     : Solver(scene, [&] {
         SolverOptions o;
@@ -144,6 +160,8 @@ void Solver::save(const std::string& path) const {
   h.time = time_;
   h.steps = steps_;
   h.backend = backend_->name();
+  for (const std::string& name : run_time_params())
+    h.run_time_params.emplace_back(name, get_param(scene_.params, name));
   OutputFile file(path);
   {
     std::ofstream out(file.temp_path(), std::ios::binary | std::ios::trunc);
@@ -162,10 +180,46 @@ void Solver::restore(const std::string& path) {
   const StateLimits limits{backend_->count_2d(), backend_->count_boundary(),
                            scene_.params.max_particles_3d, scene_.params.max_ghosts};
   const ParticleState s = read_state_file(in, fingerprint_, limits, &h, "restore: " + path);
+  Params p = scene_.params;  // the saved run-time parameters, checked before anything changes
+  for (const auto& [name, value] : h.run_time_params) {
+    require_run_time(name);
+    set_param_value(p, name, value);
+  }
+  validate(p);
   backend_->make_current();
   backend_->write_state(s);  // checks the counts first: nothing changes when it throws
+  apply_params(p);
   time_ = h.time;
   steps_ = long(h.steps);
+}
+
+
+// The new constants go to the backend and the step plan follows them (the PBF iteration count).
+// Everything is checked before anything changes.
+void Solver::apply_params(const Params& p) {
+  validate(p);
+  Scene next = scene_;
+  next.params = p;
+  const SimConst c = make_sim_const(next);
+  StepPlan plan = make_step_plan(c, backend_->count_2d() > 0);
+  backend_->make_current();
+  backend_->set_constants(c);
+  *plan_ = plan;
+  scene_.params = p;
+}
+
+void Solver::set_param(const std::string& name, double value) {
+  require_run_time(name);
+  Params p = scene_.params;
+  set_param_value(p, name, value);
+  apply_params(p);
+}
+
+void Solver::set_param(const std::string& name, const std::string& value) {
+  require_run_time(name);
+  Params p = scene_.params;
+  set_param_choice(p, name, value);
+  apply_params(p);
 }
 
 DeviceArrays Solver::device_arrays() const {

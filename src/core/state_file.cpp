@@ -141,6 +141,11 @@ void write_state_file(std::ostream& out, const StateFileHeader& h, const Particl
   w.put(h.time);
   w.put(h.steps);
   w.text(h.backend);
+  w.put(uint32_t(h.run_time_params.size()));
+  for (const auto& [name, value] : h.run_time_params) {
+    w.text(name);
+    w.put(value);
+  }
   w.put(int64_t(s.n2));
   w.put(int64_t(s.n3));
   w.put(int64_t(s.boundary_mass.size()));
@@ -165,7 +170,7 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
   if (size_t(in.gcount()) != sizeof magic || std::memcmp(magic, kMagic, sizeof magic) != 0)
     r.fail("not a swsph state file");
   const uint32_t version = r.get<uint32_t>("the version");
-  if (version != kStateFileVersion)
+  if (version != kStateFileVersion && version != 1)
     r.fail("format version " + std::to_string(version) + ", this build reads version " +
            std::to_string(kStateFileVersion));
   StateFileHeader h;
@@ -176,6 +181,15 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
   h.time = r.get<double>("the header");
   h.steps = r.get<int64_t>("the header");
   h.backend = r.text("the header");
+  if (version >= 2) {
+    const uint32_t n = r.get<uint32_t>("the run-time parameters");
+    if (n > 1000) r.fail("corrupt (" + std::to_string(n) + " run-time parameters)");
+    for (uint32_t k = 0; k < n; ++k) {
+      std::string name = r.text("the run-time parameters");
+      const double value = r.get<double>("the run-time parameters");
+      h.run_time_params.emplace_back(std::move(name), value);
+    }
+  }
   const int64_t n2 = r.get<int64_t>("the counts"), n3 = r.get<int64_t>("the counts");
   const int64_t nb = r.get<int64_t>("the counts"), ng = r.get<int64_t>("the counts");
   check_counts_fit(what, long(n2), long(nb), long(n3), long(ng), limits);

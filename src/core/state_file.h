@@ -5,19 +5,24 @@
 #include <cstdint>
 #include <iosfwd>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "state.h"
 #include "swsph/scene.hpp"
 
 namespace swsph {
 
-constexpr uint32_t kStateFileVersion = 1;
+constexpr uint32_t kStateFileVersion = 2;  // 2: the run-time parameters; 1 is read too
 
 struct StateFileHeader {
   uint64_t scene_fingerprint = 0;  // scene_fingerprint() of the scene that produced the state
   double time = 0.0;               // simulated seconds
   int64_t steps = 0;               // steps taken
   std::string backend;             // the backend that wrote it (informational: any backend reads it)
+  // The run-time parameters' values when saved (run_time_params(), as get_param gives them): a
+  // solver that restores the state continues with them. Empty in a version 1 file.
+  std::vector<std::pair<std::string, double>> run_time_params;
 };
 
 // A hash of what a state depends on: every parameter's value, the domain, the water regions,

@@ -103,6 +103,12 @@ void CpuBackend::upload(const InitialState& s, const SimConst& c) {
   write_state(initial_particle_state(s));
 }
 
+void CpuBackend::set_constants(const SimConst& c) {
+  const float* map = c_.terrain.map;
+  c_ = c;
+  c_.terrain.map = map;
+}
+
 void CpuBackend::read_state(ParticleState& o, const StateParts& parts) const {
   const int n3 = counters_.n3;
   o.resize(n2_, n3, parts.fields_2d, parts.fields_3d);

@@ -16,6 +16,7 @@ class CpuBackend final : public Backend {
   std::string device_name() const override;
 
   void upload(const InitialState& s, const SimConst& c) override;
+  void set_constants(const SimConst& c) override;
   void read_state(ParticleState& out, const StateParts& parts) const override;
   void write_state(const ParticleState& s) override;
   LiveCounters live_counters() const override { return counters_; }

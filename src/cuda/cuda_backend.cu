@@ -209,13 +209,28 @@ std::string CudaBackend::device_name() const {
          std::to_string(long(p.totalGlobalMem >> 20)) + " MiB)";
 }
 
-void CudaBackend::upload(const InitialState& s, const SimConst& c) {
+// Finishes the work in flight and forgets the captured step graphs (the next step captures anew).
+void CudaBackend::drop_graphs() {
   join_side();
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
   for (GraphEntry& g : graphs_) SWSPH_CUDA(cudaGraphExecDestroy(g.exec));
-  presorted_ = false;
   graphs_.clear();
   graph_nodes_ = 0;
+}
+
+// The kernels read the constants through c_d_, but the host decides launches from c_ (the PBF
+// iteration count, ...): the graphs captured under the old values go.
+void CudaBackend::set_constants(const SimConst& c) {
+  drop_graphs();
+  const float* map = c_.terrain.map;
+  c_ = c;
+  c_.terrain.map = map;
+  SWSPH_CUDA(cudaMemcpy(c_d_.get(), &c_, sizeof(SimConst), cudaMemcpyHostToDevice));
+}
+
+void CudaBackend::upload(const InitialState& s, const SimConst& c) {
+  drop_graphs();
+  presorted_ = false;
   c_ = c;
   cur2_ = cur3_ = 0;
   pswap_[0] = pswap_[1] = 0;

@@ -82,6 +82,7 @@ class CudaBackend final : public Backend {
   std::string device_name() const override;
 
   void upload(const InitialState& s, const SimConst& c) override;
+  void set_constants(const SimConst& c) override;
   void read_state(ParticleState& out, const StateParts& parts) const override;
   void write_state(const ParticleState& s) override;
   LiveCounters live_counters() const override;
@@ -140,6 +141,7 @@ class CudaBackend final : public Backend {
   cudaStream_t work_stream(bool side) const { return side && side_on_ ? side_ : stream_; }
   void fork_side(cudaEvent_t after);
   void join_side() const;
+  void drop_graphs();
   void sort_keys_2d(cudaStream_t st, unsigned char* temp, size_t temp_bytes);
   void poll_timers(bool wait);
   void check_launch(const char* kernel) const;

@@ -488,6 +488,33 @@ TEST(CudaState, SaveRestoreContinuesBitwiseAndCrossesBackends) {
   std::remove(pc.c_str());
 }
 
+// Run-time parameters on the GPU: the captured step graph follows a change (the same as plain
+// launches, bit for bit), and the GPU stays with the CPU through it (flat terrain).
+TEST(CudaState, RunTimeParametersFollowTheCpuAndTheGraph) {
+  REQUIRE_GPU();
+  const Scene s = splash_basin(false);
+  SolverOptions stream_opts;
+  stream_opts.backend = "cuda";
+  stream_opts.cuda_graph = false;
+  Solver cpu(s, "cpu"), graph(s, "cuda"), stream(s, stream_opts), unchanged(s, "cuda");
+  for (Solver* v : {&cpu, &graph, &stream, &unchanged}) v->run(10);
+  for (Solver* v : {&cpu, &graph, &stream}) {
+    v->set_param("gravity", 6.0);
+    v->set_param("pbf_iterations", 6);
+    v->set_param("viscosity_2d", 0.03);
+    v->set_param("wall_contact", "slip");
+  }
+  for (Solver* v : {&cpu, &graph, &stream, &unchanged}) v->run(20);
+  EXPECT_TRUE(same_snapshot(graph.snapshot(), stream.snapshot()))
+      << "the replayed graph did not follow the new parameters";
+  EXPECT_FALSE(same_snapshot(graph.snapshot(), unchanged.snapshot()));
+  const Aggregates a = aggregates(cpu.snapshot(), s.params.mass_3d());
+  const Aggregates b = aggregates(graph.snapshot(), s.params.mass_3d());
+  EXPECT_EQ(a.n3, b.n3);
+  EXPECT_LE(std::fabs(a.mass - b.mass) / a.mass, 1e-6);
+  EXPECT_EQ(cpu.counters().spawned, graph.counters().spawned);
+}
+
 // The CPU run again with one 2D particle moved by one float ulp: how far two runs that differ
 // by rounding drift apart in `steps` steps (the noise floor of any CPU/GPU comparison).
 Aggregates perturbed_cpu_run(const Scene& scene, int steps) {

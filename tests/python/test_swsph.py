@@ -92,6 +92,18 @@ def test_save_and_restore_continue_bit_for_bit(tmp_path):
             assert np.array_equal(pa[k], pb[k]), k
 
 
+def test_run_time_parameters():
+    s = swsph.Solver(DAM, backend="cpu")
+    assert "gravity" in swsph.run_time_params() and "spacing_2d" not in swsph.run_time_params()
+    s.set_param("ext_accel_z", 0.5)
+    s.set_param("wall_contact", "slip")
+    assert s.params["ext_accel_z"] == 0.5 and s.params["wall_contact"] == "slip"
+    with pytest.raises(swsph.Error, match="cannot change while the solver runs"):
+        s.set_param("spacing_2d", 0.1)
+    s.step(25)  # the wind pushes the layer along z at 0.5 m/s^2: after 0.05 s, 0.025 m/s
+    assert s.particles_2d()["velocity"][:, 2].mean() == pytest.approx(0.025, rel=0.2)
+
+
 def test_render_shows_the_water():
     s = swsph.Solver(os.path.join(SCENES, "paper_scene1.json"), backend="cpu")
     rgb, mask = s.render(160, 90)

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "swsph/swsph.hpp"
+#include "test_util.h"
 
 using namespace swsph;
 
@@ -46,14 +47,7 @@ Scene box_scene() {
 
 TEST(VdbFrames, StillPoolSurfaceIsAtTheWaterHeight) {
   Scene s = box_scene();
-  Water2D w;
-  w.shape = Water2D::Shape::Rectangle;
-  w.min_x = 0;
-  w.min_z = 0;
-  w.max_x = 1;
-  w.max_z = 1;
-  w.depth = 0.3f;
-  s.water_2d.push_back(w);
+  s.water_2d.push_back(swsph_test::water_rectangle(0, 0, 1, 1, 0.3f));
   s.params.max_particles_3d = 0;
   Solver solver(s, "cpu");
   const Snapshot snap = solver.snapshot();
