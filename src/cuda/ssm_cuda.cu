@@ -5,6 +5,9 @@
 #include <cuda_runtime.h>
 
 #include <cub/device/device_scan.cuh>
+#include <thrust/execution_policy.h>
+#include <thrust/fill.h>
+#include <thrust/transform.h>
 
 #include <algorithm>
 #include <chrono>
@@ -47,11 +50,6 @@ struct DevBuf {
 
 constexpr int kBlock = 256;
 inline int blocks(long n) { return int((n + kBlock - 1) / kBlock); }
-
-__global__ void k_fill(float* a, long n, float v) {
-  const long k = long(blockIdx.x) * blockDim.x + threadIdx.x;
-  if (k < n) a[k] = v;
-}
 
 __global__ void k_splat_depth(const float* xyz, const float* rad, int n, View view, Grid g,
                               float* depth) {
@@ -198,10 +196,10 @@ __global__ void k_normalize(float* nrm, int nv, Vec3 toward_camera) {
   nrm[3 * v + 2] = n.z;
 }
 
-__global__ void k_depth_out(const float* depth, int n, float* out) {
-  const int k = blockIdx.x * blockDim.x + threadIdx.x;
-  if (k < n) out[k] = covered(depth[k]) ? depth[k] : __int_as_float(0x7f800000);
-}
+// The depth grid as the API gives it: the depth where a splat covers the node, +infinity elsewhere.
+struct VisibleDepth {
+  __device__ float operator()(float d) const { return covered(d) ? d : __int_as_float(0x7f800000); }
+};
 
 class CudaMesher final : public Mesher {
  public:
@@ -230,7 +228,8 @@ class CudaMesher final : public Mesher {
     const int nn = num_nodes(grid_);
     if (nn <= 0 || !depth_.p) return d;
     d.depth.resize(size_t(nn));
-    k_depth_out<<<blocks(nn), kBlock, 0, stream_>>>(depth_.p, nn, tmp_.p);
+    thrust::transform(thrust::cuda::par_nosync.on(stream_), depth_.p, depth_.p + nn, tmp_.p,
+                      VisibleDepth{});
     SSM_CK(cudaMemcpyAsync(d.depth.data(), tmp_.p, size_t(nn) * sizeof(float),
                            cudaMemcpyDeviceToHost, stream_));
     SSM_CK(cudaStreamSynchronize(stream_));
@@ -285,7 +284,7 @@ class CudaMesher final : public Mesher {
                                cudaMemcpyHostToDevice, stream_));
     }
     // 1. splats
-    k_fill<<<blocks(nn), kBlock, 0, stream_>>>(depth_.p, nn, kEmpty);
+    thrust::fill_n(thrust::cuda::par_nosync.on(stream_), depth_.p, nn, kEmpty);
     SSM_CK(cudaMemsetAsync(cov_.p, 0, 2 * size_t(ne) * sizeof(float), stream_));
     SSM_CK(cudaMemsetAsync(count_.p, 0, sizeof(int), stream_));
     if (np > 0) {
