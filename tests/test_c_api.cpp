@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "swsph/swsph_c.h"
+#include "swsph/swsph.hpp"
 #include "test_util.h"
 
 TEST(CApi, BadInputGivesCodesAndMessages) {
@@ -128,4 +129,52 @@ TEST(CApi, RunTimeParametersAndSavedStates) {
   swsph_destroy(a);
   swsph_destroy(b);
   std::remove(path.c_str());
+}
+
+// Single arrays equal the snapshot's values; short buffers and wrong types are refused.
+TEST(CApi, SingleArrayCopiesEqualTheSnapshot) {
+  const std::string scene = swsph_test::scene_path("paper_scene1.json");
+  swsph_options o = swsph_default_options();
+  EXPECT_STREQ(o.backend, "auto");
+  EXPECT_EQ(o.cuda_graph, 1);
+  EXPECT_EQ(o.cuda_device, -1);
+  o.backend = "cpu";
+  swsph_solver* s = nullptr;
+  EXPECT_EQ(swsph_create_with_options(scene.c_str(), "{}", &o, &s), SWSPH_ERROR_INVALID_ARGUMENT);
+  ASSERT_EQ(swsph_create_with_options(scene.c_str(), nullptr, &o, &s), SWSPH_OK) << swsph_last_error();
+  ASSERT_EQ(swsph_step(s, 15), SWSPH_OK);
+  swsph_counts c{};
+  ASSERT_EQ(swsph_get_counts(s, &c), SWSPH_OK);
+  ASSERT_GT(c.n3d, 0);
+  swsph::Solver ref(swsph::load_scene(scene), "cpu");
+  ref.run(15);
+  const swsph::Snapshot snap = ref.snapshot();
+  std::vector<float> f(3 * size_t(c.n2d));
+  std::vector<int32_t> ids(size_t(c.n2d));
+  size_t n = 0;
+  ASSERT_EQ(swsph_copy_array(s, SWSPH_ARRAY_POSITION_2D, f.data(), size_t(c.n2d), &n), SWSPH_OK);
+  ASSERT_EQ(n, size_t(c.n2d));
+  for (size_t i = 0; i < n; ++i) {
+    ASSERT_EQ(f[3 * i], snap.x2[i]);
+    ASSERT_EQ(f[3 * i + 1], snap.y2[i]);
+    ASSERT_EQ(f[3 * i + 2], snap.z2[i]);
+  }
+  ASSERT_EQ(swsph_copy_array(s, SWSPH_ARRAY_DEPTH_2D, f.data(), size_t(c.n2d), &n), SWSPH_OK);
+  for (size_t i = 0; i < n; ++i) ASSERT_EQ(f[i], snap.depth2[i]);
+  ASSERT_EQ(swsph_copy_array(s, SWSPH_ARRAY_ID_3D, ids.data(), ids.size(), &n), SWSPH_OK);
+  ASSERT_EQ(n, size_t(c.n3d));
+  for (size_t i = 0; i < n; ++i) ASSERT_EQ(ids[i], snap.id3[i]);
+  ASSERT_EQ(swsph_copy_array(s, SWSPH_ARRAY_VELOCITY_3D, f.data(), f.size() / 3, &n), SWSPH_OK);
+  for (size_t i = 0; i < n; ++i) ASSERT_EQ(f[3 * i + 1], snap.vy3[i]);
+  EXPECT_EQ(swsph_copy_array(s, SWSPH_ARRAY_MASS_2D, f.data(), 3, &n), SWSPH_ERROR_CAPACITY);
+  EXPECT_EQ(n, 0u);
+  EXPECT_NE(std::string(swsph_last_error()).find("Mass2D has"), std::string::npos) << swsph_last_error();
+  EXPECT_EQ(swsph_copy_array(s, 99, f.data(), 10, &n), SWSPH_ERROR_INVALID_ARGUMENT);
+  swsph_device_arrays d{};
+  EXPECT_EQ(swsph_get_device_arrays(s, &d), SWSPH_ERROR_BACKEND);  // the CPU backend has none
+  // the C++ side refuses a float buffer for ids
+  std::vector<float> wrong(size_t(c.n3d) + 1);
+  swsph_test::expect_error([&] { ref.copy_array(swsph::ParticleArray::Id3D, wrong.data(), wrong.size()); },
+                           "holds int32 ids, not floats");
+  swsph_destroy(s);
 }

@@ -35,6 +35,24 @@ struct Counters {
   long ghosts_dropped = 0;  // ghosts beyond max_ghosts
 };
 
+// One particle array, copied on its own (Solver::copy_array) without a whole snapshot.
+enum class ParticleArray : int {
+  Position2D = 0,  // 3 floats a 2D particle: x, surface height h + H, z
+  Velocity2D = 1,  // 3 floats: ux, 0, uz
+  Depth2D = 2,     // 1 float: h
+  Mass2D = 3,      // 1 float: kg
+  Id2D = 4,        // 1 int32
+  Position3D = 5,  // 3 floats a 3D particle
+  Velocity3D = 6,  // 3 floats
+  Id3D = 7,        // 1 int32
+  Ghosts = 8,      // 3 floats a ghost: position
+};
+constexpr int kNumParticleArrays = 9;
+// Values per point of an array (3 or 1) and whether they are int32 ids (else float).
+SWSPH_API int particle_array_components(ParticleArray a);
+SWSPH_API bool particle_array_is_id(ParticleArray a);
+SWSPH_API const char* particle_array_name(ParticleArray a);
+
 struct StageTime {
   std::string stage;
   double seconds;  // accumulated since the last reset
@@ -103,6 +121,12 @@ class SWSPH_API Solver {
   long steps() const { return steps_; }
   Counters counters() const;
   Snapshot snapshot() const;
+  // Copies one array into `out` (capacity points: components x capacity values) and returns the
+  // points written; only that array leaves the backend. Throws swsph::Error where the points do
+  // not fit (writing nothing) or the element type is the wrong one (floats for ids, ...).
+  size_t copy_array(ParticleArray a, float* out, size_t capacity) const;
+  size_t copy_array(ParticleArray a, int32_t* out, size_t capacity) const;
+  size_t array_size(ParticleArray a) const;  // its points now
   // Seconds per stage since the last reset. Unavailable (all zero) where the backend runs a step
   // as one captured CUDA graph: build with SolverOptions::cuda_graph = false to time stages.
   bool stage_timers_available() const;

@@ -12,8 +12,8 @@
 extern "C" {
 #endif
 
-/* 2: counts are int64_t; swsph_sizeof_counts, swsph_version, swsph_create_from_json, run-time
- * parameters, save and restore added */
+/* 2: counts are int64_t; swsph_sizeof_*, swsph_version, swsph_create_from_json and _with_options,
+ * single-array copies, device arrays, run-time parameters, save and restore added */
 #define SWSPH_C_API_VERSION 2
 
 typedef struct swsph_solver swsph_solver; /* opaque */
@@ -31,13 +31,60 @@ typedef struct {
   int64_t spawned, refused_spawns, deleted, ghosts_dropped;
 } swsph_counts;
 
+/* One particle array (swsph_copy_array), as swsph::ParticleArray. */
+typedef enum {
+  SWSPH_ARRAY_POSITION_2D = 0, /* 3 floats a 2D particle: x, surface height, z */
+  SWSPH_ARRAY_VELOCITY_2D = 1, /* 3 floats: ux, 0, uz */
+  SWSPH_ARRAY_DEPTH_2D = 2,    /* 1 float */
+  SWSPH_ARRAY_MASS_2D = 3,     /* 1 float, kg */
+  SWSPH_ARRAY_ID_2D = 4,       /* 1 int32 */
+  SWSPH_ARRAY_POSITION_3D = 5, /* 3 floats a 3D particle */
+  SWSPH_ARRAY_VELOCITY_3D = 6, /* 3 floats */
+  SWSPH_ARRAY_ID_3D = 7,       /* 1 int32 */
+  SWSPH_ARRAY_GHOSTS = 8       /* 3 floats a ghost */
+} swsph_array;
+
+/* How a solver is built (swsph_create_with_options): start from swsph_default_options(). */
+typedef struct {
+  const char* backend; /* "cpu", "cuda", "cuda:N" or "auto" (the default); NULL: "auto" */
+  void* cuda_stream;   /* a cudaStream_t the CUDA backend works in (NULL, the default: its own) */
+  int32_t cuda_graph;  /* 1 (the default): replay each step as a CUDA graph; 0: plain launches */
+  int32_t cuda_device; /* -1 (the default): the calling thread's current device; N: device N */
+} swsph_options;
+
+/* The CUDA backend's device arrays (all NULL on the CPU backend); valid until the next step, to
+ * be used in stream order on cuda_stream. Live 3D and ghost counts are device ints (n3,
+ * n_ghosts); the arrays hold capacity entries. */
+typedef struct {
+  void* cuda_stream;
+  int64_t n2;
+  const float* x2;       /* n2 x (x, z) */
+  const float* u2;       /* n2 x (ux, uz) */
+  const float* surface2; /* n2 x (x, h + H, z) */
+  const float* depth2;
+  const float* mass2;
+  const int32_t* id2;
+  int64_t capacity3;
+  const int32_t* n3;
+  const float* x3; /* (x, y, z) */
+  const float* v3;
+  const int32_t* id3;
+  int64_t capacity_ghosts;
+  const int32_t* n_ghosts;
+  const float* ghosts;
+} swsph_device_arrays;
+
 /* What the linked library was built with: an engine compares these with the header it compiled
  * against (swsph_abi_matches below does). */
 SWSPH_API int swsph_api_version(void);
 SWSPH_API size_t swsph_sizeof_counts(void);
+SWSPH_API size_t swsph_sizeof_options(void);
+SWSPH_API size_t swsph_sizeof_device_arrays(void);
 SWSPH_API const char* swsph_version(void); /* the library's version, "MAJOR.MINOR.PATCH" */
 static inline int swsph_abi_matches(void) {
-  return swsph_api_version() == SWSPH_C_API_VERSION && swsph_sizeof_counts() == sizeof(swsph_counts);
+  return swsph_api_version() == SWSPH_C_API_VERSION && swsph_sizeof_counts() == sizeof(swsph_counts) &&
+         swsph_sizeof_options() == sizeof(swsph_options) &&
+         swsph_sizeof_device_arrays() == sizeof(swsph_device_arrays);
 }
 
 /* Creates a solver from a scene file; backend is "cpu", "cuda", "cuda:N" (device N) or "auto". */
@@ -46,6 +93,10 @@ SWSPH_API swsph_status swsph_create(const char* scene_path, const char* backend,
  * directory. */
 SWSPH_API swsph_status swsph_create_from_json(const char* scene_json, const char* backend,
                                               swsph_solver** out);
+SWSPH_API swsph_options swsph_default_options(void);
+/* From a scene file (scene_path) or a scene's JSON text (scene_json): exactly one of the two. */
+SWSPH_API swsph_status swsph_create_with_options(const char* scene_path, const char* scene_json,
+                                                 const swsph_options* options, swsph_solver** out);
 SWSPH_API void swsph_destroy(swsph_solver* s);
 SWSPH_API swsph_status swsph_step(swsph_solver* s, int steps);
 SWSPH_API swsph_status swsph_get_counts(const swsph_solver* s, swsph_counts* out);
@@ -53,6 +104,13 @@ SWSPH_API swsph_status swsph_get_counts(const swsph_solver* s, swsph_counts* out
  * ghosts (kind 2) into xyz, which holds capacity points; *count receives the number written. */
 SWSPH_API swsph_status swsph_copy_positions(const swsph_solver* s, int kind, float* xyz,
                                             size_t capacity, size_t* count);
+/* Copies one array (swsph_array) into out, which holds capacity points (3 or 1 values each:
+ * float, or int32 for the id arrays); *count receives the points written. Only that array leaves
+ * the backend. SWSPH_ERROR_CAPACITY (nothing written) where it does not fit. */
+SWSPH_API swsph_status swsph_copy_array(const swsph_solver* s, int array, void* out, size_t capacity,
+                                        size_t* count);
+/* The CUDA backend's device arrays (SWSPH_ERROR_BACKEND on the CPU backend). */
+SWSPH_API swsph_status swsph_get_device_arrays(const swsph_solver* s, swsph_device_arrays* out);
 SWSPH_API const char* swsph_backend_name(const swsph_solver* s);
 /* Run-time parameters (`swsph params` marks them "[run time]"): set between steps; a parameter
  * that cannot change while the solver runs, an unknown one or a bad value is refused with

@@ -36,6 +36,8 @@ extern "C" {
 
 int swsph_api_version(void) { return SWSPH_C_API_VERSION; }
 size_t swsph_sizeof_counts(void) { return sizeof(swsph_counts); }
+size_t swsph_sizeof_options(void) { return sizeof(swsph_options); }
+size_t swsph_sizeof_device_arrays(void) { return sizeof(swsph_device_arrays); }
 const char* swsph_version(void) { return SWSPH_VERSION; }
 
 }  // extern "C"
@@ -43,9 +45,9 @@ const char* swsph_version(void) { return SWSPH_VERSION; }
 namespace {
 // A solver for a scene that `load` reads (a file or a text).
 template <class Load>
-swsph_status create_solver(const char* what, const char* source, const char* backend,
+swsph_status create_solver(const char* what, const char* source, const swsph::SolverOptions& options,
                            swsph_solver** out, Load&& load) {
-  if (!source || !backend || !out)
+  if (!source || !out)
     return fail(SWSPH_ERROR_INVALID_ARGUMENT, std::string(what) + ": null argument");
   *out = nullptr;
   swsph::Scene scene;
@@ -56,25 +58,55 @@ swsph_status create_solver(const char* what, const char* source, const char* bac
   if (st != SWSPH_OK) return st;
   return guarded(SWSPH_ERROR_BACKEND, [&] {
     auto h = std::make_unique<swsph_solver>();
-    h->solver = std::make_unique<swsph::Solver>(scene, backend);
+    h->solver = std::make_unique<swsph::Solver>(scene, options);
     h->backend = h->solver->backend_name();
     *out = h.release();
     return SWSPH_OK;
   });
 }
+swsph::Scene load_file(const char* p) { return swsph::load_scene(p); }
+swsph::Scene load_text(const char* t) { return swsph::parse_scene(t, "scene JSON"); }
 }  // namespace
 
 extern "C" {
 
 swsph_status swsph_create(const char* scene_path, const char* backend, swsph_solver** out) {
-  return create_solver("swsph_create", scene_path, backend, out,
-                       [](const char* p) { return swsph::load_scene(p); });
+  if (!backend) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_create: null argument");
+  swsph::SolverOptions o;
+  o.backend = backend;
+  return create_solver("swsph_create", scene_path, o, out, load_file);
 }
 
 swsph_status swsph_create_from_json(const char* scene_json, const char* backend,
                                     swsph_solver** out) {
-  return create_solver("swsph_create_from_json", scene_json, backend, out,
-                       [](const char* t) { return swsph::parse_scene(t, "scene JSON"); });
+  if (!backend) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_create_from_json: null argument");
+  swsph::SolverOptions o;
+  o.backend = backend;
+  return create_solver("swsph_create_from_json", scene_json, o, out, load_text);
+}
+
+swsph_options swsph_default_options(void) {
+  swsph_options o;
+  o.backend = "auto";
+  o.cuda_stream = nullptr;
+  o.cuda_graph = 1;
+  o.cuda_device = -1;
+  return o;
+}
+
+swsph_status swsph_create_with_options(const char* scene_path, const char* scene_json,
+                                       const swsph_options* options, swsph_solver** out) {
+  const char* what = "swsph_create_with_options";
+  if (!options || !out || (scene_path == nullptr) == (scene_json == nullptr))
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT,
+                std::string(what) + ": needs options, out and exactly one of scene_path, scene_json");
+  swsph::SolverOptions o;
+  o.backend = options->backend ? options->backend : "auto";
+  o.cuda_stream = options->cuda_stream;
+  o.cuda_graph = options->cuda_graph != 0;
+  o.cuda_device = options->cuda_device;
+  return scene_path ? create_solver(what, scene_path, o, out, load_file)
+                    : create_solver(what, scene_json, o, out, load_text);
 }
 
 void swsph_destroy(swsph_solver* s) { delete s; }
@@ -114,6 +146,40 @@ swsph_status swsph_copy_positions(const swsph_solver* s, int kind, float* xyz, s
     for (size_t i = 0; i < n; ++i)
       for (int a = 0; a < 3; ++a) xyz[3 * i + size_t(a)] = (*x[kind][a])[i];
     *count = n;
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_copy_array(const swsph_solver* s, int array, void* out, size_t capacity,
+                              size_t* count) {
+  if (!s || !count || (!out && capacity > 0) || array < 0 || array >= swsph::kNumParticleArrays)
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_copy_array: bad argument");
+  *count = 0;
+  const auto a = swsph::ParticleArray(array);
+  // the capacity check first, so that a short buffer is SWSPH_ERROR_CAPACITY
+  const size_t n = s->solver->array_size(a);
+  if (n > capacity)
+    return fail(SWSPH_ERROR_CAPACITY, std::string("swsph_copy_array: ") + swsph::particle_array_name(a) +
+                                          " has " + std::to_string(n) + " points, the buffer holds " +
+                                          std::to_string(capacity));
+  return guarded(SWSPH_ERROR_BACKEND, [&] {
+    *count = swsph::particle_array_is_id(a)
+                 ? s->solver->copy_array(a, static_cast<int32_t*>(out), capacity)
+                 : s->solver->copy_array(a, static_cast<float*>(out), capacity);
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_get_device_arrays(const swsph_solver* s, swsph_device_arrays* out) {
+  if (!s || !out) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_get_device_arrays: null argument");
+  return guarded(SWSPH_ERROR_BACKEND, [&] {
+    const swsph::DeviceArrays d = s->solver->device_arrays();
+    if (s->backend != "cuda")
+      return fail(SWSPH_ERROR_BACKEND, "swsph_get_device_arrays: the '" + s->backend +
+                                           "' backend has no device arrays");
+    *out = {d.cuda_stream, int64_t(d.n2), d.x2, d.u2, d.surface2, d.depth2, d.mass2, d.id2,
+            int64_t(d.capacity3), d.n3, d.x3, d.v3, d.id3, int64_t(d.capacity_ghosts), d.n_ghosts,
+            d.ghosts};
     return SWSPH_OK;
   });
 }

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <type_traits>
 
 #include "output_file.h"
 #include "setup.h"
@@ -134,6 +135,38 @@ Snapshot Solver::snapshot() const {
   s.time = time_;
   s.step = steps_;
   return s;
+}
+
+namespace {
+template <class T>
+size_t copy_one_array(const Backend& b, ParticleArray a, T* out, size_t capacity) {
+  const bool want_ids = std::is_same<T, int32_t>::value;
+  if (particle_array_is_id(a) != want_ids)
+    throw Error(std::string("copy_array: ") + particle_array_name(a) + " holds " +
+                (particle_array_is_id(a) ? "int32 ids" : "floats") + ", not " +
+                (want_ids ? "int32 ids" : "floats"));
+  ParticleState s;
+  b.read_state(s, parts_of(a));
+  const size_t n = particle_count(s, a);
+  if (n > capacity)
+    throw Error(std::string("copy_array: ") + particle_array_name(a) + " has " +
+                std::to_string(n) + " points, the buffer holds " + std::to_string(capacity));
+  if (n > 0 && !out) throw Error("copy_array: null buffer");
+  if (n > 0) copy_array_values(s, a, out);
+  return n;
+}
+}  // namespace
+
+size_t Solver::array_size(ParticleArray a) const { return particle_count(counters(), a); }
+
+size_t Solver::copy_array(ParticleArray a, float* out, size_t capacity) const {
+  backend_->make_current();
+  return copy_one_array(*backend_, a, out, capacity);
+}
+
+size_t Solver::copy_array(ParticleArray a, int32_t* out, size_t capacity) const {
+  backend_->make_current();
+  return copy_one_array(*backend_, a, out, capacity);
 }
 
 bool Solver::stage_timers_available() const { return backend_->stage_timers_available(); }

@@ -49,6 +49,77 @@ void check_state_fits(const ParticleState& s, const StateLimits& lim) {
   if (!sized) throw Error(what + ": a field array's length differs from its particle count");
 }
 
+namespace {
+struct ArrayInfo {
+  const char* name;
+  int kind;        // 0: 2D particles, 1: 3D particles, 2: ghosts
+  int components;  // values per point
+  bool id;         // int32 ids (else floats)
+  StateParts parts;
+};
+constexpr unsigned kNone = 0;
+// Indexed by ParticleArray.
+const ArrayInfo kArrays[kNumParticleArrays] = {
+    {"Position2D", 0, 3, false, {field_bit(Field2D::x) | field_bit(Field2D::s), kNone, false, false}},
+    {"Velocity2D", 0, 3, false, {field_bit(Field2D::u), kNone, false, false}},
+    {"Depth2D", 0, 1, false, {field_bit(Field2D::h), kNone, false, false}},
+    {"Mass2D", 0, 1, false, {field_bit(Field2D::m), kNone, false, false}},
+    {"Id2D", 0, 1, true, {field_bit(Field2D::id), kNone, false, false}},
+    {"Position3D", 1, 3, false, {kNone, field_bit(Field3D::x), false, false}},
+    {"Velocity3D", 1, 3, false, {kNone, field_bit(Field3D::v), false, false}},
+    {"Id3D", 1, 1, true, {kNone, field_bit(Field3D::id), false, false}},
+    {"Ghosts", 2, 3, false, {kNone, kNone, false, true}},
+};
+const ArrayInfo& info(ParticleArray a) {
+  const int k = int(a);
+  if (k < 0 || k >= kNumParticleArrays)
+    throw Error("particle array " + std::to_string(k) + " does not exist (0 to " +
+                std::to_string(kNumParticleArrays - 1) + ")");
+  return kArrays[k];
+}
+}  // namespace
+
+int particle_array_components(ParticleArray a) { return info(a).components; }
+bool particle_array_is_id(ParticleArray a) { return info(a).id; }
+const char* particle_array_name(ParticleArray a) { return info(a).name; }
+StateParts parts_of(ParticleArray a) { return info(a).parts; }
+
+size_t particle_count(const ParticleState& s, ParticleArray a) {
+  const int kind = info(a).kind;
+  return kind == 0 ? size_t(s.n2) : kind == 1 ? size_t(s.n3) : s.ghosts.size();
+}
+
+size_t particle_count(const Counters& c, ParticleArray a) {
+  const int kind = info(a).kind;
+  return size_t(kind == 0 ? c.n2d : kind == 1 ? c.n3d : c.n_ghosts);
+}
+
+void copy_array_values(const ParticleState& s, ParticleArray a, float* out) {
+  const size_t n = particle_count(s, a);
+  auto put3 = [&](size_t i, float x, float y, float z) {
+    out[3 * i] = x;
+    out[3 * i + 1] = y;
+    out[3 * i + 2] = z;
+  };
+  for (size_t i = 0; i < n; ++i) switch (a) {
+      case ParticleArray::Position2D: put3(i, s.f2.x[i].x, s.f2.s[i].y, s.f2.x[i].z); break;
+      case ParticleArray::Velocity2D: put3(i, s.f2.u[i].x, 0.0f, s.f2.u[i].z); break;
+      case ParticleArray::Depth2D: out[i] = s.f2.h[i]; break;
+      case ParticleArray::Mass2D: out[i] = s.f2.m[i]; break;
+      case ParticleArray::Position3D: put3(i, s.f3.x[i].x, s.f3.x[i].y, s.f3.x[i].z); break;
+      case ParticleArray::Velocity3D: put3(i, s.f3.v[i].x, s.f3.v[i].y, s.f3.v[i].z); break;
+      case ParticleArray::Ghosts: put3(i, s.ghosts[i].x, s.ghosts[i].y, s.ghosts[i].z); break;
+      default: throw Error(std::string("copy_array: ") + info(a).name + " holds int32 ids, not floats");
+    }
+}
+
+void copy_array_values(const ParticleState& s, ParticleArray a, int32_t* out) {
+  if (!info(a).id) throw Error(std::string("copy_array: ") + info(a).name + " holds floats, not ids");
+  const size_t n = particle_count(s, a);
+  const auto& ids = a == ParticleArray::Id2D ? s.f2.id : s.f3.id;
+  for (size_t i = 0; i < n; ++i) out[i] = ids[i];
+}
+
 void fill_snapshot(const ParticleState& s, Snapshot& o) {
   const size_t n2 = size_t(s.n2);
   const auto& f = s.f2;

@@ -68,6 +68,15 @@ void check_counts_fit(const std::string& what, long n2, long n_boundary, long n3
 // check_counts_fit on a whole state, plus its counters and array lengths.
 void check_state_fits(const ParticleState& s, const StateLimits& lim);
 
+// One public array (Solver::copy_array): the parts of the state it needs, and its values
+// (components per point: 3 or 1) written interleaved into out. Throws swsph::Error naming the
+// array when its points exceed `capacity`.
+StateParts parts_of(ParticleArray a);
+size_t particle_count(const ParticleState& s, ParticleArray a);
+size_t particle_count(const Counters& c, ParticleArray a);
+void copy_array_values(const ParticleState& s, ParticleArray a, float* out);
+void copy_array_values(const ParticleState& s, ParticleArray a, int32_t* out);
+
 // The public snapshot of a state (the fields of kSnapshotParts).
 void fill_snapshot(const ParticleState& s, Snapshot& o);
 // Public counters from the live ones.
