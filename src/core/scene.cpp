@@ -491,10 +491,13 @@ void validate_scene(const Scene& s) {
   for (int a = 0; a < 3; ++a)
     if (!(s.domain_max[size_t(a)] > s.domain_min[size_t(a)]))
       throw Error("domain.max: must exceed domain.min on every axis");
+  // the 2D layer (its lattice and walls) needs two spacings across; a scene without 2D water
+  // does not
   const float s2 = s.params.spacing_2d;
-  if ((s.domain_max[0] - s.domain_min[0]) < 2 * s2 || (s.domain_max[2] - s.domain_min[2]) < 2 * s2)
+  if (!s.water_2d.empty() &&
+      ((s.domain_max[0] - s.domain_min[0]) < 2 * s2 || (s.domain_max[2] - s.domain_min[2]) < 2 * s2))
     throw Error("domain: narrower than two 2D particle spacings (spacing_2d = " +
-                std::to_string(s2) + ")");
+                std::to_string(s2) + ") and the scene has 2D water");
   if (s.water_2d.empty() && s.water_3d.empty())
     throw Error("no water: the scene needs at least one water_2d region or water_3d body");
   if (s.terrain.type == TerrainDesc::Type::HeightMap && (s.terrain.nx < 2 || s.terrain.nz < 2))
