@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "sw_fixtures.h"
+#include "test_util.h"
 
 using namespace swsph;
 using namespace swsph_test;
@@ -117,6 +118,61 @@ TEST_F(Ritter, MassIsConservedAndTheDamFluxIsRitters) {
 // depth 0.1 m sloshes with period T1 = 2 L / sqrt(g h) = 2.0193 s. A small depth step (+-2.5%)
 // at the middle excites the odd modes, whose periods T1/n all divide T1: the centre of mass
 // oscillates with period T1.
+// Stoker's wet-bed dam break (docs/references.md section A): h0 = 1 m for x < 0, hr = 0.1 m for
+// x > 0, at t = 1 s. Exact: plateau hm = 0.396175 m moving at um = 2.321355 m/s, bore at
+// S t = 3.105134 m. Measured over a channel `width` wide (walls all round), from the parameters of
+// `preset` (the defaults, or the paper's rules).
+struct StokerRun {
+  double plateau, speed, bore;
+};
+StokerRun stoker(const std::string& preset, float width, float spacing) {
+  Scene s;
+  s.name = "stoker";
+  s.params = preset_params(preset);
+  s.domain_min = {-4.5f, -1.0f, 0.0f};
+  s.domain_max = {4.5f, 2.0f, width};
+  s.water_2d.push_back(water_rectangle(-4.5f, 0.0f, 0.0f, width, 1.0f));
+  s.water_2d.push_back(water_rectangle(0.0f, 0.0f, 4.5f, width, 0.1f));
+  s.params.spacing_2d = spacing;
+  s.params.dt = 0.002f * spacing / 0.02f;
+  s.params.max_particles_3d = 0;
+  s.params.ghosts = false;
+  Solver sv(s, "cpu");
+  sv.run(int(std::lround(1.0 / s.params.dt)));
+  const Snapshot sn = sv.snapshot();
+  StokerRun r{};
+  // the plateau: between the rarefaction's tail (0.35 m) and the bore (3.1 m), away from both
+  r.plateau = strip_mean(sn, 1.7, 0.9, [&](size_t i) { return sn.depth2[i]; });
+  r.speed = strip_mean(sn, 1.7, 0.9, [&](size_t i) { return sn.vx2[i]; });
+  // the bore: the first strip from downstream whose depth passes half way from hr to hm
+  r.bore = 4.5;
+  for (double x = 4.4; x > 0.5; x -= 0.25 * spacing)
+    if (strip_mean(sn, x, spacing, [&](size_t i) { return sn.depth2[i]; }) > 0.5 * (0.1 + 0.396175)) {
+      r.bore = x;
+      break;
+    }
+  std::printf("stoker (%s, width %.2f m, spacing %.3f m): plateau %.4f m (exact 0.3962), speed %.3f "
+              "m/s (2.321), bore %.3f m (3.105)\n",
+              preset.c_str(), width, spacing, r.plateau, r.speed, r.bore);
+  return r;
+}
+
+// With the defaults (free-slip walls, no speed clamp) the wet-bed dam break has Stoker's plateau,
+// speed and bore, and the channel's width does not change it. The paper's rules (a particle
+// touching a wall stops; the sqrt(g h) clamp) slow the supercritical plateau and let the width
+// decide how much: why they are a preset and not the default.
+TEST(Stoker, DefaultsFollowTheWetBedDamBreakAtAnyWidth) {
+  const StokerRun a = stoker("default", 0.2f, 0.02f);
+  EXPECT_NEAR(a.plateau, 0.396175, 0.04 * 0.396175);
+  EXPECT_NEAR(a.speed, 2.321355, 0.04 * 2.321355);
+  EXPECT_NEAR(a.bore, 3.105134, 0.03 * 3.105134);
+  const StokerRun w = stoker("default", 0.8f, 0.02f);
+  EXPECT_NEAR(w.plateau, a.plateau, 0.02 * a.plateau) << "the width changed the flow";
+  EXPECT_NEAR(w.bore, a.bore, 0.02 * a.bore);
+  const StokerRun p = stoker("paper", 0.2f, 0.02f);
+  EXPECT_GT(std::abs(p.speed - 2.321355), 0.3 * 2.321355) << "the paper's rules were meant to slow it";
+}
+
 TEST(LongWaves, BasinSloshingPeriod) {
   Scene s;
   s.domain_min = {0.0f, -1.0f, 0.0f};

@@ -25,8 +25,9 @@ struct Params {
   float spacing_2d = 0.05f;          // m, lattice spacing the 2D water is filled at
   float kernel_ratio_2d = 4.0f;      // support radius / spacing_2d (Wendland C2)
   float viscosity_2d = 0.01f;        // m^2/s, kinematic viscosity nu of eq. 5
-  float speed_limit_2d = 1.0f;       // multiple of sqrt(g h) the speed is clamped to; 0 = off
-  WallContact wall_contact = WallContact::Stop;
+  float speed_limit_2d = 0.0f;       // multiple of sqrt(g h) the speed is clamped to; 0 = off
+                                     // (the paper's preset: 1)
+  WallContact wall_contact = WallContact::Slip;  // the paper's preset: Stop
 
   // --- 3D Position Based Fluids (docs/paper.md §2) ---
   float spacing_3d = 0.05f;          // m, rest spacing of 3D particles
@@ -102,6 +103,13 @@ SWSPH_API std::string get_param_string(const Params& p, const std::string& name)
 SWSPH_API void set_param_value(Params& p, const std::string& name, double value);
 // The parameters that may change while a solver runs (ParamInfo::run_time), in table order.
 SWSPH_API std::vector<std::string> run_time_params();
+// Presets: named sets of parameter values a scene starts from (scene key "preset"), before its
+// own "params". "default" is Params{}; "paper" is the paper's rules where they differ from the
+// defaults: wall_contact "stop" (a 2D particle touching a wall stops) and speed_limit_2d 1 (the
+// sqrt(g h) clamp), which the defaults leave off because they change the flow with the channel's
+// width and forbid supercritical flow (docs/equations.md, "Walls and the speed clamp").
+SWSPH_API Params preset_params(const std::string& name);
+SWSPH_API std::vector<std::string> preset_names();
 // Checks relations between parameters (gamma_top <= gamma_steep, ...). Throws swsph::Error.
 SWSPH_API void validate(const Params& p);
 // The help text of `swsph params`.

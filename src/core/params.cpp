@@ -62,12 +62,12 @@ const std::vector<Entry>& entries() {
     t.push_back(real("viscosity_2d", "m^2/s", &P::viscosity_2d, 0.0, 10.0,
                      "kinematic viscosity nu of the 2D layer (eq. 5)"));
     t.push_back(real("speed_limit_2d", "1", &P::speed_limit_2d, 0.0, 100.0,
-                     "2D speed clamp as a multiple of sqrt(g h); 0 turns it off (paper: 1)"));
+                     "2D speed clamp as a multiple of sqrt(g h); 0 turns it off (preset paper: 1)"));
     {
       Entry e;
-      e.info = {"wall_contact", "", ParamInfo::Type::Choice, 0, 0, 1, {"stop", "slip"},
-                "2D particle touching a wall or obstacle: stop (paper: velocity 0) or slip "
-                "(normal velocity removed)"};
+      e.info = {"wall_contact", "", ParamInfo::Type::Choice, 1, 0, 1, {"stop", "slip"},
+                "2D particle touching a wall or obstacle: slip (normal velocity removed) or stop "
+                "(velocity 0; preset paper)"};
       e.get_choice = [](const Params& p) { return p.wall_contact == WallContact::Stop ? 0 : 1; };
       e.set_choice = [](Params& p, int v) {
         p.wall_contact = v == 0 ? WallContact::Stop : WallContact::Slip;
@@ -200,6 +200,19 @@ const std::vector<ParamInfo>& params_table() {
     return v;
   }();
   return infos;
+}
+
+std::vector<std::string> preset_names() { return {"default", "paper"}; }
+
+Params preset_params(const std::string& name) {
+  Params p;
+  if (name == "default") return p;
+  if (name == "paper") {
+    p.wall_contact = WallContact::Stop;
+    p.speed_limit_2d = 1.0f;
+    return p;
+  }
+  throw Error("unknown preset '" + name + "' (expected default, paper)");
 }
 
 std::vector<std::string> run_time_params() {

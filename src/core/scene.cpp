@@ -322,7 +322,7 @@ Scene parse_scene(const std::string& text, const std::string& origin) {
     throw Error(origin + ": JSON error: " + (p != std::string::npos ? msg.substr(p + 2) : msg));
   }
   r.keys(j, "", {"name", "description", "domain", "terrain", "obstacles", "water_2d", "water_3d",
-                 "camera", "params", "steps"});
+                 "camera", "preset", "params", "steps"});
   Scene s;
   s.path = origin;
   if (j.contains("name")) s.name = r.string(j["name"], "name");
@@ -335,7 +335,14 @@ Scene parse_scene(const std::string& text, const std::string& origin) {
   if (j.contains("description")) s.description = r.string(j["description"], "description");
   if (j.contains("steps")) s.default_steps = r.integer(j["steps"], "steps", 1, 100000000);
 
-  // params first: spacing and friends are needed to check the rest
+  // the preset, then params: spacing and friends are needed to check the rest
+  if (j.contains("preset")) {
+    try {
+      s.params = preset_params(r.string(j["preset"], "preset"));
+    } catch (const Error& e) {
+      throw Error(origin + ": preset: " + e.what());
+    }
+  }
   if (j.contains("params")) {
     const json& p = j["params"];
     if (!p.is_object()) r.fail("params", "expected an object");

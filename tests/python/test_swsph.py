@@ -38,7 +38,7 @@ def test_dam_break_from_a_dict_keeps_mass_and_advances():
     assert p1["mass"].sum() == pytest.approx(p0["mass"].sum(), rel=1e-6)
     front = p1["position"][:, 0].max()
     # Ritter: the front runs at most 2 sqrt(g h0) = 3.43 m/s into the dry bed (0.69 m after 0.2 s);
-    # the default speed clamp and the fixed smoothing length hold it back
+    # the fixed smoothing length holds the front back
     assert 0.1 < front < 2 * np.sqrt(9.81 * 0.3) * 0.2
     assert np.isfinite(p1["position"]).all() and (p1["depth"] > 0).all()
     assert np.all(p1["velocity"][:, 1] == 0.0)  # the 2D layer moves in x and z only
