@@ -167,7 +167,7 @@ include(CMakePackageConfigHelpers)
 if(BUILD_SHARED_LIBS)
   set(SWSPH_CONFIG_DEPENDENCIES "")
 else()
-  set(SWSPH_CONFIG_DEPENDENCIES "include(CMakeFindDependencyMacro)\nfind_dependency(OpenMP)\nfind_dependency(nlohmann_json)\nfind_dependency(PNG)\nfind_dependency(Eigen3)\n")
+  set(SWSPH_CONFIG_DEPENDENCIES "include(CMakeFindDependencyMacro)\nfind_dependency(OpenMP COMPONENTS CXX)\nfind_dependency(nlohmann_json)\nfind_dependency(PNG)\nfind_dependency(Eigen3)\n")
   if(SWSPH_HAVE_CUDA)
     string(APPEND SWSPH_CONFIG_DEPENDENCIES "find_dependency(CUDAToolkit)\n")
   endif()
@@ -194,7 +194,8 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/swsph.pc DESTINATION ${CMAKE_INSTALL_L
 
 # Python bindings (python/, pybind11 from Debian): the module `swsph`, built into
 # build/python (import swsph with PYTHONPATH=build/python) and installed into
-# LIBDIR/pythonX.Y/dist-packages (on sys.path for the /usr/local prefix on Debian).
+# lib/pythonX.Y/dist-packages (on sys.path for the /usr/local prefix on Debian;
+# SWSPH_PYTHON_INSTALL_DIR sets another).
 option(SWSPH_BUILD_PYTHON "Build the Python module (where pybind11 and Python are found)" ON)
 set(SWSPH_HAVE_PYTHON_MODULE OFF)
 if(SWSPH_BUILD_PYTHON AND Python3_Development.Module_FOUND AND NOT SWSPH_SANITIZE)
@@ -204,7 +205,7 @@ if(SWSPH_BUILD_PYTHON AND Python3_Development.Module_FOUND AND NOT SWSPH_SANITIZ
     target_link_libraries(swsph_python PRIVATE swsph)
     target_compile_definitions(swsph_python PRIVATE SWSPH_VERSION="${PROJECT_VERSION}")
     set(SWSPH_PYTHON_INSTALL_DIR
-      ${CMAKE_INSTALL_LIBDIR}/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages
+      lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages
       CACHE STRING "Where the Python module is installed, relative to the prefix")
     file(RELATIVE_PATH SWSPH_PYTHON_TO_LIB /p/${SWSPH_PYTHON_INSTALL_DIR} /p/${CMAKE_INSTALL_LIBDIR})
     set_target_properties(swsph_python PROPERTIES OUTPUT_NAME swsph

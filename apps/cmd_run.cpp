@@ -62,7 +62,7 @@ int cmd_run(const Args& a) {
                "                 [--mesh obj|ply] [--quiet]\n"
                "  --out DIR      frames every K steps (and step 0), with DIR/frames.json (manifest)\n"
                "  --format LIST  frame formats, comma-separated: ply (default), vtk (.vtp files and\n"
-               "                 DIR/frames.pvd for ParaView)\n",
+               "                 DIR/frames.pvd for ParaView), vdb (OpenVDB level sets, where built)\n",
                a.has("help") ? stdout : stderr);
     return a.has("help") ? 0 : 2;
   }

@@ -1,6 +1,6 @@
 // Python bindings (pybind11) over the public C++ API: scenes from files, JSON text or dicts, the
 // solver, particle arrays as NumPy copies, CUDA device arrays through __cuda_array_interface__,
-// counters, parameters, saved states and pictures. See docs/python.md.
+// counters, parameters, saved states and pictures. See docs/packaging.md, "Python".
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -53,6 +53,7 @@ struct CudaArray {
   std::vector<size_t> shape;
   std::string typestr;
   uintptr_t stream;
+  py::object owner;  // the Solver: kept alive while the array is
   py::dict interface() const {
     py::dict d;
     d["shape"] = py::tuple(py::cast(shape));
@@ -90,7 +91,7 @@ PYBIND11_MODULE(swsph, m) {
   m.def("cuda_unavailable_reason", &cuda_unavailable_reason);
   m.def("run_time_params", &run_time_params, "Parameters a running solver may change.");
 
-  py::class_<Scene>(m, "Scene", "A scene: domain, terrain, water, parameters (see docs/scenes.md).")
+  py::class_<Scene>(m, "Scene", "A scene: domain, terrain, water, parameters (see docs/scene-format.md).")
       .def_readonly("name", &Scene::name)
       .def_readonly("description", &Scene::description)
       .def_readonly("default_steps", &Scene::default_steps)
@@ -113,8 +114,8 @@ PYBIND11_MODULE(swsph, m) {
            py::arg("scene"), py::arg("backend") = "auto",
            "Builds a solver from a Scene, a dict or a path; backend 'cpu', 'cuda', 'cuda:N' or "
            "'auto'.")
-      .def("step", [](Solver& s, int n) { py::gil_scoped_release unlocked; s.run(n); },
-           py::arg("n") = 1, "Advances n steps.")
+      .def("step", [](Solver& s, int n) { s.run(n); }, py::arg("n") = 1,
+           "Advances n steps (holding the GIL: a solver is not for two threads at once).")
       .def_property_readonly("time", &Solver::time)
       .def_property_readonly("steps", &Solver::steps)
       .def_property_readonly("backend", &Solver::backend_name)
@@ -169,14 +170,17 @@ PYBIND11_MODULE(swsph, m) {
              return columns({&sn.xg, &sn.yg, &sn.zg}, sn.xg.size());
            })
       .def("device_arrays",
-           [](const Solver& s) {
+           [](const py::object& self) {
+             const Solver& s = self.cast<const Solver&>();
+             if (s.backend_name() != "cuda")
+               throw Error("device_arrays: the '" + s.backend_name() + "' backend has none");
              const DeviceArrays a = s.device_arrays();
-             if (!a.x2) throw Error("device_arrays: the '" + s.backend_name() + "' backend has none");
              const Counters c = s.counters();  // the live 3D and ghost counts
              const uintptr_t st = reinterpret_cast<uintptr_t>(a.cuda_stream);
              auto arr = [&](const void* p, size_t n, size_t k, const char* t) {
                return CudaArray{reinterpret_cast<uintptr_t>(p),
-                                k == 1 ? std::vector<size_t>{n} : std::vector<size_t>{n, k}, t, st};
+                                k == 1 ? std::vector<size_t>{n} : std::vector<size_t>{n, k}, t, st,
+                                self};
              };
              const size_t n2 = size_t(a.n2), n3 = size_t(c.n3d), ng = size_t(c.n_ghosts);
              py::dict d;

@@ -10,11 +10,11 @@ namespace swsph {
 
 // src/cpu/cpu_backend.cpp
 std::unique_ptr<Backend> make_cpu_backend(const SolverOptions& options);
-std::string cpu_unavailable_reason();
+std::string cpu_unavailable_reason(const SolverOptions& options);
 #ifdef SWSPH_WITH_CUDA
 // src/cuda/cuda_device.cu
 std::unique_ptr<Backend> make_cuda_backend(const SolverOptions& options);
-std::string cuda_backend_unavailable_reason();
+std::string cuda_backend_unavailable_reason(const SolverOptions& options);
 #endif
 
 const std::vector<BackendFactory>& backend_factories() {

@@ -43,8 +43,9 @@ if(SWSPH_HAVE_CUDA)
 endif()
 
 # consumers of the installed library: a C-only and a C++ CMake project and a pkg-config build
-# (not under the sanitizers: an instrumented library needs an instrumented program)
-if(NOT SWSPH_SANITIZE)
+# (not under the sanitizers: an instrumented library needs an instrumented program; for the
+# shared library, the one the install defaults to)
+if(NOT SWSPH_SANITIZE AND BUILD_SHARED_LIBS)
   add_test(NAME InstalledLibraryConsumers
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR}
                    ${CMAKE_CURRENT_BINARY_DIR}/consumers ${SWSPH_PYTHON})

@@ -2,6 +2,8 @@
 // made through it advances and hands out positions.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstddef>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -49,12 +51,15 @@ TEST(CApi, SolverStepsAndCopiesPositions) {
   swsph_destroy(s);
 }
 
-TEST(CApi, AbiVersionAndSizesMatchTheHeader) {
-  EXPECT_TRUE(swsph_abi_matches());
-  EXPECT_EQ(swsph_api_version(), SWSPH_C_API_VERSION);
-  EXPECT_EQ(swsph_sizeof_counts(), sizeof(swsph_counts));
-  EXPECT_EQ(sizeof(swsph_counts), 8 * sizeof(int64_t));  // fixed-width on every platform
-  EXPECT_EQ(std::string(swsph_version()).find('.') != std::string::npos, true);
+// The ABI's structs have fixed-width layouts (the same on every 64-bit platform), and the version
+// string is MAJOR.MINOR.PATCH. (Whether a program and the library it loads agree is what
+// swsph_abi_matches() checks; the installed-library consumer test runs it across the boundary.)
+TEST(CApi, FixedWidthLayoutsAndVersion) {
+  EXPECT_EQ(sizeof(swsph_counts), 8 * sizeof(int64_t));
+  EXPECT_EQ(offsetof(swsph_counts, ghosts_dropped), 7 * sizeof(int64_t));
+  EXPECT_EQ(sizeof(swsph_options), 2 * sizeof(void*) + 2 * sizeof(int32_t));
+  const std::string v = swsph_version();
+  EXPECT_EQ(std::count(v.begin(), v.end(), '.'), 2) << v;
 }
 
 TEST(CApi, CreateFromJsonTextEqualsTheFile) {
@@ -141,6 +146,11 @@ TEST(CApi, SingleArrayCopiesEqualTheSnapshot) {
   o.backend = "cpu";
   swsph_solver* s = nullptr;
   EXPECT_EQ(swsph_create_with_options(scene.c_str(), "{}", &o, &s), SWSPH_ERROR_INVALID_ARGUMENT);
+  swsph_options bad = o;
+  bad.cuda_device = -7;
+  EXPECT_EQ(swsph_create_with_options(scene.c_str(), nullptr, &bad, &s), SWSPH_ERROR_BACKEND);
+  EXPECT_NE(std::string(swsph_last_error()).find("cuda_device -7"), std::string::npos)
+      << swsph_last_error();
   ASSERT_EQ(swsph_create_with_options(scene.c_str(), nullptr, &o, &s), SWSPH_OK) << swsph_last_error();
   ASSERT_EQ(swsph_step(s, 15), SWSPH_OK);
   swsph_counts c{};

@@ -75,6 +75,9 @@ TEST(RunTimeParams, RefusedOnesNameThemselvesAndChangeNothing) {
 // a_ext (the walls have not yet felt the water piling up), so the mean velocity is a_ext t.
 TEST(RunTimeParams, WindSwitchedOnAcceleratesTheLayer) {
   Solver sv(still_pool(), "cpu");
+  // a time step the 2D layer cannot take is refused as it would be at construction
+  expect_error([&] { sv.set_param("dt", 0.1); }, "set_param: the 2D step is unstable");
+  EXPECT_EQ(sv.params().dt, 0.002f);
   sv.run(20);
   EXPECT_LT(std::abs(mean(sv.snapshot().vx2)), 1e-3);
   sv.set_param("ext_accel_x", 0.5);

@@ -114,10 +114,6 @@ TEST_F(Ritter, MassIsConservedAndTheDamFluxIsRitters) {
   EXPECT_NEAR(downstream, expected, 0.05 * expected);
 }
 
-// Linear long waves travel at sqrt(g h) (docs/references.md section 2): a closed basin of length L = 1 m and
-// depth 0.1 m sloshes with period T1 = 2 L / sqrt(g h) = 2.0193 s. A small depth step (+-2.5%)
-// at the middle excites the odd modes, whose periods T1/n all divide T1: the centre of mass
-// oscillates with period T1.
 // Stoker's wet-bed dam break (docs/references.md section A): h0 = 1 m for x < 0, hr = 0.1 m for
 // x > 0, at t = 1 s. Exact: plateau hm = 0.396175 m moving at um = 2.321355 m/s, bore at
 // S t = 3.105134 m. Measured over a channel `width` wide (walls all round), from the parameters of
@@ -163,9 +159,9 @@ StokerRun stoker(const std::string& preset, float width, float spacing) {
 // decide how much: why they are a preset and not the default.
 TEST(Stoker, DefaultsFollowTheWetBedDamBreakAtAnyWidth) {
   const StokerRun a = stoker("default", 0.2f, 0.02f);
-  EXPECT_NEAR(a.plateau, 0.396175, 0.04 * 0.396175);
-  EXPECT_NEAR(a.speed, 2.321355, 0.04 * 2.321355);
-  EXPECT_NEAR(a.bore, 3.105134, 0.03 * 3.105134);
+  EXPECT_NEAR(a.plateau, 0.396175, 0.02 * 0.396175);
+  EXPECT_NEAR(a.speed, 2.321355, 0.02 * 2.321355);
+  EXPECT_NEAR(a.bore, 3.105134, 0.025 * 3.105134);
   const StokerRun w = stoker("default", 0.8f, 0.02f);
   EXPECT_NEAR(w.plateau, a.plateau, 0.02 * a.plateau) << "the width changed the flow";
   EXPECT_NEAR(w.bore, a.bore, 0.02 * a.bore);
@@ -173,6 +169,10 @@ TEST(Stoker, DefaultsFollowTheWetBedDamBreakAtAnyWidth) {
   EXPECT_GT(std::abs(p.speed - 2.321355), 0.3 * 2.321355) << "the paper's rules were meant to slow it";
 }
 
+// Linear long waves travel at sqrt(g h) (docs/references.md section 2): a closed basin of length L = 1 m and
+// depth 0.1 m sloshes with period T1 = 2 L / sqrt(g h) = 2.0193 s. A small depth step (+-2.5%)
+// at the middle excites the odd modes, whose periods T1/n all divide T1: the centre of mass
+// oscillates with period T1.
 TEST(LongWaves, BasinSloshingPeriod) {
   Scene s;
   s.domain_min = {0.0f, -1.0f, 0.0f};

@@ -122,8 +122,6 @@ TEST(SsmMath, SplatDepthAndBackProjection) {
   EXPECT_NEAR(0.5f * (hi - lo), rs, 0.01f * rs);
 }
 
-// One sphere: every vertex on the sphere's visible surface within a tolerance tied to the grid
-// spacing (node vertices much tighter: only the depth filter moves them).
 // The camera's matrices (OpenGL convention) reproduce project_point for points in front of the
 // camera: pixel from the NDC of P V p, depth from the view space z, and near/far map to -1/+1.
 TEST(SsmMath, CameraMatricesReproduceProjectPoint) {
@@ -161,6 +159,8 @@ TEST(SsmMath, CameraMatricesReproduceProjectPoint) {
   EXPECT_THROW(projection_matrix(cam, 2.0f, 1.0f), Error);
 }
 
+// One sphere: every vertex on the sphere's visible surface within a tolerance tied to the grid
+// spacing (node vertices much tighter: only the depth filter moves them).
 TEST(Ssm, SphereVerticesLieOnTheVisibleSurface) {
   const float R = 0.5f;
   const Camera cam = make_camera({0.3f, 0.4f, 4.0f}, {0, 0, 0});

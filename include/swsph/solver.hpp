@@ -104,7 +104,8 @@ struct DeviceArrays {
 class SWSPH_API Solver {
  public:
   // backend: "cpu", "cuda", "cuda:N" or "auto" (cuda where usable, else cpu). Throws
-  // swsph::Error. A CUDA solver may be driven from any thread: each call makes its device current.
+  // swsph::Error. A CUDA solver may be driven from any thread: each call makes its device current
+  // and puts the caller's current device back before it returns. Not for two threads at once.
   Solver(const Scene& scene, const std::string& backend = "auto");
   Solver(const Scene& scene, const SolverOptions& options);
   ~Solver();
@@ -160,6 +161,7 @@ class SWSPH_API Solver {
   std::unique_ptr<Backend> backend_;
   std::unique_ptr<StepPlan> plan_;  // the stages a step runs (src/core/step_sequence.h)
   uint64_t fingerprint_ = 0;        // of the scene as built, for saved states
+  Params built_params_;             // the parameters it was built with (restore starts from them)
   void apply_params(const Params& p);
   double time_ = 0.0;
   long steps_ = 0;

@@ -94,15 +94,30 @@ class Backend {
 
   // Raw device pointers for embedding (false and nothing filled on a host backend).
   virtual bool device_arrays(DeviceArrays* /*out*/) const { return false; }
-  // Makes the backend's device the calling thread's current one (the Solver calls it on entry,
-  // so a solver on device N may be driven from any thread; nothing to do on the CPU).
-  virtual void make_current() const {}
+  // Makes the backend's device the calling thread's current one and returns the one that was
+  // (DeviceScope; nothing to do on the CPU, -1), and puts that one back.
+  virtual int enter_device() const { return -1; }
+  virtual void leave_device(int /*previous*/) const noexcept {}
+};
+
+// The Solver's calls run inside one: a solver on device N may be driven from any thread, and the
+// caller's current device is as it was afterwards.
+class DeviceScope {
+ public:
+  explicit DeviceScope(const Backend& b) : b_(b), previous_(b.enter_device()) {}
+  ~DeviceScope() { b_.leave_device(previous_); }
+  DeviceScope(const DeviceScope&) = delete;
+  DeviceScope& operator=(const DeviceScope&) = delete;
+
+ private:
+  const Backend& b_;
+  int previous_;
 };
 
 // The backends this build holds, in the order "auto" prefers them (src/backends.cpp).
 struct BackendFactory {
   const char* name;
-  std::string (*unavailable_reason)();  // "" where usable on this machine
+  std::string (*unavailable_reason)(const SolverOptions& options);  // "" where usable here
   std::unique_ptr<Backend> (*make)(const SolverOptions& options);
 };
 const std::vector<BackendFactory>& backend_factories();

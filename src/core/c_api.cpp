@@ -156,13 +156,14 @@ swsph_status swsph_copy_array(const swsph_solver* s, int array, void* out, size_
     return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_copy_array: bad argument");
   *count = 0;
   const auto a = swsph::ParticleArray(array);
-  // the capacity check first, so that a short buffer is SWSPH_ERROR_CAPACITY
-  const size_t n = s->solver->array_size(a);
-  if (n > capacity)
-    return fail(SWSPH_ERROR_CAPACITY, std::string("swsph_copy_array: ") + swsph::particle_array_name(a) +
-                                          " has " + std::to_string(n) + " points, the buffer holds " +
-                                          std::to_string(capacity));
   return guarded(SWSPH_ERROR_BACKEND, [&] {
+    // the capacity check first, so that a short buffer is SWSPH_ERROR_CAPACITY
+    const size_t n = s->solver->array_size(a);
+    if (n > capacity)
+      return fail(SWSPH_ERROR_CAPACITY, std::string("swsph_copy_array: ") +
+                                            swsph::particle_array_name(a) + " has " +
+                                            std::to_string(n) + " points, the buffer holds " +
+                                            std::to_string(capacity));
     *count = swsph::particle_array_is_id(a)
                  ? s->solver->copy_array(a, static_cast<int32_t*>(out), capacity)
                  : s->solver->copy_array(a, static_cast<float*>(out), capacity);

@@ -5,6 +5,9 @@
 // - a 2D particle is a column of water from the terrain (s - h) to its surface s: spheres of
 //   radius r2 = spacing_2d every r2 down the column, the top one centred r2 below the surface and
 //   none below the terrain + r2 (a column thinner than 2 r2 gets one sphere, centred half way);
+//   a column deeper than kMaxSpheresPerColumn spacings gets that many spheres, spaced evenly,
+//   the lower ones larger (radius = their spacing), so the union stays solid and the sphere
+//   count stays bounded;
 // - a 3D particle is a sphere of radius spacing_3d (neighbours at rest spacing overlap, so the
 //   union is solid; its surface lies half a spacing beyond the outermost centres).
 // Voxels are half the smaller spacing; the band is 3 voxels each side. Ghosts are not used (they
@@ -18,6 +21,7 @@
 #pragma GCC visibility pop
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -51,17 +55,25 @@ void write_vdb(const std::string& path, const Snapshot& s, const Params& p) {
   (void)initialised;
   Spheres sp;
   const double r2 = p.spacing_2d, r3 = p.spacing_3d;
+  constexpr int kMaxSpheresPerColumn = 32;
   for (size_t i = 0; i < s.x2.size(); ++i) {
     const double top = s.y2[i], h = s.depth2[i];
-    if (!(h > 0)) continue;
+    if (!(h > 0) || !std::isfinite(h) || !std::isfinite(top)) continue;
     if (h < 2 * r2) {
       sp.centre.emplace_back(s.x2[i], top - 0.5 * h, s.z2[i]);
       sp.radius.push_back(std::max(0.5 * h, 0.5 * r2));
       continue;
     }
-    for (double y = top - r2; y >= top - h + r2 - 1e-9; y -= r2) {
-      sp.centre.emplace_back(s.x2[i], y, s.z2[i]);
-      sp.radius.push_back(r2);
+    // the top sphere, r2 below the surface; the rest down to the terrain + r2
+    sp.centre.emplace_back(s.x2[i], top - r2, s.z2[i]);
+    sp.radius.push_back(r2);
+    const double span = h - 2 * r2;  // from the top centre down to the lowest
+    const int n = std::min(kMaxSpheresPerColumn - 1, int(std::floor(span / r2 + 1e-9)));
+    if (n <= 0) continue;
+    const double step = span / n;
+    for (int k = 1; k <= n; ++k) {
+      sp.centre.emplace_back(s.x2[i], top - r2 - k * step, s.z2[i]);
+      sp.radius.push_back(std::max(r2, step));
     }
   }
   for (size_t i = 0; i < s.x3.size(); ++i) {

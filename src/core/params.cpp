@@ -181,12 +181,13 @@ std::string range_text(const ParamInfo& i) {
 // (SimConst: Params and what make_sim_const derives from it), never through buffer sizes, grid
 // geometry, particle masses, the filled lattice or the set of stages a step runs. The others
 // (spacings, kernel ratios, rest density, capacities, ghosts on/off, radius_ratio_2d) fix what
-// the solver built.
+// the solver built; mass_mode too (a 3D particle spawned under one mode and deleted under the
+// other would create or lose its mass).
 const char* const kRunTimeParams[] = {
     "dt", "gravity", "ext_accel_x", "ext_accel_z", "viscosity_2d", "speed_limit_2d",
     "wall_contact", "pbf_iterations", "pbf_gradient", "pbf_relaxation", "scorr_k", "scorr_n",
     "scorr_dq", "xsph_c", "vorticity_eps", "collision_restitution", "collision_friction",
-    "alpha_height", "gamma_3d", "gamma_top", "gamma_steep", "k_top", "k_steep", "mass_mode",
+    "alpha_height", "gamma_3d", "gamma_top", "gamma_steep", "k_top", "k_steep",
     "delete_radius_ratio", "k_ghost", "gamma_ghost_ratio", "ssm_grid_px", "ssm_radius_ratio",
     "ssm_zmax_ratio", "ssm_filter_passes", "ssm_silhouette_passes"};
 

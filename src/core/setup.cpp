@@ -179,11 +179,11 @@ struct CourantCheck {
       flow = flow_speed;
     }
   }
-  void require_stable(const SimConst& c) const {
+  void require_stable(const SimConst& c, const std::string& what = "water_2d") const {
     const double courant = max_speed * c.params.dt / c.params.spacing_2d;
     if (courant <= kMaxCourant2D) return;
     std::ostringstream m;
-    m << std::setprecision(3) << "water_2d: the 2D step is unstable: water " << depth
+    m << std::setprecision(3) << what << ": the 2D step is unstable: water " << depth
       << " m deep moving at " << flow << " m/s carries waves at " << max_speed
       << " m/s, " << courant << " spacings per step (at most " << kMaxCourant2D
       << "); lower dt to " << kMaxCourant2D * c.params.spacing_2d / max_speed
@@ -192,6 +192,16 @@ struct CourantCheck {
   }
 };
 
+}  // namespace
+
+void require_stable_2d(const SimConst& c, const float* depth, const Vec2* u, int n,
+                       const std::string& what) {
+  CourantCheck check;
+  for (int i = 0; i < n; ++i) check.add(c, depth[i], u[i].x, u[i].z);
+  check.require_stable(c, what);
+}
+
+namespace {
 [[noreturn]] void throw_too_many_3d(double estimate, int cap) {
   std::ostringstream s;
   s << "water_3d: the bodies hold more than max_particles_3d = " << cap << " 3D particles";

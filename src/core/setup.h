@@ -15,5 +15,10 @@ float lattice_density_3d(float spacing, float R, float mass);
 
 SimConst make_sim_const(const Scene& scene);
 InitialState make_initial_state(const Scene& scene, const SimConst& c);
+// The Courant condition of the 2D step over n particles' depths and velocities (the scene's
+// initial water is checked by make_initial_state; a running solver checks its state when dt or
+// gravity changes). Throws swsph::Error naming the deepest, fastest water and the dt it allows.
+void require_stable_2d(const SimConst& c, const float* depth, const Vec2* u, int n,
+                       const std::string& what);
 
 }  // namespace swsph

@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <cmath>
 #include <fstream>
 #include <type_traits>
 
@@ -27,19 +28,21 @@ std::string cuda_unavailable_reason() {
   if (!f)
     return "this build of swsph has no CUDA backend (configured without a CUDA compiler or with "
            "SWSPH_ENABLE_CUDA=OFF)";
-  return f->unavailable_reason();
+  return f->unavailable_reason(SolverOptions{});
 }
 
 std::vector<std::string> available_backends() {
   std::vector<std::string> v;
   for (const BackendFactory& f : backend_factories())
-    if (f.unavailable_reason().empty()) v.push_back(f.name);
+    if (f.unavailable_reason(SolverOptions{}).empty()) v.push_back(f.name);
   return v;
 }
 
 namespace {
 // "cuda:N" is backend "cuda" on device N.
 SolverOptions with_device(SolverOptions o) {
+  if (o.cuda_device < -1)
+    throw Error("cuda_device " + std::to_string(o.cuda_device) + ": expected -1 (the current device) or a device number");
   const std::string& b = o.backend;
   if (b.compare(0, 5, "cuda:") != 0) return o;
   const std::string n = b.substr(5);
@@ -55,7 +58,7 @@ std::unique_ptr<Backend> make_backend(const SolverOptions& options) {
   const std::string& which = o.backend;
   if (which == "auto") {  // the first usable one, in the table's order of preference
     for (const BackendFactory& f : backend_factories())
-      if (f.unavailable_reason().empty()) return f.make(o);
+      if (f.unavailable_reason(o).empty()) return f.make(o);
     throw Error("backend 'auto': no backend is usable on this machine");
   }
   const BackendFactory* f = find_factory(which);
@@ -65,7 +68,7 @@ std::unique_ptr<Backend> make_backend(const SolverOptions& options) {
     for (const BackendFactory& g : backend_factories()) names += std::string(g.name) + ", ";
     throw Error("unknown backend '" + which + "' (expected " + names + "or auto)");
   }
-  const std::string why = f->unavailable_reason();
+  const std::string why = f->unavailable_reason(o);
   if (!why.empty()) throw Error("backend '" + which + "' is not available: " + why);
   return f->make(o);
 }
@@ -102,7 +105,9 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
     throw Error("scene '" + scene_.name + "': no water (no 2D or 3D particle was filled)");
   plan_ = std::make_unique<StepPlan>(make_step_plan(c, !init.x2.empty()));
   fingerprint_ = scene_fingerprint(scene_);
+  built_params_ = scene_.params;
   backend_ = make_backend(options);
+  const DeviceScope on(*backend_);
   backend_->upload(init, c);
   prime(*backend_);
   backend_->reset_timers();
@@ -111,7 +116,7 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
 Solver::~Solver() = default;
 
 void Solver::step() {
-  backend_->make_current();
+  const DeviceScope on(*backend_);
   backend_->run_step([&] { step_sequence(*backend_, *plan_); });
   time_ += scene_.params.dt;
   ++steps_;
@@ -124,13 +129,13 @@ void Solver::run(int n) {
 std::string Solver::backend_name() const { return backend_->name(); }
 std::string Solver::device_name() const { return backend_->device_name(); }
 Counters Solver::counters() const {
-  backend_->make_current();
+  const DeviceScope on(*backend_);
   return backend_->counters();
 }
 
 Snapshot Solver::snapshot() const {
   Snapshot s;
-  backend_->make_current();
+  const DeviceScope on(*backend_);
   backend_->download(s);
   s.time = time_;
   s.step = steps_;
@@ -160,19 +165,19 @@ size_t copy_one_array(const Backend& b, ParticleArray a, T* out, size_t capacity
 size_t Solver::array_size(ParticleArray a) const { return particle_count(counters(), a); }
 
 size_t Solver::copy_array(ParticleArray a, float* out, size_t capacity) const {
-  backend_->make_current();
+  const DeviceScope on(*backend_);
   return copy_one_array(*backend_, a, out, capacity);
 }
 
 size_t Solver::copy_array(ParticleArray a, int32_t* out, size_t capacity) const {
-  backend_->make_current();
+  const DeviceScope on(*backend_);
   return copy_one_array(*backend_, a, out, capacity);
 }
 
 bool Solver::stage_timers_available() const { return backend_->stage_timers_available(); }
 
 std::vector<StageTime> Solver::stage_times() const {
-  backend_->make_current();
+  const DeviceScope on(*backend_);
   const std::vector<double> sec = backend_->stage_seconds();
   std::vector<StageTime> v;
   for (int k = 0; k < kNumStages; ++k) v.push_back({stage_name(k), sec[size_t(k)]});
@@ -180,13 +185,13 @@ std::vector<StageTime> Solver::stage_times() const {
 }
 
 void Solver::reset_stage_times() {
-  backend_->make_current();
+  const DeviceScope on(*backend_);
   backend_->reset_timers();
 }
 
 void Solver::save(const std::string& path) const {
   ParticleState s;
-  backend_->make_current();
+  const DeviceScope on(*backend_);
   backend_->read_state(s, StateParts{});
   StateFileHeader h;
   h.scene_fingerprint = fingerprint_;
@@ -213,37 +218,46 @@ void Solver::restore(const std::string& path) {
   const StateLimits limits{backend_->count_2d(), backend_->count_boundary(),
                            scene_.params.max_particles_3d, scene_.params.max_ghosts};
   const ParticleState s = read_state_file(in, fingerprint_, limits, &h, "restore: " + path);
-  Params p = scene_.params;  // the saved run-time parameters, checked before anything changes
+  Params p = built_params_;  // the saved run-time parameters, checked before anything changes
   for (const auto& [name, value] : h.run_time_params) {
     require_run_time(name);
     set_param_value(p, name, value);
   }
   validate(p);
-  backend_->make_current();
-  backend_->write_state(s);  // checks the counts first: nothing changes when it throws
-  apply_params(p);
+  const DeviceScope on(*backend_);
+  apply_params(p);           // checks everything before it changes anything
+  backend_->write_state(s);  // the counts were checked by read_state_file
   time_ = h.time;
   steps_ = long(h.steps);
 }
 
 
 // The new constants go to the backend and the step plan follows them (the PBF iteration count).
-// Everything is checked before anything changes.
+// Everything is checked first (ranges, relations and, where dt or gravity changes, the Courant
+// condition on the current 2D state); then the backend takes the constants and nothing after
+// that can fail.
 void Solver::apply_params(const Params& p) {
   validate(p);
   Scene next = scene_;
   next.params = p;
   const SimConst c = make_sim_const(next);
-  StepPlan plan = make_step_plan(c, backend_->count_2d() > 0);
-  backend_->make_current();
+  const StepPlan plan = make_step_plan(c, backend_->count_2d() > 0);
+  const DeviceScope on(*backend_);
+  if ((p.dt != scene_.params.dt || p.gravity != scene_.params.gravity) && backend_->count_2d() > 0) {
+    StateParts parts{field_bit(Field2D::h) | field_bit(Field2D::u), 0u, false, false};
+    ParticleState s;
+    backend_->read_state(s, parts);
+    require_stable_2d(c, s.f2.h.data(), s.f2.u.data(), s.n2, "set_param");
+  }
   backend_->set_constants(c);
-  *plan_ = plan;
+  *plan_ = plan;  // plain values: cannot throw
   scene_.params = p;
 }
 
 void Solver::set_param(const std::string& name, double value) {
   require_run_time(name);
   Params p = scene_.params;
+  if (!std::isfinite(value)) throw Error("set_param: parameter '" + name + "': value is not a finite number");
   set_param_value(p, name, value);
   apply_params(p);
 }
@@ -257,7 +271,7 @@ void Solver::set_param(const std::string& name, const std::string& value) {
 
 DeviceArrays Solver::device_arrays() const {
   DeviceArrays d;
-  backend_->make_current();
+  const DeviceScope on(*backend_);
   backend_->device_arrays(&d);
   return d;
 }

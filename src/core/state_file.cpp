@@ -171,7 +171,7 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
     r.fail("not a swsph state file");
   const uint32_t version = r.get<uint32_t>("the version");
   if (version != kStateFileVersion && version != 1)
-    r.fail("format version " + std::to_string(version) + ", this build reads version " +
+    r.fail("format version " + std::to_string(version) + ", this build reads versions 1 to " +
            std::to_string(kStateFileVersion));
   StateFileHeader h;
   h.scene_fingerprint = r.get<uint64_t>("the header");
@@ -205,6 +205,10 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
   s.counters.ghosts_dropped = r.get<uint64_t>("the counters");
   visit_fields_2d([&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n2)); }, s.f2);
   visit_fields_3d([&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n3)); }, s.f3);
+  if (version == 1) {  // version 1 numbered 3D particles from 0; ids now follow the 2D ones
+    for (int& id : s.f3.id) id = initial_id_3d(s.n2, id);
+    s.counters.next_id3 = initial_id_3d(s.n2, s.counters.next_id3);
+  }
   r.array("boundary_mass", s.boundary_mass, uint64_t(nb));
   r.array("ghosts", s.ghosts, uint64_t(ng));
   char end[sizeof kMagic];

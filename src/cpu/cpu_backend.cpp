@@ -78,7 +78,7 @@ void check_host_memory(size_t cap3, size_t cap_ghosts) {
 std::unique_ptr<Backend> make_cpu_backend(const SolverOptions&) {
   return std::make_unique<CpuBackend>();
 }
-std::string cpu_unavailable_reason() { return ""; }
+std::string cpu_unavailable_reason(const SolverOptions&) { return ""; }
 
 void CpuBackend::upload(const InitialState& s, const SimConst& c) {
   c_ = c;

@@ -125,9 +125,20 @@ bool env_flag_off(const char* name) {
 // ---------------------------------------------------------------------------------------------
 // construction, buffers
 
+namespace {
+// Puts the calling thread's current device back at the end of a scope.
+struct RestoreDevice {
+  int device;
+  ~RestoreDevice() { cudaSetDevice(device); }
+};
+}  // namespace
+
 CudaBackend::CudaBackend(const CudaOptions& opt) {
-  if (opt.device >= 0) SWSPH_CUDA(cudaSetDevice(opt.device));
-  SWSPH_CUDA(cudaGetDevice(&device_));
+  int previous = 0;
+  SWSPH_CUDA(cudaGetDevice(&previous));
+  device_ = opt.device >= 0 ? opt.device : previous;
+  SWSPH_CUDA(cudaSetDevice(device_));
+  const RestoreDevice restore{previous};  // the caller's device again when the constructor ends
   if (opt.stream) {
     stream_ = opt.stream;
   } else {
@@ -173,7 +184,10 @@ void CudaBackend::join_side() const {
 
 CudaBackend::~CudaBackend() {
   // No throwing here: errors while tearing down are ignored.
+  int previous = device_;
+  cudaGetDevice(&previous);
   cudaSetDevice(device_);
+  const RestoreDevice restore{previous};
   if (side_) cudaStreamSynchronize(side_);
   if (stream_) cudaStreamSynchronize(stream_);
   for (GraphEntry& g : graphs_) cudaGraphExecDestroy(g.exec);
@@ -199,7 +213,16 @@ CudaBackend::~CudaBackend() {
   if (own_stream_) cudaStreamDestroy(stream_);
 }
 
-void CudaBackend::make_current() const { SWSPH_CUDA(cudaSetDevice(device_)); }
+int CudaBackend::enter_device() const {
+  int previous = 0;
+  SWSPH_CUDA(cudaGetDevice(&previous));
+  if (previous != device_) SWSPH_CUDA(cudaSetDevice(device_));
+  return previous;
+}
+
+void CudaBackend::leave_device(int previous) const noexcept {
+  if (previous >= 0 && previous != device_) cudaSetDevice(previous);
+}
 
 std::string CudaBackend::device_name() const {
   cudaDeviceProp p{};
@@ -221,11 +244,11 @@ void CudaBackend::drop_graphs() {
 // The kernels read the constants through c_d_, but the host decides launches from c_ (the PBF
 // iteration count, ...): the graphs captured under the old values go.
 void CudaBackend::set_constants(const SimConst& c) {
+  SimConst next = c;
+  next.terrain.map = c_.terrain.map;
   drop_graphs();
-  const float* map = c_.terrain.map;
-  c_ = c;
-  c_.terrain.map = map;
-  SWSPH_CUDA(cudaMemcpy(c_d_.get(), &c_, sizeof(SimConst), cudaMemcpyHostToDevice));
+  SWSPH_CUDA(cudaMemcpy(c_d_.get(), &next, sizeof(SimConst), cudaMemcpyHostToDevice));
+  c_ = next;
 }
 
 void CudaBackend::upload(const InitialState& s, const SimConst& c) {

@@ -107,7 +107,8 @@ class CudaBackend final : public Backend {
 
   void stage_done(int stage) override;
   void run_step(const std::function<void()>& sequence) override;
-  void make_current() const override;
+  int enter_device() const override;
+  void leave_device(int previous) const noexcept override;
   bool stage_timers_available() const override { return !graph_on_; }
   void timer_begin(int stage) override;
   void timer_end(int stage) override;

@@ -64,9 +64,9 @@ bool cuda_device_usable(int device, std::string* reason) {
   return why.empty();
 }
 
-std::string cuda_backend_unavailable_reason() {
+std::string cuda_backend_unavailable_reason(const SolverOptions& options) {
   std::string why;
-  return cuda_device_usable(-1, &why) ? std::string() : why;
+  return cuda_device_usable(options.cuda_device, &why) ? std::string() : why;
 }
 
 std::unique_ptr<Backend> make_cuda_backend(const SolverOptions& options) {

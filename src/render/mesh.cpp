@@ -60,8 +60,8 @@ std::array<float, 16> view_matrix(const Camera& cam) {
 }
 
 std::array<float, 16> projection_matrix(const Camera& cam, float near_depth, float far_depth) {
-  if (!(near_depth > 0) || !(far_depth > near_depth))
-    throw Error("projection_matrix: need 0 < near < far (got " + std::to_string(near_depth) + ", " +
+  if (!(near_depth > 0) || !(far_depth > near_depth) || !std::isfinite(far_depth))
+    throw Error("projection_matrix: need 0 < near < far < infinity (got " + std::to_string(near_depth) + ", " +
                 std::to_string(far_depth) + ")");
   const CameraFrame f = camera_frame(cam);
   Eigen::Matrix4f p = Eigen::Matrix4f::Zero();

@@ -9,13 +9,12 @@ import os
 import sys
 import xml.etree.ElementTree as ET
 
-import numpy as np
-
 try:
+    import numpy as np
     from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
     from vtkmodules.util.numpy_support import vtk_to_numpy
 except ImportError as e:
-    print(f"skipped: VTK's Python module is not installed ({e}); apt-get install python3-vtk9")
+    print(f"skipped: NumPy or VTK's Python module is missing ({e}); apt-get install python3-numpy python3-vtk9")
     sys.exit(77)
 
 
