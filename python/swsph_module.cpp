@@ -229,6 +229,47 @@ PYBIND11_MODULE(swsph, m) {
            },
            py::arg("name"), py::arg("value"),
            "Sets a run-time parameter (swsph.run_time_params()) from the next step on.")
+      .def("sample_water",
+           [](const Solver& s, const py::array_t<float, py::array::c_style | py::array::forcecast>& xz) {
+             if (xz.ndim() != 2 || xz.shape(1) != 2)
+               throw Error("sample_water: expected an (n, 2) array of (x, z) points");
+             const size_t n = size_t(xz.shape(0));
+             std::vector<WaterSample> w(n);
+             s.sample_water(xz.data(), n, w.data());
+             py::array_t<float> surface(n), depth(n), velocity({n, size_t(2)});
+             auto v = velocity.mutable_unchecked<2>();
+             for (size_t k = 0; k < n; ++k) {
+               surface.mutable_data()[k] = w[k].surface;
+               depth.mutable_data()[k] = w[k].depth;
+               v(k, 0) = w[k].vx;
+               v(k, 1) = w[k].vz;
+             }
+             py::dict d;
+             d["surface"] = surface;
+             d["depth"] = depth;
+             d["velocity"] = velocity;
+             return d;
+           },
+           py::arg("xz"), "The 2D layer's surface height, depth and (vx, vz) at (n, 2) points.")
+      .def("height_field",
+           [](const Solver& s, int nx, int nz) {
+             const HeightField h = s.height_field(nx, nz);
+             auto grid = [&](const std::vector<float>& v) {
+               py::array_t<float> a({size_t(h.nz), size_t(h.nx)});
+               std::copy(v.begin(), v.end(), a.mutable_data());
+               return a;
+             };
+             py::dict d;
+             d["surface"] = grid(h.surface);
+             d["depth"] = grid(h.depth);
+             d["vx"] = grid(h.vx);
+             d["vz"] = grid(h.vz);
+             d["origin"] = py::make_tuple(h.x0, h.z0);
+             d["spacing"] = py::make_tuple(h.dx, h.dz);
+             return d;
+           },
+           py::arg("nx"), py::arg("nz"),
+           "The 2D layer on an nx x nz grid over the domain: (nz, nx) arrays, origin, spacing.")
       .def("save", &Solver::save, py::arg("path"))
       .def("restore", &Solver::restore, py::arg("path"))
       .def("write_frame",

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdio>
 #include <string>
@@ -180,6 +181,13 @@ TEST(CApi, SingleArrayCopiesEqualTheSnapshot) {
   EXPECT_EQ(n, 0u);
   EXPECT_NE(std::string(swsph_last_error()).find("Mass2D has"), std::string::npos) << swsph_last_error();
   EXPECT_EQ(swsph_copy_array(s, 99, f.data(), 10, &n), SWSPH_ERROR_INVALID_ARGUMENT);
+  const float pts[] = {5.0f, 5.0f, 1e9f, 0.0f};  // over the pool; outside the domain
+  float w[8] = {};
+  ASSERT_EQ(swsph_sample_water(s, pts, 2, w), SWSPH_OK) << swsph_last_error();
+  EXPECT_GT(w[1], 0.1f);  // depth under the pool's centre
+  EXPECT_EQ(w[5], 0.0f);  // dry outside
+  const float nan_pt[] = {std::nanf(""), 0.0f};
+  EXPECT_EQ(swsph_sample_water(s, nan_pt, 1, w), SWSPH_ERROR_INVALID_ARGUMENT);
   swsph_device_arrays d{};
   EXPECT_EQ(swsph_get_device_arrays(s, &d), SWSPH_ERROR_BACKEND);  // the CPU backend has none
   // the C++ side refuses a float buffer for ids

@@ -53,6 +53,20 @@ SWSPH_API int particle_array_components(ParticleArray a);
 SWSPH_API bool particle_array_is_id(ParticleArray a);
 SWSPH_API const char* particle_array_name(ParticleArray a);
 
+// The 2D layer's water at a point (Solver::sample_water): surface height H + h, depth h and
+// horizontal velocity; a dry point has depth 0, velocity 0 and the terrain's height.
+struct WaterSample {
+  float surface, depth, vx, vz;
+};
+
+// The 2D layer resampled on a regular grid (Solver::height_field), row-major by z then x: node
+// (i, k) at (x0 + i dx, z0 + k dz), index k * nx + i.
+struct HeightField {
+  int nx = 0, nz = 0;
+  float x0 = 0, z0 = 0, dx = 0, dz = 0;
+  std::vector<float> surface, depth, vx, vz;
+};
+
 struct StageTime {
   std::string stage;
   double seconds;  // accumulated since the last reset
@@ -128,6 +142,12 @@ class SWSPH_API Solver {
   size_t copy_array(ParticleArray a, float* out, size_t capacity) const;
   size_t copy_array(ParticleArray a, int32_t* out, size_t capacity) const;
   size_t array_size(ParticleArray a) const;  // its points now
+  // Water queries (src/core/queries.h): n points given as (x, z) pairs, out holding n samples;
+  // and a height field of nx x nz nodes spanning the domain's xz extent (2 .. 8192 each). Host
+  // side on every backend (the 2D layer's fields come to the host once per call). Throws
+  // swsph::Error on a non-finite point or a bad grid size; points outside the domain are dry.
+  void sample_water(const float* xz, size_t n, WaterSample* out) const;
+  HeightField height_field(int nx, int nz) const;
   // Seconds per stage since the last reset. Unavailable (all zero) where the backend runs a step
   // as one captured CUDA graph: build with SolverOptions::cuda_graph = false to time stages.
   bool stage_timers_available() const;
@@ -162,6 +182,8 @@ class SWSPH_API Solver {
   std::unique_ptr<StepPlan> plan_;  // the stages a step runs (src/core/step_sequence.h)
   uint64_t fingerprint_ = 0;        // of the scene as built, for saved states
   Params built_params_;             // the parameters it was built with (restore starts from them)
+  struct QueryData;                 // what the water queries need besides the backend's state
+  std::unique_ptr<QueryData> query_;
   void apply_params(const Params& p);
   double time_ = 0.0;
   long steps_ = 0;

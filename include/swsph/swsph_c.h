@@ -109,6 +109,9 @@ SWSPH_API swsph_status swsph_copy_positions(const swsph_solver* s, int kind, flo
  * the backend. SWSPH_ERROR_CAPACITY (nothing written) where it does not fit. */
 SWSPH_API swsph_status swsph_copy_array(const swsph_solver* s, int array, void* out, size_t capacity,
                                         size_t* count);
+/* The 2D layer's water at n points (xz: n (x, z) pairs): out receives 4 floats a point,
+ * surface height, depth, vx, vz (a dry point: the terrain's height and zeros). */
+SWSPH_API swsph_status swsph_sample_water(const swsph_solver* s, const float* xz, size_t n, float* out);
 /* The CUDA backend's device arrays (SWSPH_ERROR_BACKEND on the CPU backend). */
 SWSPH_API swsph_status swsph_get_device_arrays(const swsph_solver* s, swsph_device_arrays* out);
 SWSPH_API const char* swsph_backend_name(const swsph_solver* s);

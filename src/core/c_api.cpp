@@ -171,6 +171,16 @@ swsph_status swsph_copy_array(const swsph_solver* s, int array, void* out, size_
   });
 }
 
+swsph_status swsph_sample_water(const swsph_solver* s, const float* xz, size_t n, float* out) {
+  if (!s || (n > 0 && (!xz || !out)))
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_sample_water: null argument");
+  static_assert(sizeof(swsph::WaterSample) == 4 * sizeof(float), "4 floats a sample");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    s->solver->sample_water(xz, n, reinterpret_cast<swsph::WaterSample*>(out));
+    return SWSPH_OK;
+  });
+}
+
 swsph_status swsph_get_device_arrays(const swsph_solver* s, swsph_device_arrays* out) {
   if (!s || !out) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_get_device_arrays: null argument");
   return guarded(SWSPH_ERROR_BACKEND, [&] {

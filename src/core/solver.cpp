@@ -7,7 +7,9 @@
 #include <fstream>
 #include <type_traits>
 
+#include "host_grid.h"
 #include "output_file.h"
+#include "queries.h"
 #include "setup.h"
 #include "state_file.h"
 #include "step_sequence.h"
@@ -90,6 +92,16 @@ void require_run_time(const std::string& name) {
 }
 }  // namespace
 
+// The water queries' own copy of what does not change while the solver runs: the constants
+// (terrain pointing at its own height samples) and the boundary particles, sorted by cell.
+struct Solver::QueryData {
+  SimConst c;
+  std::vector<float> height_map;
+  std::vector<Vec2> boundary;
+  std::vector<int> boundary_start, boundary_end;
+  void point_terrain_here() { c.terrain.map = height_map.empty() ? nullptr : height_map.data(); }
+};
+
 Solver::Solver(const Scene& scene, const std::string& backend)
     : Solver(scene, [&] {
         SolverOptions o;
@@ -106,6 +118,13 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
   plan_ = std::make_unique<StepPlan>(make_step_plan(c, !init.x2.empty()));
   fingerprint_ = scene_fingerprint(scene_);
   built_params_ = scene_.params;
+  query_ = std::make_unique<QueryData>();
+  query_->c = c;
+  query_->height_map = init.height_map;
+  query_->point_terrain_here();
+  query_->boundary = init.boundary;
+  query_->boundary_start = init.boundary_cell_start;
+  query_->boundary_end = init.boundary_cell_end;
   backend_ = make_backend(options);
   const DeviceScope on(*backend_);
   backend_->upload(init, c);
@@ -251,6 +270,8 @@ void Solver::apply_params(const Params& p) {
   }
   backend_->set_constants(c);
   *plan_ = plan;  // plain values: cannot throw
+  query_->c = c;
+  query_->point_terrain_here();
   scene_.params = p;
 }
 
@@ -267,6 +288,93 @@ void Solver::set_param(const std::string& name, const std::string& value) {
   Params p = scene_.params;
   set_param_choice(p, name, value);
   apply_params(p);
+}
+
+void Solver::sample_water(const float* xz, size_t n, WaterSample* out) const {
+  if (n == 0) return;
+  if (!xz || !out) throw Error("sample_water: null buffer");
+  for (size_t k = 0; k < 2 * n; ++k)
+    if (!std::isfinite(xz[k]))
+      throw Error("sample_water: point " + std::to_string(k / 2) + " is not finite");
+  const QueryData& q = *query_;
+  ParticleState st;
+  {
+    const DeviceScope on(*backend_);
+    StateParts parts{field_bit(Field2D::x) | field_bit(Field2D::u) | field_bit(Field2D::m) |
+                         field_bit(Field2D::rho),
+                     0u, true, false};
+    backend_->read_state(st, parts);
+  }
+  // the fluid by cell of its current positions (the backend's own grid is of the last step's)
+  HostGrid grid;
+  grid.build(q.c.grid2d, st.f2.x.data(), st.n2);
+  std::vector<Vec2> x(size_t(st.n2)), u(x.size());
+  std::vector<float> m(x.size()), rho(x.size());
+  for (size_t k = 0; k < x.size(); ++k) {
+    const size_t i = size_t(grid.order[k]);
+    x[k] = st.f2.x[i];
+    u[k] = st.f2.u[i];
+    m[k] = st.f2.m[i];
+    rho[k] = st.f2.rho[i];
+  }
+  Fluid2D f{};
+  f.x = x.data();
+  f.u = u.data();
+  f.m = m.data();
+  f.rho = rho.data();
+  f.n = st.n2;
+  std::vector<float> bm = st.boundary_mass;
+  const Boundary2D b{q.boundary.data(), bm.data(), int(q.boundary.size())};
+  const GridNeighbors2D nb{{q.c.grid2d, grid.cell_start.data(), grid.cell_end.data()}, f.x,
+                           q.c.support_2d};
+  const GridNeighbors2D bnb{{q.c.grid2d, q.boundary_start.data(), q.boundary_end.data()}, b.x,
+                            q.c.support_2d};
+  const bool has_fluid = st.n2 > 0;
+#pragma omp parallel for schedule(static)
+  for (long k = 0; k < long(n); ++k) {
+    const Vec2 p{xz[2 * k], xz[2 * k + 1]};
+    const bool inside = p.x >= q.c.domain_min.x && p.x <= q.c.domain_max.x &&
+                        p.z >= q.c.domain_min.z && p.z <= q.c.domain_max.z;
+    if (!inside || !has_fluid) {
+      out[k] = {q.c.terrain.height(p), 0.0f, 0.0f, 0.0f};
+      continue;
+    }
+    out[k] = ::swsph::sample_water(q.c, nb, f, bnb, b, p);
+  }
+}
+
+HeightField Solver::height_field(int nx, int nz) const {
+  if (nx < 2 || nz < 2 || nx > 8192 || nz > 8192)
+    throw Error("height_field: " + std::to_string(nx) + " x " + std::to_string(nz) +
+                " nodes; each side must be within 2 .. 8192");
+  HeightField h;
+  h.nx = nx;
+  h.nz = nz;
+  h.x0 = scene_.domain_min[0];
+  h.z0 = scene_.domain_min[2];
+  h.dx = (scene_.domain_max[0] - h.x0) / float(nx - 1);
+  h.dz = (scene_.domain_max[2] - h.z0) / float(nz - 1);
+  const size_t n = size_t(nx) * size_t(nz);
+  std::vector<float> xz(2 * n);
+  for (int k = 0; k < nz; ++k)
+    for (int i = 0; i < nx; ++i) {
+      const size_t at = size_t(k) * size_t(nx) + size_t(i);
+      xz[2 * at] = i + 1 == nx ? scene_.domain_max[0] : h.x0 + float(i) * h.dx;
+      xz[2 * at + 1] = k + 1 == nz ? scene_.domain_max[2] : h.z0 + float(k) * h.dz;
+    }
+  std::vector<WaterSample> w(n);
+  sample_water(xz.data(), n, w.data());
+  h.surface.resize(n);
+  h.depth.resize(n);
+  h.vx.resize(n);
+  h.vz.resize(n);
+  for (size_t k = 0; k < n; ++k) {
+    h.surface[k] = w[k].surface;
+    h.depth[k] = w[k].depth;
+    h.vx[k] = w[k].vx;
+    h.vz[k] = w[k].vz;
+  }
+  return h;
 }
 
 DeviceArrays Solver::device_arrays() const {

@@ -104,6 +104,17 @@ def test_run_time_parameters():
     assert s.particles_2d()["velocity"][:, 2].mean() == pytest.approx(0.025, rel=0.2)
 
 
+def test_water_queries():
+    s = swsph.Solver(DAM, backend="cpu")
+    w = s.sample_water(np.array([[-0.5, 0.0], [0.5, 0.0], [5.0, 0.0]]))
+    assert w["depth"][0] == pytest.approx(0.3, rel=0.03)  # behind the dam
+    assert w["depth"][1] == 0.0 and w["depth"][2] == 0.0  # the dry bed, outside the domain
+    h = s.height_field(41, 9)
+    assert h["depth"].shape == (9, 41) and h["spacing"][0] == pytest.approx(0.05)
+    with pytest.raises(swsph.Error, match="expected an"):
+        s.sample_water(np.zeros(3))
+
+
 def test_render_shows_the_water():
     s = swsph.Solver(os.path.join(SCENES, "paper_scene1.json"), backend="cpu")
     rgb, mask = s.render(160, 90)

@@ -1,0 +1,45 @@
+// Water queries (Solver::sample_water, Solver::height_field): the 2D layer's water at any point,
+// one function for every backend. The depth is eq. 3's SPH density evaluated at the point (over
+// fluid and boundary particles, the same sum a particle's depth is), h = rho / rho0; the surface
+// is H(x) + h; the velocity is the Shepard average of the fluid velocities,
+// u = sum V_j u_j W / sum V_j W with V_j = m_j / rho_j. Where no fluid particle is within the
+// support the point is dry: depth 0, velocity 0, surface H(x).
+#pragma once
+#include "reduce.h"
+#include "shallow_water.h"
+
+namespace swsph {
+
+struct WaterSampleSums {
+  float w;
+  Vec2 wu;
+};
+
+template <class FluidNb, class BoundaryNb>
+SWSPH_HD WaterSample sample_water(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
+                                  const BoundaryNb& bnd_nb, const Boundary2D& b, Vec2 p) {
+  const SwKernel K(c.support_2d);
+  WaterSampleSums s{0.0f, {0.0f, 0.0f}};
+  fluid_nb(p, [&](int j, Vec2, float r2) {
+    const float w = K.W(sqrtf(r2)) * f.m[j] / f.rho[j];
+    s.w += w;
+    s.wu = s.wu + w * f.u[j];
+  });
+  WaterSample out;
+  const float H = c.terrain.height(p);
+  if (!(s.w > 0.0f)) {
+    out.surface = H;
+    out.depth = 0.0f;
+    out.vx = out.vz = 0.0f;
+    return out;
+  }
+  const float h = depth_from_density(c, density_2d(c, fluid_nb, f, bnd_nb, b, p, SerialSum{}));
+  const Vec2 u = (1.0f / s.w) * s.wu;
+  out.surface = H + h;
+  out.depth = h;
+  out.vx = u.x;
+  out.vz = u.z;
+  return out;
+}
+
+}  // namespace swsph
