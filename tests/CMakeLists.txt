@@ -62,7 +62,17 @@ if(SWSPH_PYTHON)
 endif()
 
 # the Python module, by pytest (python3-pytest), with the module of this build on PYTHONPATH
+set(SWSPH_PYTEST_OK FALSE)
 if(SWSPH_HAVE_PYTHON_MODULE)
+  execute_process(COMMAND ${SWSPH_PYTHON} -c "import pytest, numpy" RESULT_VARIABLE pytest_rc
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(pytest_rc EQUAL 0)
+    set(SWSPH_PYTEST_OK TRUE)
+  else()
+    message(STATUS "swsph: pytest or numpy missing for ${SWSPH_PYTHON}: the Python module's tests are left out")
+  endif()
+endif()
+if(SWSPH_PYTEST_OK)
   add_test(NAME PythonModule
            COMMAND ${SWSPH_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(PythonModule PROPERTIES TIMEOUT 600

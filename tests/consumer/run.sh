@@ -27,11 +27,15 @@ done
 "$work/c/consumer_c"
 "$work/cpp/consumer_cpp"
 # pkg-config: the flags alone build and run it (rpath to the private prefix)
-libdir=$(find "$prefix" -name swsph.pc -printf '%h\n' | head -1)
-export PKG_CONFIG_PATH=$libdir
-cc "$here/c/main.c" -o "$work/consumer_pc" $(pkg-config --cflags --libs swsph) -lm \
-  -Wl,-rpath,"$(pkg-config --variable=libdir swsph)"
-"$work/consumer_pc"
+if command -v pkg-config >/dev/null; then
+  libdir=$(find "$prefix" -name swsph.pc -printf '%h\n' | head -1)
+  export PKG_CONFIG_PATH=$libdir
+  cc "$here/c/main.c" -o "$work/consumer_pc" $(pkg-config --cflags --libs swsph) -lm \
+    -Wl,-rpath,"$(pkg-config --variable=libdir swsph)"
+  "$work/consumer_pc"
+else
+  echo "pkg-config not installed: the pkg-config consumer is left out"
+fi
 # the installed Python module imports from its install folder and finds its library
 module=$(find "$prefix" -name 'swsph.cpython*.so' | head -1)
 if [ -n "$module" ] && [ -n "$python" ]; then
