@@ -165,9 +165,10 @@ void write_vtp(const std::string& path, const Snapshot& s, bool with_ghosts) {
   out.commit();
 }
 
+float vdb_voxel_size(const Params& p) { return 0.5f * std::min(p.spacing_2d, p.spacing_3d); }
+
 #if !defined(SWSPH_WITH_OPENVDB)
 // The optional OpenVDB component is absent from this build: the format is refused by name.
-float vdb_voxel_size(const Params& p) { return 0.5f * std::min(p.spacing_2d, p.spacing_3d); }
 void write_vdb(const std::string& path, const Snapshot&, const Params&) {
   throw Error(path + ": format 'vdb' is not available: this build has no OpenVDB (install "
               "libopenvdb-dev and libboost-dev, then reconfigure)");

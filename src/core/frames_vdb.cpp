@@ -45,8 +45,6 @@ struct Spheres {  // the particle list ParticlesToLevelSet reads
 };
 }  // namespace
 
-float vdb_voxel_size(const Params& p) { return 0.5f * std::min(p.spacing_2d, p.spacing_3d); }
-
 void write_vdb(const std::string& path, const Snapshot& s, const Params& p) {
   static const bool initialised = [] {
     openvdb::initialize();

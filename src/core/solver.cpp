@@ -278,7 +278,6 @@ void Solver::apply_params(const Params& p) {
 void Solver::set_param(const std::string& name, double value) {
   require_run_time(name);
   Params p = scene_.params;
-  if (!std::isfinite(value)) throw Error("set_param: parameter '" + name + "': value is not a finite number");
   set_param_value(p, name, value);
   apply_params(p);
 }
