@@ -3,11 +3,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
 #include <random>
 #include <set>
 #include <vector>
 
 #include "core/host_grid.h"
+#include "swsph/solver.hpp"
+#include "test_util.h"
 
 using namespace swsph;
 
@@ -22,7 +27,7 @@ std::vector<P> reorder(const std::vector<P>& p, const std::vector<int>& order) {
 
 TEST(NeighborSearch, TwoDEqualsBruteForce) {
   std::mt19937 rng(7);
-  const GridGeom2D g{{-1.0f, -2.0f}, 0.25f, 12, 10};  // covers [-1, 2] x [-2, 0.5]
+  const GridGeom2D g = make_grid_2d({-1.0f, -2.0f}, 0.25f, 12, 10, 1 << 21);  // covers [-1, 2] x [-2, 0.5]
   std::uniform_real_distribution<float> ux(-1.0f, 1.0f), uz(-2.0f, -0.5f);  // some cells empty
   std::vector<Vec2> p;
   for (int i = 0; i < 1500; ++i) p.push_back({ux(rng), uz(rng)});
@@ -34,11 +39,11 @@ TEST(NeighborSearch, TwoDEqualsBruteForce) {
   grid.build(g, p.data(), int(p.size()));
   const std::vector<Vec2> sorted = reorder(p, grid.order);
   // every cell range holds exactly the particles of that cell
-  for (int c = 0; c < g.num_cells(); ++c)
+  for (int c = 0; c < g.num_buckets(); ++c)
     for (int k = grid.cell_start[size_t(c)]; k < grid.cell_end[size_t(c)]; ++k)
-      ASSERT_EQ(g.cell_of(sorted[size_t(k)]), c);
+      ASSERT_EQ(g.bucket_of(sorted[size_t(k)]), c);
   int empty = 0;
-  for (int c = 0; c < g.num_cells(); ++c) empty += grid.cell_start[size_t(c)] == grid.cell_end[size_t(c)];
+  for (int c = 0; c < g.num_buckets(); ++c) empty += grid.cell_start[size_t(c)] == grid.cell_end[size_t(c)];
   EXPECT_GT(empty, 10);  // the upper part of the grid holds no point
 
   const GridView2D view{g, grid.cell_start.data(), grid.cell_end.data()};
@@ -57,7 +62,7 @@ TEST(NeighborSearch, TwoDEqualsBruteForce) {
 
 TEST(NeighborSearch, ThreeDEqualsBruteForce) {
   std::mt19937 rng(11);
-  const GridGeom3D g{{0.0f, 0.0f, 0.0f}, 0.1f, 8, 6, 7};
+  const GridGeom3D g = make_grid_3d({0.0f, 0.0f, 0.0f}, 0.1f, 8, 6, 7, 1 << 21);
   std::uniform_real_distribution<float> u(0.0f, 0.8f), uy(0.0f, 0.3f);
   std::vector<Vec3> p;
   for (int i = 0; i < 2000; ++i) p.push_back({u(rng), uy(rng), u(rng) * 0.875f});
@@ -68,7 +73,7 @@ TEST(NeighborSearch, ThreeDEqualsBruteForce) {
   grid.build(g, p.data(), int(p.size()));
   const std::vector<Vec3> sorted = reorder(p, grid.order);
   // stable: within a cell, the original order is kept
-  for (int c = 0; c < g.num_cells(); ++c)
+  for (int c = 0; c < g.num_buckets(); ++c)
     for (int k = grid.cell_start[size_t(c)] + 1; k < grid.cell_end[size_t(c)]; ++k)
       ASSERT_LT(grid.order[size_t(k - 1)], grid.order[size_t(k)]);
   const GridView3D view{g, grid.cell_start.data(), grid.cell_end.data()};
@@ -81,4 +86,192 @@ TEST(NeighborSearch, ThreeDEqualsBruteForce) {
       if (length2(sorted[i] - sorted[j]) < R * R) expected.insert(int(j));
     ASSERT_EQ(found, expected) << "particle " << i;
   }
+}
+
+// ---- tables smaller than the domain ----
+// The neighbour grids' tables (grid.h, grid.cpp): their size follows the particles, not the
+// domain. Far cells share buckets, and the walks still find exactly the brute-force neighbours on
+// sparse, clustered and far-apart particles, positions far outside the grid included. A domain
+// that the old dense grid refused for its cell count runs, and moves as the same water in a small
+// domain does.
+
+namespace {
+
+// Neighbours of every point by the grid walk equal the brute-force ones (each found once), and
+// the number of buckets that hold particles of more than one cell (so the test exercises the
+// sharing of buckets).
+template <class Geom, class View, class P>
+int expect_walk_equals_brute_force(const Geom& g, const std::vector<P>& p, float R) {
+  HostGrid grid;
+  grid.build(g, p.data(), int(p.size()));
+  const std::vector<P> sorted = reorder(p, grid.order);
+  const View view{g, grid.cell_start.data(), grid.cell_end.data()};
+  for (size_t i = 0; i < sorted.size(); ++i) {
+    std::set<int> found, expected;
+    for_each_neighbor(view, sorted.data(), sorted[i], R, [&](int j, auto, float) {
+      EXPECT_TRUE(found.insert(j).second) << "neighbour reported twice";
+    });
+    for (size_t j = 0; j < sorted.size(); ++j)
+      if (length2(sorted[i] - sorted[j]) < R * R) expected.insert(int(j));
+    EXPECT_EQ(found, expected) << "point " << i;
+    if (found != expected) break;
+  }
+  std::map<int, std::set<long long>> cells_of_bucket;
+  for (const P& q : p) {
+    long long cell;
+    if constexpr (sizeof(P) == sizeof(Vec3))
+      cell = (long long)(g.cz(q.z) * (long long)g.ny + g.cy(q.y)) * g.nx + g.cx(q.x);
+    else
+      cell = (long long)g.cz(q.z) * g.nx + g.cx(q.x);
+    cells_of_bucket[g.bucket_of(q)].insert(cell);
+  }
+  int shared = 0;
+  for (const auto& kv : cells_of_bucket) shared += kv.second.size() > 1;
+  return shared;
+}
+
+}  // namespace
+
+TEST(GridTable, DenseWhereTheDomainFits) {
+  const GridGeom3D g = make_grid_3d({0, 0, 0}, 0.1f, 8, 6, 7, 1 << 21);
+  EXPECT_EQ(g.tx, 8);
+  EXPECT_EQ(g.ty, 6);
+  EXPECT_EQ(g.tz, 7);
+  EXPECT_EQ(g.num_buckets(), 8 * 6 * 7);
+  for (int z = 0; z < 7; ++z)
+    for (int y = 0; y < 6; ++y)
+      for (int x = 0; x < 8; ++x) ASSERT_EQ(g.bucket(x, y, z), (z * 6 + y) * 8 + x);
+  const GridGeom2D g2 = make_grid_2d({0, 0}, 0.1f, 12, 10, 1 << 21);
+  EXPECT_EQ(g2.num_buckets(), 120);
+}
+
+// A wide, shallow domain keeps its whole depth and wraps along x and z only; the table holds at
+// most the budget, with the largest cap that fits; no axis has fewer than 3 buckets.
+TEST(GridTable, WideShallowDomainWrapsAlongItsLongAxes) {
+  const long long budget = 1 << 21;
+  const GridGeom3D g = make_grid_3d({0, 0, 0}, 0.1f, 10000, 100, 10000, budget);
+  EXPECT_EQ(g.ty, 100);
+  EXPECT_EQ(g.tx, g.tz);
+  EXPECT_LE((long long)g.num_buckets(), budget);
+  EXPECT_GT(100ll * (g.tx + 1) * (g.tx + 1), budget);
+  const GridGeom3D tiny = make_grid_3d({0, 0, 0}, 0.1f, 1000, 2, 1000, 10);
+  EXPECT_EQ(tiny.tx, 3);
+  EXPECT_EQ(tiny.ty, 2);  // an axis of fewer than 3 cells keeps them all
+  EXPECT_EQ(tiny.tz, 3);
+  const GridGeom2D g2 = make_grid_2d({0, 0}, 1.0f, 100000, 50, 4096);
+  EXPECT_EQ(g2.tz, 50);
+  EXPECT_EQ(g2.tx, 81);  // 81 * 50 = 4050 <= 4096 < 82 * 50
+}
+
+// Clusters far apart in a domain of 10^10 cells (a kilometre square, 5 m deep, at 0.1 m), a
+// sparse spray between them, and points far outside the domain, over a table of 4096 buckets.
+TEST(GridTable, ThreeDWalkEqualsBruteForceOnClustersFarApart) {
+  const GridGeom3D g = make_grid_3d({-500.0f, 0.0f, -500.0f}, 0.1f, 10000, 50, 10000, 4096);
+  ASSERT_LT(g.tx, g.nx);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> wide(-500.0f, 500.0f), deep(0.0f, 5.0f), local(-0.25f, 0.25f);
+  std::vector<Vec3> p;
+  for (int k = 0; k < 12; ++k) {
+    const Vec3 c{wide(rng), 1.0f + 3.0f * deep(rng) / 5.0f, wide(rng)};
+    for (int i = 0; i < 150; ++i) p.push_back({c.x + local(rng), c.y + local(rng), c.z + local(rng)});
+  }
+  // two clusters whose cells fall in the same buckets: the second is the first moved by one
+  // table period along x and z
+  const Vec3 c0{12.34f, 2.0f, -56.7f};
+  for (int i = 0; i < 150; ++i) {
+    const Vec3 d{local(rng), local(rng), local(rng)};
+    p.push_back(c0 + d);
+    p.push_back(c0 + d + Vec3{0.1f * float(g.tx), 0.0f, 0.1f * float(g.tz)});
+  }
+  for (int i = 0; i < 400; ++i) p.push_back({wide(rng), deep(rng), wide(rng)});
+  const float big = 1e30f, inf = std::numeric_limits<float>::infinity();
+  p.push_back({big, big, big});  // far outside: two at the same place are neighbours
+  p.push_back({big, big, big});
+  p.push_back({-1e9f, 2.0f, 3e9f});
+  p.push_back({-inf, 0.0f, inf});
+  p.push_back({std::nanf(""), 1.0f, 1.0f});
+  EXPECT_GT((expect_walk_equals_brute_force<GridGeom3D, GridView3D>(g, p, 0.1f)), 10);
+}
+
+TEST(GridTable, TwoDWalkEqualsBruteForceOnClustersFarApart) {
+  const GridGeom2D g = make_grid_2d({-500.0f, -500.0f}, 0.4f, 2500, 2500, 2048);
+  ASSERT_LT(g.tx, g.nx);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> wide(-500.0f, 500.0f), local(-1.0f, 1.0f);
+  std::vector<Vec2> p;
+  for (int k = 0; k < 10; ++k) {
+    const Vec2 c{wide(rng), wide(rng)};
+    for (int i = 0; i < 200; ++i) p.push_back({c.x + local(rng), c.z + local(rng)});
+  }
+  for (int i = 0; i < 500; ++i) p.push_back({wide(rng), wide(rng)});
+  p.push_back({3e9f, -3e9f});
+  p.push_back({3e9f, -3e9f});
+  p.push_back({std::nanf(""), 0.0f});
+  EXPECT_GT((expect_walk_equals_brute_force<GridGeom2D, GridView2D>(g, p, 0.4f)), 10);
+}
+
+namespace {
+Scene drop_scene(float half_width) {
+  Scene s;
+  s.name = "grid_table_drop";
+  s.domain_min = {-half_width, 0.0f, -half_width};
+  s.domain_max = {half_width, 2.0f, half_width};
+  s.terrain.type = TerrainDesc::Type::Flat;
+  s.terrain.height = 0.0f;
+  s.params.spacing_2d = 1.0f;  // no 2D water
+  s.params.spacing_3d = 0.05f;
+  Water3D w;
+  w.shape = Water3D::Shape::Block;
+  w.min = {-0.2f, 0.3f, -0.2f};
+  w.max = {0.2f, 0.7f, 0.2f};
+  w.velocity = {0.5f, 0.0f, -0.25f};
+  s.water_3d.push_back(w);
+  return s;
+}
+}  // namespace
+
+// A block of 3D water falling in a kilometre-wide domain: 10^4 x 40 x 10^4 = 4e9 cells of 0.05 m,
+// refused before ("at most 2e8"), now a table of 2^21 buckets. It moves as the same block in a
+// 4 m domain does (the walls are out of reach for these steps): the grids differ only in the
+// order of the sums.
+TEST(GridTable, KilometreDomainRefusedForItsCellsNowRunsAsASmallOne) {
+  Solver big(drop_scene(500.0f), "cpu"), small(drop_scene(2.0f), "cpu");
+  ASSERT_EQ(big.counters().n3d, 512);
+  big.run(60);
+  small.run(60);
+  const Snapshot a = big.snapshot(), b = small.snapshot();
+  ASSERT_EQ(a.x3.size(), b.x3.size());
+  std::map<int, size_t> at;
+  for (size_t i = 0; i < b.id3.size(); ++i) at[b.id3[i]] = i;
+  double worst = 0.0, ymin = 1e9, ymean = 0.0, xmean = 0.0;
+  for (size_t i = 0; i < a.id3.size(); ++i) {
+    const size_t k = at.at(a.id3[i]);
+    worst = std::max({worst, std::fabs(double(a.x3[i]) - b.x3[k]), std::fabs(double(a.y3[i]) - b.y3[k]),
+                      std::fabs(double(a.z3[i]) - b.z3[k])});
+    ymin = std::min(ymin, double(a.y3[i]));
+    ymean += a.y3[i] / double(a.y3.size());
+    xmean += a.x3[i] / double(a.x3.size());
+  }
+  std::printf("kilometre vs 4 m domain after 60 steps: largest position difference %.3g m\n", worst);
+  EXPECT_LT(worst, 1e-3);
+  EXPECT_GE(ymin, 0.0);
+  EXPECT_LT(ymean, 0.5) << "the block did not fall";
+  EXPECT_GT(xmean, 0.0) << "the block lost its drift along x";
+}
+
+// Domain limits are named: an axis of more than 2^30 cells, and float positions too coarse for
+// the spacing far from the origin.
+TEST(GridTable, DomainLimitsAreNamed) {
+  Scene s = drop_scene(1.0f);
+  s.domain_min = {1.0e6f, 0.0f, 0.0f};
+  s.domain_max = {1.0e6f + 2.0f, 2.0f, 2.0f};
+  s.water_3d[0].min = {1.0e6f + 0.5f, 0.3f, 0.5f};
+  s.water_3d[0].max = {1.0e6f + 0.9f, 0.7f, 0.9f};
+  swsph_test::expect_error([&] { Solver bad(s, "cpu"); }, "more than a thousandth of spacing");
+  Scene w = drop_scene(1.0f);
+  w.domain_min = {-3.0e7f, 0.0f, -1.0f};
+  w.domain_max = {3.0e7f, 2.0f, 1.0f};
+  w.params.spacing_3d = 0.02f;
+  w.params.spacing_2d = 100.0f;
+  swsph_test::expect_error([&] { Solver bad(w, "cpu"); }, "grid cells along one axis (at most 2^30)");
 }

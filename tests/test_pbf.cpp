@@ -106,15 +106,15 @@ struct HostGridForTest {
   std::vector<Vec3> sorted;
   std::vector<int> start, end;
   void build(const GridGeom3D& g, const std::vector<Vec3>& p) {
-    const int nc = g.num_cells();
+    const int nc = g.num_buckets();
     std::vector<int> count(static_cast<size_t>(nc) + 1, 0);
-    for (const Vec3& q : p) ++count[size_t(g.cell_of(q)) + 1];
+    for (const Vec3& q : p) ++count[size_t(g.bucket_of(q)) + 1];
     for (int k = 0; k < nc; ++k) count[size_t(k) + 1] += count[size_t(k)];
     start.assign(count.begin(), count.end() - 1);
     end.assign(count.begin() + 1, count.end());
     sorted.resize(p.size());
     std::vector<int> fill = start;
-    for (const Vec3& q : p) sorted[size_t(fill[size_t(g.cell_of(q))]++)] = q;
+    for (const Vec3& q : p) sorted[size_t(fill[size_t(g.bucket_of(q))]++)] = q;
   }
 };
 
@@ -301,7 +301,7 @@ TEST(PbfStages, GridVisitorMatchesBruteForce) {
         p.push_back({qx, qy, e * 0.9f * s + jitter()});
       }
   const int n = int(p.size());
-  GridGeom3D g{{-0.1f, -0.1f, -0.1f}, c.support_3d, 8, 8, 8};
+  GridGeom3D g = make_grid_3d({-0.1f, -0.1f, -0.1f}, c.support_3d, 8, 8, 8, 1 << 21);
   HostGridForTest grid;
   grid.build(g, p);
   const GridView3D view{g, grid.start.data(), grid.end.data()};

@@ -43,6 +43,7 @@ struct Params {
   float collision_restitution = 0.0f;// normal restitution at walls, terrain, obstacles
   float collision_friction = 0.0f;   // Coulomb friction of 3D particles at solid contacts
   int max_particles_3d = 200000;     // capacity of the 3D particle arrays
+  int grid_buckets = 0;              // most buckets of a neighbour grid's table (0: automatic)
 
   // --- spawning (docs/paper.md §3, Table 1) ---
   float alpha_height = 0.3f;

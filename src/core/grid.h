@@ -1,9 +1,18 @@
-// Uniform-grid neighbour search shared by both backends (sort-by-cell, docs/references.md section 6).
-// Particles are reordered by cell index, so the particles of cell c are the index range
-// [cell_start[c], cell_end[c]). The grid covers the simulation domain (plus a margin for the
-// boundary particles); positions outside are clamped to the border cells, so every particle has
-// a valid cell. The cell size is at least the kernel support radius, so the 3x3 (2D) or 3x3x3 (3D)
-// block of cells around a particle holds all of its neighbours.
+// Neighbour search shared by both backends (sort by cell, docs/references.md section 6), with a
+// table whose size follows the particles, not the domain (docs/equations.md, "Neighbour search").
+//
+// Space is cut into cells of at least the kernel support radius, so the 3x3 (2D) or 3x3x3 (3D)
+// block of cells around a particle holds all of its neighbours. Cell (x, y, z) lives in bucket
+// (x mod tx, y mod ty, z mod tz) of a table of tx ty tz buckets: where the domain's cells fit the
+// table (nx <= tx, ...), every cell has a bucket of its own, as in a dense grid; beyond, far
+// cells share buckets (a spatial hash that keeps neighbouring cells in neighbouring buckets), and
+// the distance test of the walks drops the particles of the far cells. Every table axis holds at
+// least 3 buckets (or all the domain's cells along it), so the cells of one block never share a
+// bucket and no bucket is walked twice.
+//
+// Particles are reordered by bucket, so the particles of bucket b are the index range
+// [cell_start[b], cell_end[b]). Positions outside the domain clamp to its border cells (in float,
+// before the conversion to int, so no position can overflow the cell coordinate).
 #pragma once
 #include <type_traits>
 
@@ -11,26 +20,51 @@
 
 namespace swsph {
 
+// The cell coordinate of x along an axis of n cells: floor((x - origin) / cell), clamped to
+// [0, n - 1] (NaN reads 0).
+SWSPH_HD int cell_coord(float x, float origin, float cell, int n) {
+  const float f = floorf((x - origin) / cell);
+  if (!(f > 0.0f)) return 0;
+  if (f >= float(n - 1)) return n - 1;
+  const int k = int(f);
+  return k < n ? k : n - 1;
+}
+// The table coordinate of cell coordinate k on an axis of t buckets: k mod t.
+SWSPH_HD int table_coord(int k, int t) { return k < t ? k : k % t; }
+
 struct GridGeom2D {
   Vec2 origin;
   float cell;
-  int nx, nz;
-  SWSPH_HD int num_cells() const { return nx * nz; }
-  SWSPH_HD int cx(float x) const { return clampi(int(floorf((x - origin.x) / cell)), 0, nx - 1); }
-  SWSPH_HD int cz(float z) const { return clampi(int(floorf((z - origin.z) / cell)), 0, nz - 1); }
-  SWSPH_HD int cell_of(Vec2 p) const { return cz(p.z) * nx + cx(p.x); }
+  int nx, nz;  // the domain's cells along x and z
+  int tx, tz;  // the table's buckets along x and z (make_grid_2d)
+  SWSPH_HD int num_buckets() const { return tx * tz; }
+  SWSPH_HD int cx(float x) const { return cell_coord(x, origin.x, cell, nx); }
+  SWSPH_HD int cz(float z) const { return cell_coord(z, origin.z, cell, nz); }
+  SWSPH_HD int bucket(int x, int z) const { return table_coord(z, tz) * tx + table_coord(x, tx); }
+  SWSPH_HD int bucket_of(Vec2 p) const { return bucket(cx(p.x), cz(p.z)); }
 };
 
 struct GridGeom3D {
   Vec3 origin;
   float cell;
-  int nx, ny, nz;
-  SWSPH_HD int num_cells() const { return nx * ny * nz; }
-  SWSPH_HD int cx(float x) const { return clampi(int(floorf((x - origin.x) / cell)), 0, nx - 1); }
-  SWSPH_HD int cy(float y) const { return clampi(int(floorf((y - origin.y) / cell)), 0, ny - 1); }
-  SWSPH_HD int cz(float z) const { return clampi(int(floorf((z - origin.z) / cell)), 0, nz - 1); }
-  SWSPH_HD int cell_of(Vec3 p) const { return (cz(p.z) * ny + cy(p.y)) * nx + cx(p.x); }
+  int nx, ny, nz;  // the domain's cells along each axis
+  int tx, ty, tz;  // the table's buckets along each axis (make_grid_3d)
+  SWSPH_HD int num_buckets() const { return tx * ty * tz; }
+  SWSPH_HD int cx(float x) const { return cell_coord(x, origin.x, cell, nx); }
+  SWSPH_HD int cy(float y) const { return cell_coord(y, origin.y, cell, ny); }
+  SWSPH_HD int cz(float z) const { return cell_coord(z, origin.z, cell, nz); }
+  SWSPH_HD int bucket(int x, int y, int z) const {
+    return (table_coord(z, tz) * ty + table_coord(y, ty)) * tx + table_coord(x, tx);
+  }
+  SWSPH_HD int bucket_of(Vec3 p) const { return bucket(cx(p.x), cy(p.y), cz(p.z)); }
 };
+
+// Geometry with the table chosen: every axis capped at the same number of buckets T, the largest
+// T whose table holds at most max_buckets (and T >= 3), so a table over a wide, shallow domain
+// keeps the whole depth and wraps along the long axes only. A domain of at most max_buckets cells
+// gets the dense table (tx = nx, ...).
+GridGeom2D make_grid_2d(Vec2 origin, float cell, int nx, int nz, long long max_buckets);
+GridGeom3D make_grid_3d(Vec3 origin, float cell, int nx, int ny, int nz, long long max_buckets);
 
 // A built grid: geometry plus the cell ranges of the particle arrays it indexes.
 struct GridView2D {
@@ -81,12 +115,12 @@ SWSPH_HD bool keep_going(F& f, A... a) {
 }
 }  // namespace detail
 
-// cell(c) for each cell of the block, in the order above.
+// cell(b) for each cell of the block, in the order above, with b the cell's bucket.
 template <class F>
 SWSPH_HD bool for_each_cell(const GridGeom2D& g, const CellBlock2D& b, F&& cell) {
   for (int z = b.z0; z <= b.z1; ++z)
     for (int x = b.x0; x <= b.x1; ++x)
-      if (!detail::keep_going(cell, z * g.nx + x)) return false;
+      if (!detail::keep_going(cell, g.bucket(x, z))) return false;
   return true;
 }
 template <class F>
@@ -94,7 +128,7 @@ SWSPH_HD bool for_each_cell(const GridGeom3D& g, const CellBlock3D& b, F&& cell)
   for (int z = b.z0; z <= b.z1; ++z)
     for (int y = b.y0; y <= b.y1; ++y)
       for (int x = b.x0; x <= b.x1; ++x)
-        if (!detail::keep_going(cell, (z * g.ny + y) * g.nx + x)) return false;
+        if (!detail::keep_going(cell, g.bucket(x, y, z))) return false;
   return true;
 }
 

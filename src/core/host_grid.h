@@ -19,7 +19,7 @@ struct HostGrid {
   std::vector<int> filled;  // cells the last build marked
   template <class Geom, class P>
   void build(const Geom& g, const P* pos, int n) {
-    const size_t nc = size_t(g.num_cells());
+    const size_t nc = size_t(g.num_buckets());
     if (cell_start.size() != nc) {
       cell_start.assign(nc, 0);
       cell_end.assign(nc, 0);
@@ -33,7 +33,7 @@ struct HostGrid {
     keys_tmp.resize(m);
     order_tmp.resize(m);
     for (int i = 0; i < n; ++i) {
-      keys[size_t(i)] = unsigned(g.cell_of(pos[i]));
+      keys[size_t(i)] = unsigned(g.bucket_of(pos[i]));
       order[size_t(i)] = i;
     }
     int bits = 1;

@@ -112,6 +112,9 @@ const std::vector<Entry>& entries() {
                      "Coulomb friction of 3D particles at walls, terrain and obstacles"));
     t.push_back(integer("max_particles_3d", "1", &P::max_particles_3d, 0, 1 << 28,
                         "capacity of the 3D particle arrays; spawns beyond it are refused"));
+    t.push_back(integer("grid_buckets", "1", &P::grid_buckets, 0, 1 << 30,
+                        "most buckets of a neighbour grid's table (0: the larger of 2^21 and "
+                        "twice the grid's particles); far cells beyond share buckets"));
 
     t.push_back(real("alpha_height", "1", &P::alpha_height, 0.0, 1.0,
                      "spawn height blend alpha_height of eq. 8 (paper: 0 to 0.3)"));

@@ -119,8 +119,6 @@ SimConst make_sim_const(const Scene& s) {
   // 2D grid: the domain plus the boundary layers, cells of the support radius.
   const float margin = float(boundary_layers(c) + 1) * c.params.spacing_2d;
   const float cell2 = c.support_2d;
-  c.grid2d.origin = {c.domain_min.x - margin, c.domain_min.z - margin};
-  c.grid2d.cell = cell2;
   // cell counts in double first: a large domain must be refused, not overflow an int
   auto cells_along = [](float lo, float hi, float cell) {
     return std::max(1.0, std::ceil((double(hi) - double(lo)) / double(cell)));
@@ -137,19 +135,14 @@ SimConst make_sim_const(const Scene& s) {
     s << std::setprecision(3) << n;
     return s.str();
   };
-  if (nx2 * nz2 > 1e8)
-    throw Error("domain: the 2D grid would have " + count_text(nx2 * nz2) +
-                " cells (at most 1e8); raise spacing_2d or shrink the domain");
-  if (nx3 * ny3 * nz3 > 2e8)
-    throw Error("domain: the 3D grid would have " + count_text(nx3 * ny3 * nz3) +
-                " cells (at most 2e8); raise spacing_3d or shrink the domain");
-  c.grid2d.nx = int(nx2);
-  c.grid2d.nz = int(nz2);
-  c.grid3d.origin = c.domain_min;
-  c.grid3d.cell = cell3;
-  c.grid3d.nx = int(nx3);
-  c.grid3d.ny = int(ny3);
-  c.grid3d.nz = int(nz3);
+  // The limits of the domain (docs/equations.md, "Neighbour search"): cell coordinates are ints,
+  // and (below) float positions must resolve a thousandth of a spacing everywhere in it.
+  constexpr double kMaxCellsPerAxis = double(1 << 30);
+  const double axis_cells[] = {nx2, nz2, nx3, ny3, nz3};
+  for (double n : axis_cells)
+    if (n > kMaxCellsPerAxis)
+      throw Error("domain: " + count_text(n) + " grid cells along one axis (at most 2^30); " +
+                  "raise the spacing or shrink the domain");
   // the 2D lattice is walked point by point at setup
   const double layers = 2.0 * boundary_layers(c);
   const double lattice2 =
@@ -158,6 +151,34 @@ SimConst make_sim_const(const Scene& s) {
   if (lattice2 > 4.0 * kMax2DParticles)
     throw Error("domain: the 2D lattice would have " + count_text(lattice2) + " points (at most " +
                 std::to_string(4 * kMax2DParticles) + "); raise spacing_2d or shrink the domain");
+  auto require_resolved = [&](float far, float spacing, const char* what) {
+    const float ulp = std::nextafter(far, INFINITY) - far;
+    if (ulp > 1e-3f * spacing) {
+      std::ostringstream m;
+      m << std::setprecision(3) << "domain: float positions " << far << " m from the origin are "
+        << ulp << " m apart, more than a thousandth of " << what << " = " << spacing
+        << " m; move the domain nearer the origin, shrink it or raise " << what;
+      throw Error(m.str());
+    }
+  };
+  float far2 = 0.0f, far3 = 0.0f;
+  for (int d = 0; d < 3; ++d) {
+    const float far = std::max(std::fabs(s.domain_min[d]), std::fabs(s.domain_max[d]));
+    far3 = std::max(far3, far);
+    if (d != 1) far2 = std::max(far2, far + margin);
+  }
+  require_resolved(far2, c.params.spacing_2d, "spacing_2d");
+  require_resolved(far3, c.params.spacing_3d, "spacing_3d");
+  // The tables: as many buckets as the grid's particles can fill twice over, at least 2^21
+  // (16 MiB of cell ranges); grid_buckets sets the cap instead.
+  const long long auto_floor = 1ll << 21;
+  const long long buckets2 = p.grid_buckets > 0 ? p.grid_buckets
+                                                : std::max(auto_floor, (long long)(2.0 * lattice2));
+  const long long buckets3 = p.grid_buckets > 0 ? p.grid_buckets
+                                                : std::max(auto_floor, 2ll * p.max_particles_3d);
+  c.grid2d = make_grid_2d({c.domain_min.x - margin, c.domain_min.z - margin}, cell2, int(nx2),
+                          int(nz2), buckets2);
+  c.grid3d = make_grid_3d(c.domain_min, cell3, int(nx3), int(ny3), int(nz3), buckets3);
   return c;
 }
 

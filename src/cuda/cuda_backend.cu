@@ -48,7 +48,7 @@ __global__ void k_keys_2d(const SimConst* __restrict__ c, const Vec2* __restrict
                           unsigned* keys, int* idx, int* cs, int* ce, int nc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i < n) {
-    keys[i] = unsigned(c->grid2d.cell_of(x[i]));
+    keys[i] = unsigned(c->grid2d.bucket_of(x[i]));
     idx[i] = i;
   }
   if (i < nc) {
@@ -276,7 +276,7 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     keys2_[k].allocate(n2);
     order2_[k].allocate(n2);
   }
-  const int nc2 = c_.grid2d.num_cells();
+  const int nc2 = c_.grid2d.num_buckets();
   for (int k = 0; k < 2; ++k) {
     cs2_[k].allocate(size_t(nc2));
     ce2_[k].allocate(size_t(nc2));
@@ -308,7 +308,7 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     keys3_[k].allocate(cap);
     order3_[k].allocate(cap);
   }
-  const int nc3 = c_.grid3d.num_cells();
+  const int nc3 = c_.grid3d.num_buckets();
   cs3_.allocate(size_t(nc3));
   ce3_.allocate(size_t(nc3));
   p0_3_.allocate(cap);
@@ -519,7 +519,7 @@ bool CudaBackend::device_arrays(DeviceArrays* out) const {
 // Cell keys of the current positions and their stable radix sort into keys2_[1], order2_[1];
 // clears the cell ranges of the other buffer set, which the gather fills.
 void CudaBackend::sort_keys_2d(cudaStream_t st, unsigned char* temp, size_t temp_bytes) {
-  const int nc = c_.grid2d.num_cells();
+  const int nc = c_.grid2d.num_buckets();
   const int other = cur2_ ^ 1;
   k_keys_2d<<<cuda::blocks_for(std::max(n2_, nc)), cuda::kBlock, 0, st>>>(
       c_d_.get(), f2_[cur2_].x, n2_, keys2_[0].get(), order2_[0].get(), cs2_[other].get(),

@@ -107,7 +107,7 @@ __global__ void k_delete_compact(const SimConst* __restrict__ cp, Fluid3D s, Flu
   } else if (nnb[k] > 0) {
     const int r = k - slot[k];  // deleted particles before k
     const Vec3 x = s.x[k];
-    del_key[r] = unsigned(cp->grid2d.cell_of(Vec2{x.x, x.z}));
+    del_key[r] = unsigned(cp->grid2d.bucket_of(Vec2{x.x, x.z}));
     del_idx[r] = k;
   }
 }
@@ -217,7 +217,7 @@ void CudaBackend::spawn_3d() {
 void CudaBackend::delete_and_couple() {
   if (n2_ == 0 || cap3_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
-  const int nc2 = c_.grid2d.num_cells();
+  const int nc2 = c_.grid2d.num_buckets();
   const Fluid3D& src = f3_[cur3_];
   SWSPH_LAUNCH3(k_delete_flags, std::max(cap3_, nc2), c_d_.get(), grid2d_view(), f.s, src,
                 counters_d_.get(), keep3_.get(), del_nn_.get(), dcs_.get(), dce_.get(), nc2);

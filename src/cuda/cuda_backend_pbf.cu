@@ -106,7 +106,7 @@ __global__ void k_keys_3d(const SimConst* __restrict__ cp, const Vec3* __restric
                           const unsigned* __restrict__ old_cell, int* cs, int* ce, int nc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= cap) return;
-  keys[i] = i < live3(kc) ? unsigned(cp->grid3d.cell_of(p[i])) : unsigned(nc);
+  keys[i] = i < live3(kc) ? unsigned(cp->grid3d.bucket_of(p[i])) : unsigned(nc);
   idx[i] = i;
   if (i < kc->n3_built) {
     const unsigned c = old_cell[i];
@@ -243,7 +243,7 @@ void CudaBackend::pbf_predict() {
 
 void CudaBackend::build_grid_3d() {
   if (cap3_ == 0) return;
-  const int nc = c_.grid3d.num_cells();
+  const int nc = c_.grid3d.num_buckets();
   const Fluid3D& src = f3_[cur3_];
   SWSPH_LAUNCH(k_keys_3d, cap3_, c_d_.get(), src.p, cap3_, counters_d_.get(), keys3_[0].get(),
                order3_[0].get(), cell3_.get(), cs3_.get(), ce3_.get(), nc);
