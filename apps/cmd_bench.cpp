@@ -1,8 +1,10 @@
 // swsph bench [SCENE...] [--backend B] [--steps N] [--warmup W] [--json FILE]: the paper's
 // Table 2 (simulation steps per second), ours beside the paper's. Simulation only: no export,
 // no rendering. Each scene first runs W untimed steps on a separate solver (threads, caches and
-// page faults warm up), then a fresh solver runs N timed steps from the scene's start, each timed
-// with a host clock around step() and counters() (a GPU backend synchronises in counters()).
+// page faults warm up), then a fresh solver runs N timed steps from the scene's start, in blocks
+// of K steps (--sync-every, default 1), each block timed with a host clock around its steps and
+// one counters() call (a GPU backend synchronises in counters(), so K > 1 lets the GPU run ahead
+// of the host as an engine that reads the counters less often would).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -88,10 +90,13 @@ struct Result {
   double mean_fps = 0, slowest_step_fps = 0;
   long particles_2d = 0, max_particles_3d = 0;
   long spawned = 0, deleted = 0, refused = 0;
+  long sync_every = 1;
+  swsph::MemoryUse memory;
   const PaperRow* paper = nullptr;
 };
 
-Result bench_one(const std::string& path, const std::string& backend, long steps_opt, long warmup) {
+Result bench_one(const std::string& path, const std::string& backend, long steps_opt, long warmup,
+                 long sync_every) {
   const swsph::Scene scene = swsph::load_scene(path);
   swsph::Scene sim = scene;
   sim.params.ghosts = false;  // simulation only: ghosts are for meshing
@@ -110,19 +115,22 @@ Result bench_one(const std::string& path, const std::string& backend, long steps
   r.device = s.device_name();
   r.steps = steps;
   r.paper = paper_row(scene.name);
+  r.sync_every = sync_every;
   swsph::Counters c = s.counters();
   r.particles_2d = c.n2d;
-  r.max_particles_3d = c.n3d;
-  double total = 0.0, slowest = 0.0;
-  for (long k = 0; k < steps; ++k) {
+  double total = 0.0, slowest = 0.0;  // slowest: the largest mean step time of a block
+  for (long done = 0; done < steps;) {
+    const long block = std::min(sync_every, steps - done);
     const auto t0 = std::chrono::steady_clock::now();
-    s.step();
+    for (long k = 0; k < block; ++k) s.step();
     c = s.counters();
     const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     total += dt;
-    slowest = std::max(slowest, dt);
-    r.max_particles_3d = std::max(r.max_particles_3d, c.n3d);
+    slowest = std::max(slowest, dt / double(block));
+    done += block;
   }
+  r.max_particles_3d = c.peak_n3d;  // the most at the end of any step, counted on the backend
+  r.memory = s.memory_use();        // after the run: the CPU's scratch grows to its largest use
   r.mean_fps = total > 0 ? double(steps) / total : 0.0;
   r.slowest_step_fps = slowest > 0 ? 1.0 / slowest : 0.0;
   r.spawned = c.spawned;
@@ -156,7 +164,9 @@ void print_table(const std::vector<Result>& rs, const std::string& machine) {
   };
   row("mean fps", [](const Result& r) { return fmt(r.mean_fps, 2); },
       [](const PaperRow& p) { return fmt(p.mean_fps, 2); });
-  row("fps of slowest step", [](const Result& r) { return fmt(r.slowest_step_fps, 2); },
+  const bool blocks = !rs.empty() && rs[0].sync_every > 1;
+  row(blocks ? "fps of slowest block" : "fps of slowest step",
+      [](const Result& r) { return fmt(r.slowest_step_fps, 2); },
       [](const PaperRow& p) { return fmt(p.slowest_step_fps, 2); });
   row("2D particles", [](const Result& r) { return std::to_string(r.particles_2d); },
       [](const PaperRow& p) { return std::to_string(p.particles_2d); });
@@ -164,12 +174,19 @@ void print_table(const std::vector<Result>& rs, const std::string& machine) {
       [](const PaperRow& p) { return std::to_string(p.max_particles_3d); });
   row("steps", [](const Result& r) { return std::to_string(r.steps); },
       [](const PaperRow&) { return std::string(""); });
+  auto none = [](const PaperRow&) { return std::string(""); };
+  row("bytes per 2D particle", [](const Result& r) { return fmt(r.memory.bytes_per_2d, 0); }, none);
+  row("bytes per 3D capacity", [](const Result& r) { return fmt(r.memory.bytes_per_3d, 0); }, none);
+  row("memory (MB)", [](const Result& r) { return fmt(double(r.memory.total) / 1e6, 1); }, none);
   std::printf("%-22s", "ratio of mean fps");
   for (const Result& r : rs) {
     const std::string v = r.paper ? fmt(r.mean_fps / r.paper->mean_fps, 1) + "x" : "-";
     std::printf(" | %*s %*s", w, v.c_str(), w, "");
   }
   std::printf("\n\n");
+  if (blocks)
+    std::printf("(blocks of %ld steps, one synchronisation each: a block's fps is its steps over "
+                "its time)\n", rs[0].sync_every);
   for (const Result& r : rs)
     std::printf("%s: spawned %ld, deleted %ld, refused spawns %ld\n", r.scene.c_str(), r.spawned,
                 r.deleted, r.refused);
@@ -181,10 +198,12 @@ int cmd_bench(const Args& a) {
   if (a.has("help")) {
     std::fputs(
         "usage: swsph bench [SCENE...] [--backend cpu|cuda|auto] [--steps N] [--warmup W]\n"
-        "                   [--json FILE]\n"
+        "                   [--sync-every K] [--json FILE]\n"
         "  Runs each scene (default: the paper's five, scenes/paper_scene1..5.json, or\n"
         "  $SWSPH_SCENES_DIR) for N steps (default: the scene's \"steps\") after W untimed\n"
-        "  warm-up steps (default 20) and prints the paper's Table 2 with ours beside it.\n",
+        "  warm-up steps (default 20) and prints the paper's Table 2 with ours beside it.\n"
+        "  --sync-every K reads the counters (and so waits for a GPU) once every K steps\n"
+        "  (default 1: every step, as the paper's per-step times).\n",
         stdout);
     return 0;
   }
@@ -193,6 +212,7 @@ int cmd_bench(const Args& a) {
     throw std::runtime_error("--backend: '" + backend + "' is not one of cpu, cuda, auto");
   const long steps = a.get_long("steps", 0, 1, 100000000);
   const long warmup = a.get_long("warmup", 20, 0, 100000000);
+  const long sync_every = a.get_long("sync-every", 1, 1, 100000000);
   std::vector<std::string> paths;
   if (a.positional.empty()) {
     for (const PaperRow& r : kPaper) paths.push_back(resolve_scene(std::string("paper_") + r.key));
@@ -204,7 +224,7 @@ int cmd_bench(const Args& a) {
   std::vector<Result> rs;
   for (const std::string& p : paths) {
     std::fprintf(stderr, "bench: %s ...\n", p.c_str());
-    rs.push_back(bench_one(p, backend, steps, warmup));
+    rs.push_back(bench_one(p, backend, steps, warmup, sync_every));
   }
 
   const unsigned cores = std::thread::hardware_concurrency();
@@ -242,7 +262,13 @@ int cmd_bench(const Args& a) {
                           {"max_particles_3d", r.max_particles_3d},
                           {"spawned", r.spawned},
                           {"deleted", r.deleted},
-                          {"refused_spawns", r.refused}};
+                          {"refused_spawns", r.refused},
+                          {"sync_every", r.sync_every},
+                          {"memory", {{"bytes_per_2d_particle", r.memory.bytes_per_2d},
+                                      {"bytes_per_3d_capacity", r.memory.bytes_per_3d},
+                                      {"grids_bytes", r.memory.grids},
+                                      {"other_bytes", r.memory.other},
+                                      {"total_bytes", r.memory.total}}}};
       if (r.paper) {
         e["paper_mean_fps"] = r.paper->mean_fps;
         e["paper_slowest_step_fps"] = r.paper->slowest_step_fps;

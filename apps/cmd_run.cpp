@@ -164,6 +164,11 @@ int cmd_run(const Args& a) {
               "wall time %.2f s\n",
               sim_seconds > 0 ? double(done) / sim_seconds : 0.0,
               wall > 0 ? double(done) / wall : 0.0, wall);
+  const swsph::MemoryUse mem = solver.memory_use();
+  std::printf("  memory (%s): %.1f MB: %.0f bytes per 2D particle, %.0f per 3D capacity, "
+              "grids %.1f MB, other %.1f MB\n",
+              solver.backend_name() == "cpu" ? "host" : "device", double(mem.total) / 1e6,
+              mem.bytes_per_2d, mem.bytes_per_3d, double(mem.grids) / 1e6, double(mem.other) / 1e6);
   if (!solver.stage_timers_available())
     std::printf("  time per stage: not measured (each step replays one CUDA graph; "
                 "SWSPH_CUDA_GRAPH=0 times the stages)\n");

@@ -145,7 +145,7 @@ int main(int argc, char** argv) {
     }
     if (cmd == "bench") {
       return swsph_cli::cmd_bench(
-          swsph_cli::parse_args(argc, argv, 2, {"backend", "steps", "json", "warmup"}, {"help"}));
+          swsph_cli::parse_args(argc, argv, 2, {"backend", "steps", "json", "warmup", "sync-every"}, {"help"}));
     }
     const std::string near =
         swsph_cli::closest(cmd, {"run", "bench", "params", "backends", "--version", "--help"});

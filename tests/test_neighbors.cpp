@@ -228,6 +228,20 @@ Scene drop_scene(float half_width) {
   s.water_3d.push_back(w);
   return s;
 }
+
+// The largest |a_f - b_f| over the fields f, particles matched by id.
+using Fields = std::initializer_list<std::pair<const std::vector<float>*, const std::vector<float>*>>;
+double largest_difference(const std::vector<int>& ida, const std::vector<int>& idb, Fields fields) {
+  EXPECT_EQ(ida.size(), idb.size());
+  std::map<int, size_t> at;
+  for (size_t i = 0; i < idb.size(); ++i) at[idb[i]] = i;
+  double worst = 0.0;
+  for (size_t i = 0; i < ida.size(); ++i) {
+    const size_t k = at.at(ida[i]);
+    for (const auto& f : fields) worst = std::max(worst, std::fabs(double((*f.first)[i]) - (*f.second)[k]));
+  }
+  return worst;
+}
 }  // namespace
 
 // A block of 3D water falling in a kilometre-wide domain: 10^4 x 40 x 10^4 = 4e9 cells of 0.05 m,
@@ -240,14 +254,9 @@ TEST(GridTable, KilometreDomainRefusedForItsCellsNowRunsAsASmallOne) {
   big.run(60);
   small.run(60);
   const Snapshot a = big.snapshot(), b = small.snapshot();
-  ASSERT_EQ(a.x3.size(), b.x3.size());
-  std::map<int, size_t> at;
-  for (size_t i = 0; i < b.id3.size(); ++i) at[b.id3[i]] = i;
-  double worst = 0.0, ymin = 1e9, ymean = 0.0, xmean = 0.0;
+  const double worst = largest_difference(a.id3, b.id3, {{&a.x3, &b.x3}, {&a.y3, &b.y3}, {&a.z3, &b.z3}});
+  double ymin = 1e9, ymean = 0.0, xmean = 0.0;
   for (size_t i = 0; i < a.id3.size(); ++i) {
-    const size_t k = at.at(a.id3[i]);
-    worst = std::max({worst, std::fabs(double(a.x3[i]) - b.x3[k]), std::fabs(double(a.y3[i]) - b.y3[k]),
-                      std::fabs(double(a.z3[i]) - b.z3[k])});
     ymin = std::min(ymin, double(a.y3[i]));
     ymean += a.y3[i] / double(a.y3.size());
     xmean += a.x3[i] / double(a.x3.size());
@@ -274,4 +283,29 @@ TEST(GridTable, DomainLimitsAreNamed) {
   w.params.spacing_3d = 0.02f;
   w.params.spacing_2d = 100.0f;
   swsph_test::expect_error([&] { Solver bad(w, "cpu"); }, "grid cells along one axis (at most 2^30)");
+}
+
+// The dam break of scenes/dam_break_2d.json with tables of 64 buckets (the 2D grid's 8 x 8 instead
+// of one bucket a cell) follows the dense grid: every particle's position and depth within 1 mm
+// (2% of the spacing) after 200 steps of the dam break's bore.
+TEST(GridTable, SharedBucketsFollowTheDenseGrid) {
+  Scene dense = load_scene(swsph_test::scene_path("dam_break_2d.json"));
+  Scene shared = dense;
+  shared.params.grid_buckets = 64;
+  Solver a(dense, "cpu"), b(shared, "cpu");
+  a.run(200);
+  b.run(200);
+  const Snapshot sa = a.snapshot(), sb = b.snapshot();
+  const double worst = largest_difference(sa.id2, sb.id2,
+                                          {{&sa.x2, &sb.x2}, {&sa.z2, &sb.z2}, {&sa.depth2, &sb.depth2}});
+  double moved = 0.0, mass_a = 0.0, mass_b = 0.0;
+  for (size_t i = 0; i < sa.id2.size(); ++i) {
+    moved = std::max(moved, std::fabs(double(sa.vx2[i])));
+    mass_a += sa.mass2[i];
+    mass_b += sb.mass2[i];
+  }
+  std::printf("dam break, 64-bucket tables vs dense, 200 steps: largest difference %.3g m\n", worst);
+  EXPECT_GT(moved, 0.5) << "the dam did not break";
+  EXPECT_LT(worst, 1e-3);  // measured 1.9e-4: the order of the sums differs, the flow does not
+  EXPECT_EQ(mass_a, mass_b);
 }

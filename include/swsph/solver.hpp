@@ -29,10 +29,22 @@ struct Snapshot {
 
 struct Counters {
   long n2d = 0, n3d = 0, n_ghosts = 0, n_boundary = 0;
+  long peak_n3d = 0;        // the most 3D particles at the end of a step since the start
   long spawned = 0;         // 3D particles created since the start
   long refused_spawns = 0;  // spawns refused because max_particles_3d was reached
   long deleted = 0;         // 3D particles deleted back into the 2D layer
   long ghosts_dropped = 0;  // ghosts beyond max_ghosts
+};
+
+// The memory a solver's backend holds for the simulation (device memory on a GPU; the mesher's
+// buffers and pinned host staging are not counted), by what it grows with.
+struct MemoryUse {
+  double bytes_per_2d = 0;  // per 2D particle: its fields (both buffer sets on a GPU), sort and
+                            // coupling scratch
+  double bytes_per_3d = 0;  // per unit of 3D capacity (max_particles_3d): fields, sort, PBF lists
+  size_t grids = 0;         // the neighbour grids' bucket tables (grid_buckets)
+  size_t other = 0;         // boundary particles, ghosts, sort temporaries, counters
+  size_t total = 0;         // everything above
 };
 
 // One particle array, copied on its own (Solver::copy_array) without a whole snapshot.
@@ -135,6 +147,8 @@ class SWSPH_API Solver {
   double time() const { return time_; }
   long steps() const { return steps_; }
   Counters counters() const;
+  // The memory this solver holds, by what it grows with (MemoryUse).
+  MemoryUse memory_use() const;
   Snapshot snapshot() const;
   // Copies one array into `out` (capacity points: components x capacity values) and returns the
   // points written; only that array leaves the backend. Throws swsph::Error where the points do

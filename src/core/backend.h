@@ -32,6 +32,18 @@ enum Stage : int {
 };
 const char* stage_name(int stage);
 
+// MemoryUse from the bytes of each kind: b2 over n2 2D particles, b3 over a 3D capacity of cap3.
+inline MemoryUse memory_use_of(size_t b2, long n2, size_t b3, long cap3, size_t grids,
+                               size_t other) {
+  MemoryUse m;
+  m.bytes_per_2d = n2 > 0 ? double(b2) / double(n2) : 0.0;
+  m.bytes_per_3d = cap3 > 0 ? double(b3) / double(cap3) : 0.0;
+  m.grids = grids;
+  m.other = other;
+  m.total = b2 + b3 + grids + other;
+  return m;
+}
+
 class Backend {
  public:
   virtual ~Backend() = default;
@@ -87,6 +99,8 @@ class Backend {
   // Stage timers, accumulated seconds per stage (host clock on the CPU, events on a GPU).
   // Unavailable (and reading zero) where a step runs as one captured graph.
   virtual bool stage_timers_available() const { return true; }
+  // The bytes this backend holds, by what they grow with (MemoryUse in solver.hpp).
+  virtual MemoryUse memory_use() const = 0;
   virtual void timer_begin(int stage) = 0;
   virtual void timer_end(int stage) = 0;
   virtual std::vector<double> stage_seconds() const = 0;

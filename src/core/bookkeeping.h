@@ -11,6 +11,7 @@ struct LiveCounters {
   int n3;          // live 3D particles
   int n_ghosts;    // ghosts written by the last ghost stage
   int next_id3;    // the id the next spawned 3D particle gets
+  int peak_n3;     // the most live 3D particles at the end of a step since the start
   unsigned long long spawned;         // 3D particles created since the start
   unsigned long long refused_spawns;  // spawns refused because the 3D arrays were full
   unsigned long long deleted;         // 3D particles deleted back into the 2D layer
@@ -27,6 +28,7 @@ SWSPH_HD int initial_id_3d(int n2, int i) { return n2 + i; }
 SWSPH_HD LiveCounters initial_counters(int n2, int n3) {
   LiveCounters k{};
   k.n3 = n3;
+  k.peak_n3 = n3;
   k.next_id3 = initial_id_3d(n2, n3);
   return k;
 }
@@ -56,6 +58,7 @@ SWSPH_HD int deleted_count(const LiveCounters& k, int kept) { return k.n3 - kept
 SWSPH_HD void commit_deletion(LiveCounters& k, int kept) {
   k.deleted += (unsigned long long)(k.n3 - kept);
   k.n3 = kept;
+  if (kept > k.peak_n3) k.peak_n3 = kept;
 }
 
 // ---- ghosts (docs/paper.md §5, eq. 15) ----

@@ -152,6 +152,8 @@ Counters Solver::counters() const {
   return backend_->counters();
 }
 
+MemoryUse Solver::memory_use() const { return backend_->memory_use(); }
+
 Snapshot Solver::snapshot() const {
   Snapshot s;
   const DeviceScope on(*backend_);

@@ -149,6 +149,7 @@ Counters public_counters(const LiveCounters& k, long n2, long n_boundary) {
   Counters c;
   c.n2d = n2;
   c.n3d = k.n3;
+  c.peak_n3d = k.peak_n3 > k.n3 ? k.peak_n3 : k.n3;  // a restored state starts its peak anew
   c.n_ghosts = k.n_ghosts;
   c.n_boundary = n_boundary;
   c.spawned = long(k.spawned);

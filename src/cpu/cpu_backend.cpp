@@ -145,6 +145,33 @@ void CpuBackend::write_state(const ParticleState& s) {
   counters_ = s.counters;
 }
 
+namespace {
+template <class T>
+size_t bytes_of(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T);
+}
+template <class... V>
+size_t bytes_of(const V&... v) {
+  return (bytes_of(v) + ...);
+}
+}  // namespace
+
+// The host arrays as they stand (capacities; the scratch grows to its largest use).
+MemoryUse CpuBackend::memory_use() const {
+  size_t b2 = bytes_of(grid2_.order, grid2_.keys, grid2_.keys_tmp, grid2_.order_tmp, nb_thread_,
+                       nb_begin_, nb_count_, spawn_flag_, spawn_slot_, spawn_x_, spawn_v_,
+                       gain_p_, gain_m_, ghost_count_, ghost_offset_);
+  visit_fields_2d([&](FieldInfo, const auto& a) { b2 += bytes_of(a); }, f2_);
+  for (const std::vector<int>& l : nb_lists_) b2 += bytes_of(l);
+  size_t b3 = bytes_of(grid3_.order, grid3_.keys, grid3_.keys_tmp, grid3_.order_tmp, nb_start3_,
+                       nb_index3_, nb_rows3_, nb_count3_, nb_gfac3_, bgrad3_, delete_flag_);
+  visit_fields_3d([&](FieldInfo, const auto& a) { b3 += bytes_of(a); }, f3_);
+  const size_t grids = bytes_of(grid2_.cell_start, grid2_.cell_end, grid2_.filled, cs_b_, ce_b_,
+                                grid3_.cell_start, grid3_.cell_end, grid3_.filled);
+  const size_t other = bytes_of(xb_, mb_, ghosts_, height_map_);
+  return memory_use_of(b2, n2_, b3, cap3_, grids, other);
+}
+
 GridView2D CpuBackend::grid2d_view() const {
   return {c_.grid2d, grid2_.cell_start.data(), grid2_.cell_end.data()};
 }

@@ -42,6 +42,7 @@ class CpuBackend final : public Backend {
   void timer_begin(int stage) override;
   void timer_end(int stage) override;
   std::vector<double> stage_seconds() const override { return seconds_; }
+  MemoryUse memory_use() const override;
   void reset_timers() override { seconds_.assign(kNumStages, 0.0); }
 
   // Views over the arrays, for the per-particle functions (and for tests).

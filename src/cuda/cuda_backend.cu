@@ -259,6 +259,9 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   pswap_[0] = pswap_[1] = 0;
 
   // terrain samples
+  // the bytes of each kind (MemoryUse), counted as they are allocated
+  size_t bytes_2d = 0, bytes_3d = 0, bytes_grids = 0, bytes_other = 0;
+  CountBytes count_other(&bytes_other);
   height_map_.allocate(s.height_map.size());
   if (!s.height_map.empty())
     SWSPH_CUDA(cudaMemcpy(height_map_.get(), s.height_map.data(),
@@ -270,13 +273,20 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   // 2D fluid, two buffer sets of every field
   n2_ = int(s.x2.size());
   const size_t n2 = size_t(n2_);
-  for (int k = 0; k < 2; ++k) {
-    a2_[k].resize(n2);
-    f2_[k] = a2_[k].view(n2_);
-    keys2_[k].allocate(n2);
-    order2_[k].allocate(n2);
+  {
+    CountBytes count(&bytes_2d);
+    for (int k = 0; k < 2; ++k) {
+      a2_[k].resize(n2);
+      f2_[k] = a2_[k].view(n2_);
+      keys2_[k].allocate(n2);
+      order2_[k].allocate(n2);
+    }
+    spawn_flag_.allocate(n2); spawn_slot_.allocate(n2); spawn_x_.allocate(n2); spawn_v_.allocate(n2);
+    ghost_count_.allocate(n2); ghost_offset_.allocate(n2);
   }
+  // the grids' bucket tables
   const int nc2 = c_.grid2d.num_buckets();
+  CountBytes count_grids(&bytes_grids);
   for (int k = 0; k < 2; ++k) {
     cs2_[k].allocate(size_t(nc2));
     ce2_[k].allocate(size_t(nc2));
@@ -285,12 +295,19 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   }
   bits2_ = cuda::bits_for(unsigned(std::max(nc2 - 1, 0)));
 
-  // boundary particles, sorted by cell at setup
-  nb_ = int(s.boundary.size());
-  xb_.allocate(s.boundary.size());
-  mb_.allocate(s.boundary.size());
   csb_.allocate(size_t(nc2));
   ceb_.allocate(size_t(nc2));
+  dcs_.allocate(size_t(nc2)); dce_.allocate(size_t(nc2));
+  const int nc3 = c_.grid3d.num_buckets();
+  cs3_.allocate(size_t(nc3));
+  ce3_.allocate(size_t(nc3));
+  {
+    // boundary particles, sorted by cell at setup
+    CountBytes count(&bytes_other);
+    nb_ = int(s.boundary.size());
+    xb_.allocate(s.boundary.size());
+    mb_.allocate(s.boundary.size());
+  }
   if (nb_)
     SWSPH_CUDA(cudaMemcpy(xb_.get(), s.boundary.data(), s.boundary.size() * sizeof(Vec2),
                           cudaMemcpyHostToDevice));
@@ -302,33 +319,31 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   // 3D fluid at capacity, two buffer sets
   cap3_ = c_.params.max_particles_3d;
   const size_t cap = size_t(cap3_);
-  for (int k = 0; k < 2; ++k) {
-    a3_[k].resize(cap);
-    f3_[k] = a3_[k].view(cap3_, cap3_);
-    keys3_[k].allocate(cap);
-    order3_[k].allocate(cap);
+  {
+    CountBytes count(&bytes_3d);
+    for (int k = 0; k < 2; ++k) {
+      a3_[k].resize(cap);
+      f3_[k] = a3_[k].view(cap3_, cap3_);
+      keys3_[k].allocate(cap);
+      order3_[k].allocate(cap);
+    }
+    p0_3_.allocate(cap);
+    cell3_.allocate(cap);
+    nbr_cnt_.allocate(cap);
+    bgrad3_.allocate(cap);
+    nbr_idx_.allocate(cap * size_t(kListK));
+    keep3_.allocate(cap); keep_slot3_.allocate(cap); del_nn_.allocate(cap);
   }
-  const int nc3 = c_.grid3d.num_buckets();
-  cs3_.allocate(size_t(nc3));
-  ce3_.allocate(size_t(nc3));
-  p0_3_.allocate(cap);
-  cell3_.allocate(cap);
-  nbr_cnt_.allocate(cap);
-  bgrad3_.allocate(cap);
-  nbr_idx_.allocate(cap * size_t(kListK));
   list_ready_ = false;
   SWSPH_CUDA(cudaMemset(cs3_.get(), 0, size_t(nc3) * sizeof(int)));
   SWSPH_CUDA(cudaMemset(ce3_.get(), 0, size_t(nc3) * sizeof(int)));
   bits3_ = cuda::bits_for(unsigned(nc3));  // key nc3 marks a free slot (sorts last)
 
-  // coupling scratch
-  spawn_flag_.allocate(n2); spawn_slot_.allocate(n2); spawn_x_.allocate(n2); spawn_v_.allocate(n2);
-  dcs_.allocate(size_t(nc2)); dce_.allocate(size_t(nc2));
-  ghost_count_.allocate(n2); ghost_offset_.allocate(n2);
+  // coupling scratch (allocated above with the 2D, 3D and grid arrays)
+  CountBytes count_rest(&bytes_other);
   if (n2) {
     SWSPH_CUDA(cudaMemset(spawn_flag_.get(), 0, n2 * sizeof(int)));
   }
-  keep3_.allocate(cap); keep_slot3_.allocate(cap); del_nn_.allocate(cap);
   bits_del_ = cuda::bits_for(unsigned(std::max(nc2 - 1, 0)));
   seg_.allocate(2);
   SWSPH_CUDA(cudaMemset(seg_.get(), 0, 2 * sizeof(int)));
@@ -374,6 +389,7 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     }, f3_[k]);
   }
   SWSPH_CUDA(cudaDeviceSynchronize());
+  memory_ = memory_use_of(bytes_2d, n2_, bytes_3d, cap3_, bytes_grids, bytes_other);
 
   write_state(initial_particle_state(s));
 }

@@ -27,6 +27,17 @@ inline void cuda_check(cudaError_t e, const char* call, const char* file, int li
 // cudaMalloc failed: the error names the size asked for and the device's free memory.
 [[noreturn]] void cuda_fail_alloc(cudaError_t e, size_t bytes);
 
+// While set, every DeviceArray allocation adds its bytes here (CudaBackend::upload counts its
+// memory by kind with CountBytes).
+inline thread_local size_t* alloc_tally = nullptr;
+struct CountBytes {
+  size_t* previous;
+  explicit CountBytes(size_t* into) : previous(alloc_tally) { alloc_tally = into; }
+  ~CountBytes() { alloc_tally = previous; }
+  CountBytes(const CountBytes&) = delete;
+  CountBytes& operator=(const CountBytes&) = delete;
+};
+
 // Owning device allocation (cudaMalloc), sized once; never resized inside a step.
 template <class T>
 class DeviceArray {
@@ -46,6 +57,7 @@ class DeviceArray {
       n_ = 0;
       cuda_fail_alloc(e, n * sizeof(T));
     }
+    if (alloc_tally) *alloc_tally += n * sizeof(T);
   }
   void release() {
     if (p_) cudaFree(p_);  // no throw from destructors
@@ -110,6 +122,7 @@ class CudaBackend final : public Backend {
   int enter_device() const override;
   void leave_device(int previous) const noexcept override;
   bool stage_timers_available() const override { return !graph_on_; }
+  MemoryUse memory_use() const override { return memory_; }
   void timer_begin(int stage) override;
   void timer_end(int stage) override;
   std::vector<double> stage_seconds() const override;
@@ -188,6 +201,7 @@ class CudaBackend final : public Backend {
 
   // 3D fluid, double-buffered, sized to capacity
   int cap3_ = 0, cur3_ = 0;
+  MemoryUse memory_;  // counted by kind at upload
   Fluid3D f3_[2]{};
   Fluid3DArrays<DeviceArray> a3_[2];
   DeviceArray<unsigned> keys3_[2];

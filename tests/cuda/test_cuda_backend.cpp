@@ -354,6 +354,32 @@ TEST(CudaParity, DamBreak2DStages) {
   stage_parity(load_scene(swsph_test::scene_path("dam_break_2d.json")), 20, 4, "dam break 2D");
 }
 
+// Tables smaller than the domain (grid.h): with grid_buckets = 64 the 2D grid has 8 x 8 buckets
+// and the 3D grid 4 x 4 x 4, so far cells share buckets on both backends; every stage stays
+// bitwise, and so does a free run.
+TEST(CudaParity, SharedBucketsEveryStage) {
+  REQUIRE_GPU();
+  Scene s = splash_basin(false);
+  s.params.grid_buckets = 64;
+  stage_parity(s, 40, 6, "flat splash basin, 64-bucket tables");
+  stage_parity(s, 40, 6, "flat splash basin, 64-bucket tables", false, 1e-3);
+}
+
+// An excerpt of scenes/scale_4m.json at its spacings: a 6 m pool with a 0.6 m cube of 3D water
+// dropped into it, tables of 4096 buckets (the 3D domain has 60 x 85 x 60 cells).
+TEST(CudaParity, ScaleSceneExcerpt) {
+  REQUIRE_GPU();
+  Scene s = load_scene(swsph_test::scene_path("scale_4m.json"));
+  s.domain_max = {6.0f, 8.5f, 6.0f};
+  s.water_2d[0].max_x = 6.0f;
+  s.water_2d[0].max_z = 6.0f;
+  s.water_3d[0].min = {2.7f, 1.0f, 2.7f};
+  s.water_3d[0].max = {3.3f, 1.6f, 3.3f};
+  s.params.max_particles_3d = 20000;
+  s.params.grid_buckets = 4096;
+  stage_parity(s, 30, 3, "scale_4m excerpt, 4096-bucket tables");
+}
+
 // Without re-synchronisation the GPU must stay with the CPU over several steps: bitwise on flat
 // terrain (same operations in the same order, FMA contraction off), within float rounding
 // amplified by the PBF constraint (C = rho/rho0 - 1 cancels) where the terrain uses expf.
