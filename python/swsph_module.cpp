@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -83,6 +84,30 @@ py::dict params_dict(const Params& p) {
 
 }  // namespace
 
+namespace {
+Source2D source_2d(std::array<float, 2> center, float radius, float rate, bool enabled) {
+  Source2D q;
+  q.center_x = center[0];
+  q.center_z = center[1];
+  q.radius = radius;
+  q.rate = rate;
+  q.enabled = enabled;
+  return q;
+}
+Emitter3D emitter_3d(std::array<float, 3> position, std::array<float, 3> direction, float speed,
+                     float radius, bool enabled) {
+  Emitter3D e;
+  for (int k = 0; k < 3; ++k) {
+    e.position[k] = position[k];
+    e.direction[k] = direction[k];
+  }
+  e.speed = speed;
+  e.radius = radius;
+  e.enabled = enabled;
+  return e;
+}
+}  // namespace
+
 PYBIND11_MODULE(swsph, m) {
   m.doc() = "swsph: hybrid 2D shallow-water SPH + 3D Position Based Fluids water (CPU and CUDA)";
   m.attr("__version__") = SWSPH_VERSION;
@@ -134,6 +159,11 @@ PYBIND11_MODULE(swsph, m) {
              d["refused_spawns"] = c.refused_spawns;
              d["deleted"] = c.deleted;
              d["ghosts_dropped"] = c.ghosts_dropped;
+             d["peak_n3d"] = c.peak_n3d;
+             d["emitted"] = c.emitted;
+             d["refused_emissions"] = c.refused_emissions;
+             d["mass_added_2d"] = c.mass_added_2d;
+             d["mass_removed_2d"] = c.mass_removed_2d;
              return d;
            })
       .def("particles_2d",
@@ -270,6 +300,33 @@ PYBIND11_MODULE(swsph, m) {
            },
            py::arg("nx"), py::arg("nz"),
            "The 2D layer on an nx x nz grid over the domain: (nz, nx) arrays, origin, spacing.")
+      .def("add_source_2d",
+           [](Solver& s, std::array<float, 2> center, float radius, float rate, bool enabled) {
+             return s.add_source_2d(source_2d(center, radius, rate, enabled));
+           },
+           py::arg("center"), py::arg("radius"), py::arg("rate"), py::arg("enabled") = true,
+           "A 2D source (rate > 0, m^3/s) or sink (rate < 0) over a disc; returns its index.")
+      .def("set_source_2d",
+           [](Solver& s, int index, std::array<float, 2> center, float radius, float rate,
+              bool enabled) { s.set_source_2d(index, source_2d(center, radius, rate, enabled)); },
+           py::arg("index"), py::arg("center"), py::arg("radius"), py::arg("rate"),
+           py::arg("enabled") = true)
+      .def("add_emitter",
+           [](Solver& s, std::array<float, 3> position, std::array<float, 3> direction, float speed,
+              float radius, bool enabled) {
+             return s.add_emitter(emitter_3d(position, direction, speed, radius, enabled));
+           },
+           py::arg("position"), py::arg("direction"), py::arg("speed"), py::arg("radius"),
+           py::arg("enabled") = true,
+           "A 3D emitter (a nozzle at position facing direction, speed m/s, radius m); returns "
+           "its index.")
+      .def("set_emitter",
+           [](Solver& s, int index, std::array<float, 3> position, std::array<float, 3> direction,
+              float speed, float radius, bool enabled) {
+             s.set_emitter(index, emitter_3d(position, direction, speed, radius, enabled));
+           },
+           py::arg("index"), py::arg("position"), py::arg("direction"), py::arg("speed"),
+           py::arg("radius"), py::arg("enabled") = true)
       .def("save", &Solver::save, py::arg("path"))
       .def("restore", &Solver::restore, py::arg("path"))
       .def("write_frame",

@@ -56,11 +56,40 @@ TEST(CApi, SolverStepsAndCopiesPositions) {
 // string is MAJOR.MINOR.PATCH. (Whether a program and the library it loads agree is what
 // swsph_abi_matches() checks; the installed-library consumer test runs it across the boundary.)
 TEST(CApi, FixedWidthLayoutsAndVersion) {
-  EXPECT_EQ(sizeof(swsph_counts), 8 * sizeof(int64_t));
+  EXPECT_EQ(sizeof(swsph_counts), 10 * sizeof(int64_t) + 2 * sizeof(double));
   EXPECT_EQ(offsetof(swsph_counts, ghosts_dropped), 7 * sizeof(int64_t));
+  EXPECT_EQ(offsetof(swsph_counts, mass_added_2d), 10 * sizeof(int64_t));
   EXPECT_EQ(sizeof(swsph_options), 2 * sizeof(void*) + 2 * sizeof(int32_t));
   const std::string v = swsph_version();
   EXPECT_EQ(std::count(v.begin(), v.end(), '.'), 2) << v;
+}
+
+// Sources and emitters through the ABI: what they add is in the counts; a bad one is refused
+// with a message and changes nothing.
+TEST(CApi, SourcesAndEmitters) {
+  const std::string scene = swsph_test::scene_path("paper_scene3.json");
+  swsph_solver* s = nullptr;
+  ASSERT_EQ(swsph_create(scene.c_str(), "cpu", &s), SWSPH_OK) << swsph_last_error();
+  int32_t k = -1;
+  EXPECT_EQ(swsph_add_source_2d(s, 1.0f, 1.0f, 0.3f, 0.02f, 1, &k), SWSPH_OK) << swsph_last_error();
+  EXPECT_EQ(k, 0);
+  const float p[3] = {1.0f, 1.0f, 1.0f}, d[3] = {0.0f, 1.0f, 0.0f}, zero[3] = {0.0f, 0.0f, 0.0f};
+  EXPECT_EQ(swsph_add_emitter(s, p, d, 1.0f, 0.05f, 1, &k), SWSPH_OK) << swsph_last_error();
+  EXPECT_EQ(k, 0);
+  EXPECT_EQ(swsph_add_emitter(s, p, zero, 1.0f, 0.05f, 1, &k), SWSPH_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(swsph_last_error()).find("direction must not be zero"), std::string::npos);
+  EXPECT_EQ(swsph_set_source_2d(s, 3, 1.0f, 1.0f, 0.3f, 0.02f, 1), SWSPH_ERROR_INVALID_ARGUMENT);
+  ASSERT_EQ(swsph_step(s, 40), SWSPH_OK) << swsph_last_error();
+  swsph_counts c{};
+  ASSERT_EQ(swsph_get_counts(s, &c), SWSPH_OK);
+  EXPECT_GT(c.emitted, 0);
+  EXPECT_GT(c.mass_added_2d, 0.0);
+  EXPECT_EQ(swsph_set_emitter(s, 0, p, d, 1.0f, 0.05f, 0), SWSPH_OK);
+  ASSERT_EQ(swsph_step(s, 10), SWSPH_OK);
+  swsph_counts after{};
+  ASSERT_EQ(swsph_get_counts(s, &after), SWSPH_OK);
+  EXPECT_EQ(after.emitted + after.refused_emissions, c.emitted + c.refused_emissions);
+  swsph_destroy(s);
 }
 
 TEST(CApi, CreateFromJsonTextEqualsTheFile) {

@@ -37,6 +37,19 @@ inline double total_mass(const swsph::Solver& solver) {
   for (float v : s.mass2) m += v;
   return m + double(s.x3.size()) * double(solver.scene().params.mass_3d());
 }
+// Two snapshots hold the same particles to the bit (ids, positions, velocities, masses).
+inline void expect_same_particles(const swsph::Snapshot& a, const swsph::Snapshot& b) {
+  EXPECT_EQ(a.id2, b.id2);
+  EXPECT_EQ(a.x2, b.x2);
+  EXPECT_EQ(a.z2, b.z2);
+  EXPECT_EQ(a.vx2, b.vx2);
+  EXPECT_EQ(a.mass2, b.mass2);
+  EXPECT_EQ(a.id3, b.id3);
+  EXPECT_EQ(a.x3, b.x3);
+  EXPECT_EQ(a.y3, b.y3);
+  EXPECT_EQ(a.z3, b.z3);
+  EXPECT_EQ(a.vy3, b.vy3);
+}
 // f() must throw swsph::Error with `words` in its message.
 template <class F>
 void expect_error(F&& f, const std::string& words) {

@@ -34,6 +34,34 @@ struct Counters {
   long refused_spawns = 0;  // spawns refused because max_particles_3d was reached
   long deleted = 0;         // 3D particles deleted back into the 2D layer
   long ghosts_dropped = 0;  // ghosts beyond max_ghosts
+  long emitted = 0;            // 3D particles sent by emitters since the start
+  long refused_emissions = 0;  // emitted particles refused because max_particles_3d was reached
+  double mass_added_2d = 0;    // kg added to the 2D layer by sources since the start
+  double mass_removed_2d = 0;  // kg removed from it by sinks (positive)
+};
+
+// A 2D source or sink (Solver::add_source_2d): water added to (rate > 0) or removed from
+// (rate < 0) the 2D layer over a disc, rate in m^3/s. Each 2D particle in the disc gains its share
+// by the area it stands for, so a disc covered by water gains rate x dt a step; water is added
+// only where the layer has particles, and a sink leaves each particle 1 mm of water
+// (docs/equations.md, "Sources and sinks"). Counters::mass_added_2d/_removed_2d say what was.
+struct Source2D {
+  float center_x = 0, center_z = 0;
+  float radius = 0;  // m, > 0
+  float rate = 0;    // m^3/s
+  bool enabled = true;
+};
+
+// A 3D emitter (Solver::add_emitter): a nozzle at `position` facing `direction` (any length but
+// 0) sends 3D particles at `speed` through a disc of `radius`: the 3D rest lattice, one layer of
+// the disc's lattice points each time the column advances spacing_3d, about
+// pi radius^2 speed m^3/s. Layers that do not fit max_particles_3d are refused and counted.
+struct Emitter3D {
+  float position[3] = {0, 0, 0};
+  float direction[3] = {0, -1, 0};
+  float speed = 1;    // m/s, > 0
+  float radius = 0.1f;  // m, at least half of spacing_3d
+  bool enabled = true;
 };
 
 // The memory a solver's backend holds for the simulation (device memory on a GPU; the mesher's
@@ -190,6 +218,18 @@ class SWSPH_API Solver {
   void save(const std::string& path) const;
   void restore(const std::string& path);
 
+  // Sources, sinks and emitters (Source2D, Emitter3D above), set between steps on both backends
+  // alike, taking effect from the next step; indices are kept for the solver's life (turn one
+  // off with enabled = false). Saved states carry them. A bad one (not finite, a radius or speed
+  // out of range, a disc or nozzle outside the domain, a layer larger than max_particles_3d,
+  // more than 16 sources) is refused naming why, and nothing changes. Throws swsph::Error.
+  int add_source_2d(const Source2D& s);
+  void set_source_2d(int index, const Source2D& s);
+  const std::vector<Source2D>& sources_2d() const { return sources_2d_; }
+  int add_emitter(const Emitter3D& e);
+  void set_emitter(int index, const Emitter3D& e);
+  const std::vector<Emitter3D>& emitters() const { return emitters_; }
+
  private:
   Scene scene_;
   std::unique_ptr<Backend> backend_;
@@ -199,6 +239,13 @@ class SWSPH_API Solver {
   struct QueryData;                 // what the water queries need besides the backend's state
   std::unique_ptr<QueryData> query_;
   void apply_params(const Params& p);
+  std::vector<Source2D> sources_2d_;
+  std::vector<Emitter3D> emitters_;
+  std::vector<float> emitter_advanced_;  // m each emitter's column advanced since its last layer
+  void apply_sources_2d(const std::vector<Source2D>& s);
+  void check_source_2d(const Source2D& s, const std::string& what) const;
+  void check_emitter(const Emitter3D& e, const std::string& what) const;
+  void emit();
   double time_ = 0.0;
   long steps_ = 0;
 };

@@ -12,9 +12,10 @@
 extern "C" {
 #endif
 
-/* 2: counts are int64_t; swsph_sizeof_*, swsph_version, swsph_create_from_json and _with_options,
+/* 3: sources, sinks and emitters; their counters in swsph_counts.
+ * 2: counts are int64_t; swsph_sizeof_*, swsph_version, swsph_create_from_json and _with_options,
  * single-array copies, device arrays, run-time parameters, save and restore added */
-#define SWSPH_C_API_VERSION 2
+#define SWSPH_C_API_VERSION 3
 
 typedef struct swsph_solver swsph_solver; /* opaque */
 
@@ -29,6 +30,8 @@ typedef enum {
 typedef struct {
   int64_t n2d, n3d, n_ghosts, n_boundary;
   int64_t spawned, refused_spawns, deleted, ghosts_dropped;
+  int64_t emitted, refused_emissions;   /* 3D particles sent by emitters, and refused (full) */
+  double mass_added_2d, mass_removed_2d; /* kg added by 2D sources, removed by sinks */
 } swsph_counts;
 
 /* One particle array (swsph_copy_array), as swsph::ParticleArray. */
@@ -126,6 +129,23 @@ SWSPH_API swsph_status swsph_get_param(const swsph_solver* s, const char* name, 
  * backend reads any backend's file; a file of another scene or version is refused by name). */
 SWSPH_API swsph_status swsph_save(const swsph_solver* s, const char* path);
 SWSPH_API swsph_status swsph_restore(swsph_solver* s, const char* path);
+/* Sources, sinks and emitters (swsph::Source2D, swsph::Emitter3D): a 2D source or sink over a
+ * disc (rate in m^3/s, negative for a sink) and a 3D emitter (a nozzle: position and direction
+ * 3 floats each, speed m/s, radius m). Indices stay valid for the solver's life; enabled = 0
+ * turns one off. A bad one is refused with SWSPH_ERROR_INVALID_ARGUMENT naming why, and nothing
+ * changes. `index` may be NULL. */
+SWSPH_API swsph_status swsph_add_source_2d(swsph_solver* s, float center_x, float center_z,
+                                           float radius, float rate, int32_t enabled,
+                                           int32_t* index);
+SWSPH_API swsph_status swsph_set_source_2d(swsph_solver* s, int32_t index, float center_x,
+                                           float center_z, float radius, float rate,
+                                           int32_t enabled);
+SWSPH_API swsph_status swsph_add_emitter(swsph_solver* s, const float position[3],
+                                         const float direction[3], float speed, float radius,
+                                         int32_t enabled, int32_t* index);
+SWSPH_API swsph_status swsph_set_emitter(swsph_solver* s, int32_t index, const float position[3],
+                                         const float direction[3], float speed, float radius,
+                                         int32_t enabled);
 SWSPH_API const char* swsph_last_error(void);
 
 #ifdef __cplusplus

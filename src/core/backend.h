@@ -90,6 +90,9 @@ class Backend {
 
   // Rendering support (§5)
   virtual void ghosts() = 0;            // eq. 15 into the ghost array
+  // Emitters (sources.h), before a step: x.size() new 3D particles (positions x, velocities v)
+  // appended after the live ones, as many as fit the capacity (the rest refused and counted).
+  virtual void emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v) = 0;
 
   // Called by the step sequence after each stage it ran (the GPU forks its side branch here,
   // step_sequence.h).

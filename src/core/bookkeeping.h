@@ -16,6 +16,10 @@ struct LiveCounters {
   unsigned long long refused_spawns;  // spawns refused because the 3D arrays were full
   unsigned long long deleted;         // 3D particles deleted back into the 2D layer
   unsigned long long ghosts_dropped;  // ghosts beyond the ghost capacity
+  unsigned long long emitted;            // 3D particles sent by emitters
+  unsigned long long refused_emissions;  // emitted particles refused because the 3D arrays were full
+  double mass_added_2d;    // kg added to the 2D layer by sources
+  double mass_removed_2d;  // kg removed from it by sinks (positive)
 };
 
 // Particle ids are unique across kinds and kept for a particle's lifetime: the n2 2D particles
@@ -50,6 +54,24 @@ SWSPH_HD void commit_spawns(LiveCounters& k, int wanted, int accepted) {
   k.next_id3 += accepted;
   k.spawned += (unsigned long long)accepted;
   k.refused_spawns += (unsigned long long)(wanted - accepted);
+}
+
+// ---- emitters (sources.h) ----
+// `wanted` particles of a step's emitter layers; those that fit are written at
+// spawn_index(k, slot) with spawn_id(k, slot) for slot < accepted, then committed.
+SWSPH_HD int emissions_accepted(const LiveCounters& k, int wanted, int capacity) {
+  return spawns_accepted(k, wanted, capacity);
+}
+SWSPH_HD void commit_emissions(LiveCounters& k, int wanted, int accepted) {
+  k.n3 += accepted;
+  k.next_id3 += accepted;
+  k.emitted += (unsigned long long)accepted;
+  k.refused_emissions += (unsigned long long)(wanted - accepted);
+}
+// A 2D particle's mass change from sources (dm > 0) or sinks (dm < 0), into the counters.
+SWSPH_HD void count_source_mass(double& added, double& removed, float dm) {
+  if (dm > 0.0f) added += double(dm);
+  else removed -= double(dm);
 }
 
 // ---- deletion (docs/paper.md §4) ----

@@ -124,7 +124,8 @@ swsph_status swsph_get_counts(const swsph_solver* s, swsph_counts* out) {
   return guarded(SWSPH_ERROR_BACKEND, [&] {
     const swsph::Counters c = s->solver->counters();
     *out = {int64_t(c.n2d),     int64_t(c.n3d),     int64_t(c.n_ghosts),       int64_t(c.n_boundary),
-            int64_t(c.spawned), int64_t(c.refused_spawns), int64_t(c.deleted), int64_t(c.ghosts_dropped)};
+            int64_t(c.spawned), int64_t(c.refused_spawns), int64_t(c.deleted), int64_t(c.ghosts_dropped),
+            int64_t(c.emitted), int64_t(c.refused_emissions), c.mass_added_2d, c.mass_removed_2d};
     return SWSPH_OK;
   });
 }
@@ -201,6 +202,71 @@ swsph_status swsph_set_param(swsph_solver* s, const char* name, double value) {
   if (!s || !name) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_set_param: null argument");
   return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
     s->solver->set_param(name, value);
+    return SWSPH_OK;
+  });
+}
+
+namespace {
+swsph::Source2D source_of(float cx, float cz, float radius, float rate, int32_t enabled) {
+  swsph::Source2D q;
+  q.center_x = cx;
+  q.center_z = cz;
+  q.radius = radius;
+  q.rate = rate;
+  q.enabled = enabled != 0;
+  return q;
+}
+swsph::Emitter3D emitter_of(const float* p, const float* d, float speed, float radius,
+                            int32_t enabled) {
+  swsph::Emitter3D e;
+  for (int k = 0; k < 3; ++k) {
+    e.position[k] = p[k];
+    e.direction[k] = d[k];
+  }
+  e.speed = speed;
+  e.radius = radius;
+  e.enabled = enabled != 0;
+  return e;
+}
+}  // namespace
+
+swsph_status swsph_add_source_2d(swsph_solver* s, float cx, float cz, float radius, float rate,
+                                 int32_t enabled, int32_t* index) {
+  if (!s) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_add_source_2d: null solver");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    const int k = s->solver->add_source_2d(source_of(cx, cz, radius, rate, enabled));
+    if (index) *index = k;
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_set_source_2d(swsph_solver* s, int32_t index, float cx, float cz, float radius,
+                                 float rate, int32_t enabled) {
+  if (!s) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_set_source_2d: null solver");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    s->solver->set_source_2d(index, source_of(cx, cz, radius, rate, enabled));
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_add_emitter(swsph_solver* s, const float position[3], const float direction[3],
+                               float speed, float radius, int32_t enabled, int32_t* index) {
+  if (!s || !position || !direction)
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_add_emitter: null argument");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    const int k = s->solver->add_emitter(emitter_of(position, direction, speed, radius, enabled));
+    if (index) *index = k;
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_set_emitter(swsph_solver* s, int32_t index, const float position[3],
+                               const float direction[3], float speed, float radius,
+                               int32_t enabled) {
+  if (!s || !position || !direction)
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_set_emitter: null argument");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    s->solver->set_emitter(index, emitter_of(position, direction, speed, radius, enabled));
     return SWSPH_OK;
   });
 }

@@ -97,6 +97,7 @@ SimConst make_sim_const(const Scene& s) {
   c.support_2d = p.support_2d();
   c.radius_2d = p.radius_2d();
   c.boundary_area = p.spacing_2d * p.spacing_2d / lattice_factor_2d(p.spacing_2d, c.support_2d);
+  c.mass_per_depth = p.rest_density * c.boundary_area;
 
   c.support_3d = p.support_3d();
   c.radius_3d = 0.5f * p.spacing_3d;
@@ -248,7 +249,7 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
     if (k >= n) return hi + (float(k - n) + 0.5f) * s;
     return lo + (float(k) + 0.5f) * s;
   };
-  const float mass_per_depth = c.params.rest_density * c.boundary_area;
+  const float mass_per_depth = c.mass_per_depth;
   CourantCheck courant;
   for (int j = -L; j < nz + L; ++j) {
     for (int i = -L; i < nx + L; ++i) {

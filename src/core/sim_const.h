@@ -6,6 +6,7 @@
 #pragma once
 #include "geometry.h"
 #include "grid.h"
+#include "sources.h"
 #include "swsph/params.hpp"
 
 namespace swsph {
@@ -18,6 +19,7 @@ struct SimConst {
   float support_2d;      // 2D kernel support radius R = kernel_ratio_2d spacing_2d
   float radius_2d;       // 2D particle radius r2D = radius_ratio_2d spacing_2d
   float boundary_area;   // area a boundary particle stands for
+  float mass_per_depth;  // mass of a 2D particle standing for 1 m of water = rest_density boundary_area
   float support_3d;      // 3D kernel support radius
   float radius_3d;       // 3D particle radius (collision distance) = spacing_3d / 2
   float mass_3d;         // rest_density spacing_3d^3
@@ -33,6 +35,7 @@ struct SimConst {
   Vec3 domain_min, domain_max;  // domain walls (xz) and the 3D domain's y range
   TerrainView terrain;
   ObstacleSet obstacles;
+  Source2DSet sources_2d;  // 2D sources and sinks (Solver::add_source_2d; changed between steps)
   GridGeom2D grid2d;
   GridGeom3D grid3d;
 };

@@ -136,6 +136,7 @@ Solver::~Solver() = default;
 
 void Solver::step() {
   const DeviceScope on(*backend_);
+  emit();
   backend_->run_step([&] { step_sequence(*backend_, *plan_); });
   time_ += scene_.params.dt;
   ++steps_;
@@ -221,6 +222,9 @@ void Solver::save(const std::string& path) const {
   h.backend = backend_->name();
   for (const std::string& name : run_time_params())
     h.run_time_params.emplace_back(name, get_param(scene_.params, name));
+  h.sources_2d = sources_2d_;
+  h.emitters = emitters_;
+  h.emitter_advanced = emitter_advanced_;
   OutputFile file(path);
   {
     std::ofstream out(file.temp_path(), std::ios::binary | std::ios::trunc);
@@ -245,8 +249,15 @@ void Solver::restore(const std::string& path) {
     set_param_value(p, name, value);
   }
   validate(p);
+  for (const Source2D& q : h.sources_2d) check_source_2d(q, "restore: " + path);
+  for (const Emitter3D& e : h.emitters) check_emitter(e, "restore: " + path);
+  if (h.sources_2d.size() > size_t(kMaxSources2D))
+    throw Error("restore: " + path + ": more than " + std::to_string(kMaxSources2D) + " 2D sources");
   const DeviceScope on(*backend_);
   apply_params(p);           // checks everything before it changes anything
+  apply_sources_2d(h.sources_2d);
+  emitters_ = h.emitters;
+  emitter_advanced_ = h.emitter_advanced;
   backend_->write_state(s);  // the counts were checked by read_state_file
   time_ = h.time;
   steps_ = long(h.steps);
@@ -261,7 +272,8 @@ void Solver::apply_params(const Params& p) {
   validate(p);
   Scene next = scene_;
   next.params = p;
-  const SimConst c = make_sim_const(next);
+  SimConst c = make_sim_const(next);
+  c.sources_2d = query_->c.sources_2d;  // the sources set through the API stay
   const StepPlan plan = make_step_plan(c, backend_->count_2d() > 0);
   const DeviceScope on(*backend_);
   if ((p.dt != scene_.params.dt || p.gravity != scene_.params.gravity) && backend_->count_2d() > 0) {
@@ -275,6 +287,117 @@ void Solver::apply_params(const Params& p) {
   query_->c = c;
   query_->point_terrain_here();
   scene_.params = p;
+}
+
+// ---- sources, sinks and emitters (sources.h) ----
+
+namespace {
+bool finite(std::initializer_list<float> v) {
+  for (float x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+}  // namespace
+
+void Solver::check_source_2d(const Source2D& s, const std::string& what) const {
+  if (!finite({s.center_x, s.center_z, s.radius, s.rate}))
+    throw Error(what + ": a 2D source's centre, radius and rate must be finite");
+  if (!(s.radius > 0.0f)) throw Error(what + ": a 2D source's radius must be > 0");
+  const float* lo = scene_.domain_min.data();
+  const float* hi = scene_.domain_max.data();
+  if (s.center_x < lo[0] || s.center_x > hi[0] || s.center_z < lo[2] || s.center_z > hi[2])
+    throw Error(what + ": the 2D source's centre (" + std::to_string(s.center_x) + ", " +
+                std::to_string(s.center_z) + ") is outside the domain");
+}
+
+void Solver::check_emitter(const Emitter3D& e, const std::string& what) const {
+  const float* p = e.position;
+  const float* d = e.direction;
+  if (!finite({p[0], p[1], p[2], d[0], d[1], d[2], e.speed, e.radius}))
+    throw Error(what + ": an emitter's position, direction, speed and radius must be finite");
+  if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < 1e-12f)
+    throw Error(what + ": an emitter's direction must not be zero");
+  if (!(e.speed > 0.0f && e.speed <= 1000.0f))
+    throw Error(what + ": an emitter's speed must be in (0, 1000] m/s");
+  const float s3 = scene_.params.spacing_3d;
+  if (!(e.radius >= 0.5f * s3 && e.radius <= 1000.0f * s3))
+    throw Error(what + ": an emitter's radius must be between spacing_3d / 2 and 1000 spacing_3d");
+  for (int k = 0; k < 3; ++k)
+    if (p[k] < scene_.domain_min[k] || p[k] > scene_.domain_max[k])
+      throw Error(what + ": the emitter's position is outside the domain");
+  const int layer = emitter_layer_points(e.radius, s3);
+  if (layer > scene_.params.max_particles_3d)
+    throw Error(what + ": a layer of this emitter holds " + std::to_string(layer) +
+                " particles, more than max_particles_3d = " +
+                std::to_string(scene_.params.max_particles_3d));
+}
+
+void Solver::apply_sources_2d(const std::vector<Source2D>& sources) {
+  if (sources.size() > size_t(kMaxSources2D))
+    throw Error("add_source_2d: at most " + std::to_string(kMaxSources2D) + " 2D sources");
+  SimConst c = query_->c;
+  Source2DSet& set = c.sources_2d;
+  set = Source2DSet{};
+  for (const Source2D& s : sources) {
+    if (!s.enabled || s.rate == 0.0f) continue;
+    set.center[set.count] = {s.center_x, s.center_z};
+    set.radius[set.count] = s.radius;
+    set.rate[set.count] = s.rate;
+    ++set.count;
+  }
+  const DeviceScope on(*backend_);
+  backend_->set_constants(c);
+  query_->c = c;
+  query_->point_terrain_here();
+  sources_2d_ = sources;
+}
+
+int Solver::add_source_2d(const Source2D& s) {
+  check_source_2d(s, "add_source_2d");
+  std::vector<Source2D> next = sources_2d_;
+  next.push_back(s);
+  apply_sources_2d(next);
+  return int(sources_2d_.size()) - 1;
+}
+
+void Solver::set_source_2d(int index, const Source2D& s) {
+  if (index < 0 || size_t(index) >= sources_2d_.size())
+    throw Error("set_source_2d: no 2D source " + std::to_string(index) + " (there are " +
+                std::to_string(sources_2d_.size()) + ")");
+  check_source_2d(s, "set_source_2d");
+  std::vector<Source2D> next = sources_2d_;
+  next[size_t(index)] = s;
+  apply_sources_2d(next);
+}
+
+int Solver::add_emitter(const Emitter3D& e) {
+  check_emitter(e, "add_emitter");
+  emitters_.push_back(e);
+  emitter_advanced_.push_back(0.0f);
+  return int(emitters_.size()) - 1;
+}
+
+void Solver::set_emitter(int index, const Emitter3D& e) {
+  if (index < 0 || size_t(index) >= emitters_.size())
+    throw Error("set_emitter: no emitter " + std::to_string(index) + " (there are " +
+                std::to_string(emitters_.size()) + ")");
+  check_emitter(e, "set_emitter");
+  emitters_[size_t(index)] = e;
+}
+
+// The emitters' layers of this step, in emitter order, to the backend before the step's stages.
+void Solver::emit() {
+  if (emitters_.empty()) return;
+  std::vector<Vec3> x, v;
+  for (size_t k = 0; k < emitters_.size(); ++k) {
+    const Emitter3D& e = emitters_[k];
+    const Vec3 d{e.direction[0], e.direction[1], e.direction[2]};
+    EmitterState st{{e.position[0], e.position[1], e.position[2]}, (1.0f / length(d)) * d,
+                    e.speed, e.radius, e.enabled, emitter_advanced_[k]};
+    emitter_step(st, scene_.params.spacing_3d, scene_.params.dt, x, v);
+    emitter_advanced_[k] = st.advanced;
+  }
+  if (!x.empty()) backend_->emit_3d(x, v);
 }
 
 void Solver::set_param(const std::string& name, double value) {

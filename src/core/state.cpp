@@ -156,6 +156,10 @@ Counters public_counters(const LiveCounters& k, long n2, long n_boundary) {
   c.refused_spawns = long(k.refused_spawns);
   c.deleted = long(k.deleted);
   c.ghosts_dropped = long(k.ghosts_dropped);
+  c.emitted = long(k.emitted);
+  c.refused_emissions = long(k.refused_emissions);
+  c.mass_added_2d = k.mass_added_2d;
+  c.mass_removed_2d = k.mass_removed_2d;
   return c;
 }
 

@@ -146,14 +146,30 @@ void write_state_file(std::ostream& out, const StateFileHeader& h, const Particl
     w.text(name);
     w.put(value);
   }
+  w.put(uint32_t(h.sources_2d.size()));
+  for (const Source2D& q : h.sources_2d) {
+    for (float v : {q.center_x, q.center_z, q.radius, q.rate}) w.put(v);
+    w.put(uint8_t(q.enabled));
+  }
+  w.put(uint32_t(h.emitters.size()));
+  for (size_t k = 0; k < h.emitters.size(); ++k) {
+    const Emitter3D& e = h.emitters[k];
+    for (float v : e.position) w.put(v);
+    for (float v : e.direction) w.put(v);
+    for (float v : {e.speed, e.radius, h.emitter_advanced[k]}) w.put(v);
+    w.put(uint8_t(e.enabled));
+  }
   w.put(int64_t(s.n2));
   w.put(int64_t(s.n3));
   w.put(int64_t(s.boundary_mass.size()));
   w.put(int64_t(s.ghosts.size()));
   const LiveCounters& k = s.counters;
   w.put(int64_t(k.next_id3));
-  for (unsigned long long c : {k.spawned, k.refused_spawns, k.deleted, k.ghosts_dropped})
+  for (unsigned long long c : {k.spawned, k.refused_spawns, k.deleted, k.ghosts_dropped,
+                               k.emitted, k.refused_emissions})
     w.put(uint64_t(c));
+  w.put(k.mass_added_2d);
+  w.put(k.mass_removed_2d);
   visit_fields_2d([&](FieldInfo fi, const auto& a) { w.array(fi.name, a); }, s.f2);
   visit_fields_3d([&](FieldInfo fi, const auto& a) { w.array(fi.name, a); }, s.f3);
   w.array("boundary_mass", s.boundary_mass);
@@ -170,7 +186,7 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
   if (size_t(in.gcount()) != sizeof magic || std::memcmp(magic, kMagic, sizeof magic) != 0)
     r.fail("not a swsph state file");
   const uint32_t version = r.get<uint32_t>("the version");
-  if (version != kStateFileVersion && version != 1)
+  if (version < 1 || version > kStateFileVersion)
     r.fail("format version " + std::to_string(version) + ", this build reads versions 1 to " +
            std::to_string(kStateFileVersion));
   StateFileHeader h;
@@ -190,6 +206,28 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
       h.run_time_params.emplace_back(std::move(name), value);
     }
   }
+  if (version >= 3) {
+    const uint32_t ns = r.get<uint32_t>("the sources");
+    if (ns > 1000) r.fail("corrupt (" + std::to_string(ns) + " sources)");
+    for (uint32_t k = 0; k < ns; ++k) {
+      Source2D q;
+      for (float* v : {&q.center_x, &q.center_z, &q.radius, &q.rate}) *v = r.get<float>("the sources");
+      q.enabled = r.get<uint8_t>("the sources") != 0;
+      h.sources_2d.push_back(q);
+    }
+    const uint32_t ne = r.get<uint32_t>("the emitters");
+    if (ne > 100000) r.fail("corrupt (" + std::to_string(ne) + " emitters)");
+    for (uint32_t k = 0; k < ne; ++k) {
+      Emitter3D e;
+      for (float& v : e.position) v = r.get<float>("the emitters");
+      for (float& v : e.direction) v = r.get<float>("the emitters");
+      e.speed = r.get<float>("the emitters");
+      e.radius = r.get<float>("the emitters");
+      h.emitter_advanced.push_back(r.get<float>("the emitters"));
+      e.enabled = r.get<uint8_t>("the emitters") != 0;
+      h.emitters.push_back(e);
+    }
+  }
   const int64_t n2 = r.get<int64_t>("the counts"), n3 = r.get<int64_t>("the counts");
   const int64_t nb = r.get<int64_t>("the counts"), ng = r.get<int64_t>("the counts");
   check_counts_fit(what, long(n2), long(nb), long(n3), long(ng), limits);
@@ -203,6 +241,12 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
   s.counters.refused_spawns = r.get<uint64_t>("the counters");
   s.counters.deleted = r.get<uint64_t>("the counters");
   s.counters.ghosts_dropped = r.get<uint64_t>("the counters");
+  if (version >= 3) {
+    s.counters.emitted = r.get<uint64_t>("the counters");
+    s.counters.refused_emissions = r.get<uint64_t>("the counters");
+    s.counters.mass_added_2d = r.get<double>("the counters");
+    s.counters.mass_removed_2d = r.get<double>("the counters");
+  }
   visit_fields_2d([&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n2)); }, s.f2);
   visit_fields_3d([&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n3)); }, s.f3);
   if (version == 1) {  // version 1 numbered 3D particles from 0; ids now follow the 2D ones

@@ -10,10 +10,12 @@
 
 #include "state.h"
 #include "swsph/scene.hpp"
+#include "swsph/solver.hpp"
 
 namespace swsph {
 
-constexpr uint32_t kStateFileVersion = 2;  // 2: the run-time parameters; 1 is read too
+// 3: sources, emitters and their counters; 2: the run-time parameters; 1 and 2 are read too
+constexpr uint32_t kStateFileVersion = 3;
 
 struct StateFileHeader {
   uint64_t scene_fingerprint = 0;  // scene_fingerprint() of the scene that produced the state
@@ -23,6 +25,11 @@ struct StateFileHeader {
   // The run-time parameters' values when saved (run_time_params(), as get_param gives them): a
   // solver that restores the state continues with them. Empty in a version 1 file.
   std::vector<std::pair<std::string, double>> run_time_params;
+  // The sources, sinks and emitters, with how far each emitter's column had advanced since its
+  // last layer. Empty in files before version 3.
+  std::vector<Source2D> sources_2d;
+  std::vector<Emitter3D> emitters;
+  std::vector<float> emitter_advanced;
 };
 
 // A hash of what a state depends on: every parameter's value, the domain, the water regions,

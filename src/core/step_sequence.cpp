@@ -68,8 +68,9 @@ const StageAccess kAccess[kNumStages] = {
     /* forces_2d */
     {kData2DPosition | kData2DVelocity | kData2DMass | kData2DDepth | kDataBoundaryMass | kData2DOrder,
      kData2DAccel},
-    /* integrate_2d */
-    {kData2DPosition | kData2DVelocity | kData2DAccel | kData2DDepth, kData2DPosition | kData2DVelocity},
+    /* integrate_2d: then the 2D sources and sinks (sources.h) */
+    {kData2DPosition | kData2DVelocity | kData2DAccel | kData2DDepth | kData2DMass | kDataSpawnCounts,
+     kData2DPosition | kData2DVelocity | kData2DMass | kDataSpawnCounts},
     /* spawn */
     {kData2DDepth | kData2DSurface | kData2DMass | kData2DAccel | kData2DOrder | kData3D | kDataSpawnCounts,
      kData2DMass | kData3D | kDataSpawnCounts},

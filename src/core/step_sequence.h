@@ -37,7 +37,7 @@ enum DataGroup : unsigned {
   kData2DNextOrder = 1u << 7,   // the next step's 2D sort (keys, permutation, cleared ranges)
   kDataBoundaryMass = 1u << 8,  // boundary masses
   kData3D = 1u << 9,            // every 3D field, the 3D grid and neighbour lists
-  kDataSpawnCounts = 1u << 10,  // n3, next id, spawned, refused, deleted
+  kDataSpawnCounts = 1u << 10,  // n3, next id and the counters (spawns, deletions, sources)
   kDataGhosts = 1u << 11,       // ghost positions, n_ghosts, ghosts dropped
 };
 struct StageAccess {

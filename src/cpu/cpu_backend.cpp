@@ -11,6 +11,7 @@
 
 #include <memory>
 
+#include "../core/bookkeeping.h"
 #include "swsph/error.hpp"
 
 #ifdef _OPENMP
@@ -352,6 +353,25 @@ void CpuBackend::integrate_2d() {
   const int n = f.n;
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) ::swsph::integrate_2d(c_, f.x[i], f.u[i], f.a[i], f.h[i]);
+  if (c_.sources_2d.count == 0) return;
+  // sources and sinks at the new positions (sources.h); the counters summed in particle order
+  const Source2DSet& s = c_.sources_2d;
+  for (int i = 0; i < n; ++i) {
+    const float dm = source_mass_change(s, c_.params.rest_density, c_.params.dt, c_.mass_per_depth,
+                                        f.x[i], f.m[i], f.inv_rho[i]);
+    if (dm == 0.0f) continue;
+    f.m[i] += dm;
+    count_source_mass(counters_.mass_added_2d, counters_.mass_removed_2d, dm);
+  }
+}
+
+void CpuBackend::emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v) {
+  const int wanted = int(x.size());
+  const int accepted = emissions_accepted(counters_, wanted, cap3_);
+  const Fluid3D d = f3_.view(cap3_, cap3_);
+  for (int k = 0; k < accepted; ++k)
+    init_particle_3d(d, spawn_index(counters_, k), x[size_t(k)], v[size_t(k)], spawn_id(counters_, k));
+  commit_emissions(counters_, wanted, accepted);
 }
 
 // ---- timers ----

@@ -43,6 +43,7 @@ class CpuBackend final : public Backend {
   void timer_end(int stage) override;
   std::vector<double> stage_seconds() const override { return seconds_; }
   MemoryUse memory_use() const override;
+  void emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v) override;
   void reset_timers() override { seconds_.assign(kNumStages, 0.0); }
 
   // Views over the arrays, for the per-particle functions (and for tests).

@@ -106,13 +106,25 @@ __global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid
   if (t.lane == 0) f.a[t.item] = a;
 }
 
-__global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f) {
+__global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f, DeviceCounters* kc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= f.n) return;
+  const SimConst& c = *cp;
   Vec2 x = f.x[i], u = f.u[i];
-  ::swsph::integrate_2d(*cp, x, u, f.a[i], f.h[i]);
+  ::swsph::integrate_2d(c, x, u, f.a[i], f.h[i]);
   f.x[i] = x;
   f.u[i] = u;
+  if (c.sources_2d.count == 0) return;
+  // sources and sinks at the new position (sources.h); the counters by atomics (their last bits
+  // depend on the order, the particles' masses do not)
+  const float dm = source_mass_change(c.sources_2d, c.params.rest_density, c.params.dt,
+                                      c.mass_per_depth, x, f.m[i], f.inv_rho[i]);
+  if (dm == 0.0f) return;
+  f.m[i] += dm;
+  double added = 0.0, removed = 0.0;
+  count_source_mass(added, removed, dm);
+  if (added != 0.0) atomicAdd(&kc->live.mass_added_2d, added);
+  if (removed != 0.0) atomicAdd(&kc->live.mass_removed_2d, removed);
 }
 
 bool env_flag_off(const char* name) {
@@ -580,7 +592,7 @@ void CudaBackend::forces_2d() {
 
 void CudaBackend::integrate_2d() {
   if (n2_ == 0) return;
-  SWSPH_LAUNCH(k_integrate_2d, n2_, c_d_.get(), f2_[cur2_]);
+  SWSPH_LAUNCH(k_integrate_2d, n2_, c_d_.get(), f2_[cur2_], counters_d_.get());
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -116,6 +116,7 @@ class CudaBackend final : public Backend {
   void pbf_finalize() override;
 
   void ghosts() override;
+  void emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v) override;
 
   void stage_done(int stage) override;
   void run_step(const std::function<void()>& sequence) override;
@@ -219,6 +220,7 @@ class CudaBackend final : public Backend {
   // coupling scratch
   DeviceArray<int> spawn_flag_, spawn_slot_;
   DeviceArray<Vec3> spawn_x_, spawn_v_;
+  DeviceArray<Vec3> emit_x_, emit_v_;  // an emission's particles (grown on demand)
   DeviceArray<int> keep3_, keep_slot3_;
   DeviceArray<int> del_nn_;      // 2D neighbours of each deleted 3D particle (0: kept)
   DeviceArray<int> dcs_, dce_;   // deleted 3D particles by 2D cell (ranges into the sorted list)

@@ -199,6 +199,39 @@ __global__ void k_ghost_write(const SimConst* __restrict__ cp, Fluid2D f,
 
 }  // namespace
 
+namespace {
+// Emitters (sources.h): the particles that fit are written after the live ones.
+__global__ void k_emit_append(const Vec3* __restrict__ x, const Vec3* __restrict__ v, int wanted,
+                              int capacity, Fluid3D f3, const DeviceCounters* __restrict__ kc) {
+  const int k = blockIdx.x * blockDim.x + threadIdx.x;
+  const LiveCounters live = kc->live;
+  if (k >= emissions_accepted(live, wanted, capacity)) return;
+  init_particle_3d(f3, spawn_index(live, k), x[k], v[k], spawn_id(live, k));
+}
+__global__ void k_emit_commit(int wanted, int capacity, DeviceCounters* kc) {
+  commit_emissions(kc->live, wanted, emissions_accepted(kc->live, wanted, capacity));
+}
+}  // namespace
+
+void CudaBackend::emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v) {
+  const int wanted = int(x.size());
+  if (wanted == 0) return;
+  if (emit_x_.size() < x.size()) {
+    SWSPH_CUDA(cudaStreamSynchronize(stream_));  // the old buffers may still be read
+    emit_x_.allocate(x.size());
+    emit_v_.allocate(x.size());
+  }
+  // from pageable memory: the copies have taken x and v when they return
+  SWSPH_CUDA(cudaMemcpyAsync(emit_x_.get(), x.data(), x.size() * sizeof(Vec3),
+                             cudaMemcpyHostToDevice, stream_));
+  SWSPH_CUDA(cudaMemcpyAsync(emit_v_.get(), v.data(), v.size() * sizeof(Vec3),
+                             cudaMemcpyHostToDevice, stream_));
+  SWSPH_LAUNCH(k_emit_append, wanted, emit_x_.get(), emit_v_.get(), wanted, cap3_, f3_[cur3_],
+               counters_d_.get());
+  k_emit_commit<<<1, 1, 0, stream_>>>(wanted, cap3_, counters_d_.get());
+  check_launch("launch of k_emit_commit");
+}
+
 void CudaBackend::spawn_3d() {
   if (n2_ == 0 || cap3_ == 0) return;
   const Fluid2D& f = f2_[cur2_];

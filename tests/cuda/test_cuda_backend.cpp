@@ -389,6 +389,48 @@ TEST(CudaParity, FreeRunningDrift) {
   stage_parity(splash_basin(true), 40, 6, "bumpy splash basin", false, 1e-2);
 }
 
+// Sources, sinks and an emitter (src/core/sources.h) on both backends: the particles to the bit on
+// flat terrain (graph replay on, the emitter's layers launched between steps), the counters'
+// masses within float rounding (the GPU adds them by atomics).
+TEST(CudaSources, FollowTheCpuBitwise) {
+  REQUIRE_GPU();
+  Scene s = splash_basin(false);
+  s.params.mass_mode = MassMode::Conserve;
+  auto setup = [&](Solver& sv) {
+    Source2D q;
+    q.center_x = s.domain_min[0] + 0.3f * (s.domain_max[0] - s.domain_min[0]);
+    q.center_z = 0.5f * (s.domain_min[2] + s.domain_max[2]);
+    q.radius = 0.2f;
+    q.rate = 0.01f;
+    sv.add_source_2d(q);
+    q.center_x = s.domain_min[0] + 0.7f * (s.domain_max[0] - s.domain_min[0]);
+    q.rate = -0.005f;
+    sv.add_source_2d(q);
+    Emitter3D e;
+    e.position[0] = 0.5f * (s.domain_min[0] + s.domain_max[0]);
+    e.position[1] = s.domain_min[1] + 0.8f * (s.domain_max[1] - s.domain_min[1]);
+    e.position[2] = 0.5f * (s.domain_min[2] + s.domain_max[2]);
+    e.direction[0] = 0.5f;
+    e.speed = 1.5f;
+    e.radius = 1.5f * s.params.spacing_3d;
+    sv.add_emitter(e);
+  };
+  Solver cpu(s, "cpu"), gpu(s, "cuda");
+  setup(cpu);
+  setup(gpu);
+  cpu.run(120);
+  gpu.run(120);
+  swsph_test::expect_same_particles(cpu.snapshot(), gpu.snapshot());
+  const Counters ca = cpu.counters(), cb = gpu.counters();
+  EXPECT_EQ(ca.emitted, cb.emitted);
+  EXPECT_GT(ca.emitted, 0);
+  EXPECT_NEAR(ca.mass_added_2d, cb.mass_added_2d, 1e-9 * ca.mass_added_2d + 1e-12);
+  EXPECT_NEAR(ca.mass_removed_2d, cb.mass_removed_2d, 1e-9 * ca.mass_removed_2d + 1e-12);
+  std::printf("sources on both backends: emitted %ld, added %.6f / %.6f kg, removed %.6f / %.6f\n",
+              ca.emitted, ca.mass_added_2d, cb.mass_added_2d, ca.mass_removed_2d,
+              cb.mass_removed_2d);
+}
+
 // ---- GPU: graphs, streams, device pointers ----
 
 TEST(CudaGraph, ReplayMatchesStreamLaunchesBitwise) {

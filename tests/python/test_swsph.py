@@ -104,6 +104,21 @@ def test_run_time_parameters():
     assert s.particles_2d()["velocity"][:, 2].mean() == pytest.approx(0.025, rel=0.2)
 
 
+def test_sources_and_emitters():
+    s = swsph.Solver(os.path.join(SCENES, "paper_scene3.json"), backend="cpu")
+    assert s.add_source_2d((5.0, 5.0), 0.5, 0.05) == 0
+    assert s.add_emitter((5.0, 2.0, 5.0), (0.0, 1.0, 0.0), 2.0, 0.05) == 0
+    with pytest.raises(swsph.Error, match="outside the domain"):
+        s.add_source_2d((50.0, 5.0), 0.5, 0.05)
+    s.step(50)
+    c = s.counters()
+    assert c["emitted"] > 0 and c["refused_emissions"] == 0
+    assert c["mass_added_2d"] == pytest.approx(1000 * 0.05 * 50 * 0.005, rel=0.1)
+    s.set_emitter(0, (5.0, 2.0, 5.0), (0.0, 1.0, 0.0), 2.0, 0.05, enabled=False)
+    s.step(5)
+    assert s.counters()["emitted"] == c["emitted"]
+
+
 def test_water_queries():
     s = swsph.Solver(DAM, backend="cpu")
     w = s.sample_water(np.array([[-0.5, 0.0], [0.5, 0.0], [5.0, 0.0]]))
