@@ -155,6 +155,10 @@ set_target_properties(swsph_cli PROPERTIES OUTPUT_NAME swsph
 target_link_libraries(swsph_cli PRIVATE swsph nlohmann_json::nlohmann_json)
 target_compile_definitions(swsph_cli PRIVATE SWSPH_VERSION="${PROJECT_VERSION}")
 
+# examples: programs an engine programmer reads first, on the public API only
+add_executable(engine_loop examples/engine_loop.cpp)
+target_link_libraries(engine_loop PRIVATE swsph)
+
 install(TARGETS swsph swsph_cli EXPORT swsphTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -248,3 +248,37 @@ TEST(Sources, SaveRestoreAndMassAccounting) {
               ca.mass_removed_2d, ca.emitted, m3);
   EXPECT_NEAR(total_mass(a), expected, 1e-5 * m0);
 }
+
+// Scene files declare them: "sources_2d" and "emitters" (scenes/fountain.json); a bad one is
+// refused naming its place.
+TEST(Sources, SceneFileDeclaresThem) {
+  const Scene s = load_scene(swsph_test::scene_path("fountain.json"));
+  ASSERT_EQ(s.sources_2d.size(), 2u);
+  ASSERT_EQ(s.emitters.size(), 1u);
+  EXPECT_FLOAT_EQ(s.sources_2d[1].rate, -0.03f);
+  EXPECT_FLOAT_EQ(s.emitters[0].speed, 3.0f);
+  Solver sv(s, "cpu");
+  EXPECT_EQ(sv.sources_2d().size(), 2u);
+  sv.run(20);
+  EXPECT_GT(sv.counters().emitted, 0);
+  EXPECT_GT(sv.counters().mass_removed_2d, 0.0);
+  const std::string base =
+      R"({"domain": {"min": [0, 0, 0], "max": [2, 1, 2]},
+          "water_2d": [{"shape": "rectangle", "min": [0, 0], "max": [2, 2], "depth": 0.1}],)";
+  expect_error([&] { parse_scene(base + R"("emitters": [{"position": [1, 0.5, 1], "speed": 1}]})", "t.json"); },
+               "emitters[0].direction");
+  expect_error([&] { parse_scene(base + R"("sources_2d": [{"center": [1, 1], "radius": 0.2, "rate": 1, "on": true}]})", "t.json"); },
+               "sources_2d[0]");
+  const Scene outside = parse_scene(
+      base + R"("emitters": [{"position": [5, 0.5, 1], "direction": [0, 1, 0], "speed": 1, "radius": 0.05}]})",
+      "t.json");
+  expect_error([&] { Solver bad(outside, "cpu"); }, "emitters[0]: the emitter's position is outside the domain");
+  // a scene of an emitter alone is water enough
+  const Scene only = parse_scene(
+      R"({"domain": {"min": [0, 0, 0], "max": [1, 1, 1]}, "params": {"spacing_3d": 0.05},
+          "emitters": [{"position": [0.5, 0.8, 0.5], "direction": [0, -1, 0], "speed": 1, "radius": 0.05}]})",
+      "t.json");
+  Solver e(only, "cpu");
+  e.run(10);
+  EXPECT_GT(e.counters().n3d, 0);
+}

@@ -40,30 +40,6 @@ struct Counters {
   double mass_removed_2d = 0;  // kg removed from it by sinks (positive)
 };
 
-// A 2D source or sink (Solver::add_source_2d): water added to (rate > 0) or removed from
-// (rate < 0) the 2D layer over a disc, rate in m^3/s. Each 2D particle in the disc gains its share
-// by the area it stands for, so a disc covered by water gains rate x dt a step; water is added
-// only where the layer has particles, and a sink leaves each particle 1 mm of water
-// (docs/equations.md, "Sources and sinks"). Counters::mass_added_2d/_removed_2d say what was.
-struct Source2D {
-  float center_x = 0, center_z = 0;
-  float radius = 0;  // m, > 0
-  float rate = 0;    // m^3/s
-  bool enabled = true;
-};
-
-// A 3D emitter (Solver::add_emitter): a nozzle at `position` facing `direction` (any length but
-// 0) sends 3D particles at `speed` through a disc of `radius`: the 3D rest lattice, one layer of
-// the disc's lattice points each time the column advances spacing_3d, about
-// pi radius^2 speed m^3/s. Layers that do not fit max_particles_3d are refused and counted.
-struct Emitter3D {
-  float position[3] = {0, 0, 0};
-  float direction[3] = {0, -1, 0};
-  float speed = 1;    // m/s, > 0
-  float radius = 0.1f;  // m, at least half of spacing_3d
-  bool enabled = true;
-};
-
 // The memory a solver's backend holds for the simulation (device memory on a GPU; the mesher's
 // buffers and pinned host staging are not counted), by what it grows with.
 struct MemoryUse {

@@ -88,6 +88,10 @@ struct Reader {
                      std::to_string(hi) + "]");
     return int(j.get<long long>());
   }
+  bool boolean(const json& j, const std::string& path) const {
+    if (!j.is_boolean()) fail(path, std::string("expected true or false, got ") + j.type_name());
+    return j.get<bool>();
+  }
   std::string string(const json& j, const std::string& path) const {
     if (!j.is_string()) fail(path, std::string("expected a string, got ") + j.type_name());
     return j.get<std::string>();
@@ -322,7 +326,7 @@ Scene parse_scene(const std::string& text, const std::string& origin) {
     throw Error(origin + ": JSON error: " + (p != std::string::npos ? msg.substr(p + 2) : msg));
   }
   r.keys(j, "", {"name", "description", "domain", "terrain", "obstacles", "water_2d", "water_3d",
-                 "camera", "preset", "params", "steps"});
+                 "sources_2d", "emitters", "camera", "preset", "params", "steps"});
   Scene s;
   s.path = origin;
   if (j.contains("name")) s.name = r.string(j["name"], "name");
@@ -394,6 +398,43 @@ Scene parse_scene(const std::string& text, const std::string& origin) {
       }
       ob.top = r.number(r.need(o[k], p, "top"), p + ".top");
       s.obstacles.push_back(ob);
+    }
+  }
+
+  // sources and emitters: their ranges are checked when a solver is built (Solver::add_*)
+  if (j.contains("sources_2d")) {
+    const json& o = j["sources_2d"];
+    if (!o.is_array()) r.fail("sources_2d", "expected an array");
+    for (size_t k = 0; k < o.size(); ++k) {
+      const std::string p = "sources_2d[" + std::to_string(k) + "]";
+      r.keys(o[k], p, {"center", "radius", "rate", "enabled"});
+      Source2D q;
+      const auto c = r.vec<2>(r.need(o[k], p, "center"), p + ".center");
+      q.center_x = c[0];
+      q.center_z = c[1];
+      q.radius = r.positive(r.need(o[k], p, "radius"), p + ".radius");
+      q.rate = r.number(r.need(o[k], p, "rate"), p + ".rate");
+      if (o[k].contains("enabled")) q.enabled = r.boolean(o[k]["enabled"], p + ".enabled");
+      s.sources_2d.push_back(q);
+    }
+  }
+  if (j.contains("emitters")) {
+    const json& o = j["emitters"];
+    if (!o.is_array()) r.fail("emitters", "expected an array");
+    for (size_t k = 0; k < o.size(); ++k) {
+      const std::string p = "emitters[" + std::to_string(k) + "]";
+      r.keys(o[k], p, {"position", "direction", "speed", "radius", "enabled"});
+      Emitter3D e;
+      const auto pos = r.vec<3>(r.need(o[k], p, "position"), p + ".position");
+      const auto dir = r.vec<3>(r.need(o[k], p, "direction"), p + ".direction");
+      for (int d = 0; d < 3; ++d) {
+        e.position[d] = pos[size_t(d)];
+        e.direction[d] = dir[size_t(d)];
+      }
+      e.speed = r.positive(r.need(o[k], p, "speed"), p + ".speed");
+      e.radius = r.positive(r.need(o[k], p, "radius"), p + ".radius");
+      if (o[k].contains("enabled")) e.enabled = r.boolean(o[k]["enabled"], p + ".enabled");
+      s.emitters.push_back(e);
     }
   }
 
@@ -505,8 +546,8 @@ void validate_scene(const Scene& s) {
       ((s.domain_max[0] - s.domain_min[0]) < 2 * s2 || (s.domain_max[2] - s.domain_min[2]) < 2 * s2))
     throw Error("domain: narrower than two 2D particle spacings (spacing_2d = " +
                 std::to_string(s2) + ") and the scene has 2D water");
-  if (s.water_2d.empty() && s.water_3d.empty())
-    throw Error("no water: the scene needs at least one water_2d region or water_3d body");
+  if (s.water_2d.empty() && s.water_3d.empty() && s.emitters.empty())
+    throw Error("no water: the scene needs at least one water_2d region, water_3d body or emitter");
   if (s.terrain.type == TerrainDesc::Type::HeightMap && (s.terrain.nx < 2 || s.terrain.nz < 2))
     throw Error("terrain: the height map needs at least 2x2 samples");
 

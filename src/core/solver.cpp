@@ -113,7 +113,7 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
   validate_scene(scene_);
   const SimConst c = make_sim_const(scene_);
   const InitialState init = make_initial_state(scene_, c);
-  if (init.x2.empty() && init.x3.empty())
+  if (init.x2.empty() && init.x3.empty() && scene_.emitters.empty())
     throw Error("scene '" + scene_.name + "': no water (no 2D or 3D particle was filled)");
   plan_ = std::make_unique<StepPlan>(make_step_plan(c, !init.x2.empty()));
   fingerprint_ = scene_fingerprint(scene_);
@@ -130,6 +130,15 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
   backend_->upload(init, c);
   prime(*backend_);
   backend_->reset_timers();
+  // the scene's sources and emitters, checked as the API checks them
+  for (size_t k = 0; k < scene_.sources_2d.size(); ++k)
+    check_source_2d(scene_.sources_2d[k], "sources_2d[" + std::to_string(k) + "]");
+  if (!scene_.sources_2d.empty()) apply_sources_2d(scene_.sources_2d);
+  for (size_t k = 0; k < scene_.emitters.size(); ++k) {
+    check_emitter(scene_.emitters[k], "emitters[" + std::to_string(k) + "]");
+    emitters_.push_back(scene_.emitters[k]);
+    emitter_advanced_.push_back(0.0f);
+  }
 }
 
 Solver::~Solver() = default;
