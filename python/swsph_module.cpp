@@ -106,6 +106,13 @@ Emitter3D emitter_3d(std::array<float, 3> position, std::array<float, 3> directi
   e.enabled = enabled;
   return e;
 }
+Body body_of(const std::string& shape, std::array<float, 3> half, std::array<float, 3> position,
+             float yaw, std::array<float, 3> velocity, float yaw_rate) {
+  if (shape != "box" && shape != "cylinder")
+    throw Error("body: shape '" + shape + "' is not one of box, cylinder");
+  return make_body(shape == "box" ? Body::Shape::Box : Body::Shape::Cylinder, half.data(),
+                   position.data(), yaw, velocity.data(), yaw_rate);
+}
 }  // namespace
 
 PYBIND11_MODULE(swsph, m) {
@@ -327,6 +334,34 @@ PYBIND11_MODULE(swsph, m) {
            },
            py::arg("index"), py::arg("position"), py::arg("direction"), py::arg("speed"),
            py::arg("radius"), py::arg("enabled") = true)
+      .def("add_body",
+           [](Solver& s, const std::string& shape, std::array<float, 3> half,
+              std::array<float, 3> position, float yaw, std::array<float, 3> velocity,
+              float yaw_rate) {
+             return s.add_body(body_of(shape, half, position, yaw, velocity, yaw_rate));
+           },
+           py::arg("shape"), py::arg("half_extents"), py::arg("position"), py::arg("yaw") = 0.0f,
+           py::arg("velocity") = std::array<float, 3>{0, 0, 0}, py::arg("yaw_rate") = 0.0f,
+           "A body (\"box\" or \"cylinder\") the water acts on; returns its index.")
+      .def("set_body",
+           [](Solver& s, int index, const std::string& shape, std::array<float, 3> half,
+              std::array<float, 3> position, float yaw, std::array<float, 3> velocity,
+              float yaw_rate) {
+             s.set_body(index, body_of(shape, half, position, yaw, velocity, yaw_rate));
+           },
+           py::arg("index"), py::arg("shape"), py::arg("half_extents"), py::arg("position"),
+           py::arg("yaw") = 0.0f, py::arg("velocity") = std::array<float, 3>{0, 0, 0},
+           py::arg("yaw_rate") = 0.0f)
+      .def("body_force",
+           [](const Solver& s, int index) {
+             const BodyForce f = s.body_force(index);
+             py::dict d;
+             d["force"] = std::array<float, 3>{f.force[0], f.force[1], f.force[2]};
+             d["torque"] = std::array<float, 3>{f.torque[0], f.torque[1], f.torque[2]};
+             d["displaced_volume"] = f.displaced_volume;
+             return d;
+           },
+           py::arg("index"), "What the water did to body `index` in the last step.")
       .def("save", &Solver::save, py::arg("path"))
       .def("restore", &Solver::restore, py::arg("path"))
       .def("write_frame",

@@ -89,6 +89,16 @@ TEST(CApi, SourcesAndEmitters) {
   swsph_counts after{};
   ASSERT_EQ(swsph_get_counts(s, &after), SWSPH_OK);
   EXPECT_EQ(after.emitted + after.refused_emissions, c.emitted + c.refused_emissions);
+  // a floating box: the water holds it up
+  const float half[3] = {0.3f, 0.1f, 0.3f}, at[3] = {3.0f, 0.55f, 3.0f}, still[3] = {0, 0, 0};
+  EXPECT_EQ(swsph_add_body(s, 0, half, at, 0.0f, still, 0.0f, &k), SWSPH_OK) << swsph_last_error();
+  EXPECT_EQ(swsph_add_body(s, 7, half, at, 0.0f, still, 0.0f, &k), SWSPH_ERROR_INVALID_ARGUMENT);
+  ASSERT_EQ(swsph_step(s, 5), SWSPH_OK);
+  float force[3] = {0, 0, 0}, volume = 0;
+  EXPECT_EQ(swsph_body_force(s, 0, force, nullptr, &volume), SWSPH_OK) << swsph_last_error();
+  EXPECT_GT(force[1], 0.0f);
+  EXPECT_GT(volume, 0.0f);
+  EXPECT_EQ(swsph_body_force(s, 4, force, nullptr, nullptr), SWSPH_ERROR_INVALID_ARGUMENT);
   swsph_destroy(s);
 }
 

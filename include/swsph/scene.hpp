@@ -89,6 +89,27 @@ struct Emitter3D {
   bool enabled = true;
 };
 
+// A rigid body the engine moves (Solver::add_body; docs/equations.md, "Bodies"): a box or an
+// upright cylinder, its pose (centre, rotation about y) and velocity set between steps. The 2D
+// layer under it carries the pressure that keeps its surface at the body's bottom (a floating
+// body displaces water, a moving one pushes it ahead and leaves a wake); a body reaching the
+// ground is a moving wall to the 2D layer; 3D particles collide with its solid. The engine
+// integrates it from Solver::body_force.
+struct Body {
+  enum class Shape : int { Box = 0, Cylinder = 1 };
+  Shape shape = Shape::Box;
+  float half_extents[3] = {0.5f, 0.5f, 0.5f};  // box: half sizes along its x, y, z; cylinder:
+                                               // radius, half height, (unused)
+  float position[3] = {0, 0, 0};  // centre, world
+  float yaw = 0;                  // rotation about y (rad): the body's x axis is (cos, 0, -sin)
+  float velocity[3] = {0, 0, 0};  // of the centre (m/s)
+  float yaw_rate = 0;             // rad/s about y
+};
+
+// A Body from plain arrays (what the C ABI and Python hand over).
+SWSPH_API Body make_body(Body::Shape shape, const float half_extents[3], const float position[3],
+                         float yaw, const float velocity[3], float yaw_rate);
+
 struct Scene {
   std::string name;
   std::string description;

@@ -40,6 +40,14 @@ struct Counters {
   double mass_removed_2d = 0;  // kg removed from it by sinks (positive)
 };
 
+// What the water did to a body in the last step (Solver::body_force): force (N) and torque about
+// its centre (N m), and the water it displaced (m^3; buoyancy = rho0 g displaced_volume).
+struct BodyForce {
+  float force[3] = {0, 0, 0};
+  float torque[3] = {0, 0, 0};
+  float displaced_volume = 0;
+};
+
 // The memory a solver's backend holds for the simulation (device memory on a GPU; the mesher's
 // buffers and pinned host staging are not counted), by what it grows with.
 struct MemoryUse {
@@ -205,6 +213,13 @@ class SWSPH_API Solver {
   int add_emitter(const Emitter3D& e);
   void set_emitter(int index, const Emitter3D& e);
   const std::vector<Emitter3D>& emitters() const { return emitters_; }
+  // Bodies (Body above; at most 16): their poses and velocities set between steps (no CUDA graph
+  // is captured again), the water's force on each from the last step. A bad one (not finite, a
+  // size not positive, a centre outside the domain) is refused naming why and nothing changes.
+  int add_body(const Body& b);
+  void set_body(int index, const Body& b);
+  const std::vector<Body>& bodies() const { return bodies_; }
+  BodyForce body_force(int index) const;
 
  private:
   Scene scene_;
@@ -218,6 +233,9 @@ class SWSPH_API Solver {
   std::vector<Source2D> sources_2d_;
   std::vector<Emitter3D> emitters_;
   std::vector<float> emitter_advanced_;  // m each emitter's column advanced since its last layer
+  std::vector<Body> bodies_;
+  void apply_bodies(const std::vector<Body>& b);
+  void check_body(const Body& b, const std::string& what) const;
   void apply_sources_2d(const std::vector<Source2D>& s);
   void check_source_2d(const Source2D& s, const std::string& what) const;
   void check_emitter(const Emitter3D& e, const std::string& what) const;

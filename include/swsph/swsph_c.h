@@ -12,7 +12,7 @@
 extern "C" {
 #endif
 
-/* 3: sources, sinks and emitters; their counters in swsph_counts.
+/* 3: sources, sinks, emitters and bodies; the emitters' and sources' counters in swsph_counts.
  * 2: counts are int64_t; swsph_sizeof_*, swsph_version, swsph_create_from_json and _with_options,
  * single-array copies, device arrays, run-time parameters, save and restore added */
 #define SWSPH_C_API_VERSION 3
@@ -146,6 +146,18 @@ SWSPH_API swsph_status swsph_add_emitter(swsph_solver* s, const float position[3
 SWSPH_API swsph_status swsph_set_emitter(swsph_solver* s, int32_t index, const float position[3],
                                          const float direction[3], float speed, float radius,
                                          int32_t enabled);
+/* Bodies (swsph::Body): shape 0 box, 1 cylinder; half_extents (a cylinder's radius, half height,
+ * unused), position of the centre, velocity: 3 floats each; yaw and yaw_rate about y. The force
+ * (3 floats, N), torque about the centre (3 floats, N m) and displaced volume (m^3) the water put
+ * on body `index` in the last step; torque and volume may be NULL. */
+SWSPH_API swsph_status swsph_add_body(swsph_solver* s, int32_t shape, const float half_extents[3],
+                                      const float position[3], float yaw, const float velocity[3],
+                                      float yaw_rate, int32_t* index);
+SWSPH_API swsph_status swsph_set_body(swsph_solver* s, int32_t index, int32_t shape,
+                                      const float half_extents[3], const float position[3],
+                                      float yaw, const float velocity[3], float yaw_rate);
+SWSPH_API swsph_status swsph_body_force(const swsph_solver* s, int32_t index, float force[3],
+                                        float torque[3], float* displaced_volume);
 SWSPH_API const char* swsph_last_error(void);
 
 #ifdef __cplusplus

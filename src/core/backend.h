@@ -28,7 +28,7 @@ struct InitialState {
 
 enum Stage : int {
   kGrid2D, kBoundary2D, kDensity2D, kForces2D, kIntegrate2D, kSpawn,
-  kPredict3D, kGrid3D, kIterate3D, kFinalize3D, kDeleteCouple, kGhosts, kNumStages
+  kPredict3D, kGrid3D, kIterate3D, kFinalize3D, kDeleteCouple, kGhosts, kBodies2D, kNumStages
 };
 const char* stage_name(int stage);
 
@@ -90,6 +90,13 @@ class Backend {
 
   // Rendering support (§5)
   virtual void ghosts() = 0;            // eq. 15 into the ghost array
+  // Bodies (bodies.h): the set the next steps see (poses and velocities change between steps;
+  // no captured step is invalidated), the body stage (the head, eq. 5's -g grad head, the
+  // shares of each body) and the force, torque and displaced volume each body got in the last
+  // body stage (out: count entries).
+  virtual void set_bodies(const BodySet& b) = 0;
+  virtual void bodies_2d() = 0;
+  virtual void body_forces(BodyShare* out, int count) const = 0;
   // Emitters (sources.h), before a step: x.size() new 3D particles (positions x, velocities v)
   // appended after the live ones, as many as fit the capacity (the rest refused and counted).
   virtual void emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v) = 0;

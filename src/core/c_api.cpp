@@ -271,6 +271,52 @@ swsph_status swsph_set_emitter(swsph_solver* s, int32_t index, const float posit
   });
 }
 
+namespace {
+swsph::Body body_of(int32_t shape, const float* h, const float* p, float yaw, const float* v,
+                    float yaw_rate) {
+  if (shape != 0 && shape != 1)
+    throw swsph::Error("a body's shape must be 0 (box) or 1 (cylinder), got " + std::to_string(shape));
+  return swsph::make_body(swsph::Body::Shape(shape), h, p, yaw, v, yaw_rate);
+}
+}  // namespace
+
+swsph_status swsph_add_body(swsph_solver* s, int32_t shape, const float half_extents[3],
+                            const float position[3], float yaw, const float velocity[3],
+                            float yaw_rate, int32_t* index) {
+  if (!s || !half_extents || !position || !velocity)
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_add_body: null argument");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    const int k = s->solver->add_body(body_of(shape, half_extents, position, yaw, velocity, yaw_rate));
+    if (index) *index = k;
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_set_body(swsph_solver* s, int32_t index, int32_t shape, const float half_extents[3],
+                            const float position[3], float yaw, const float velocity[3],
+                            float yaw_rate) {
+  if (!s || !half_extents || !position || !velocity)
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_set_body: null argument");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    s->solver->set_body(index, body_of(shape, half_extents, position, yaw, velocity, yaw_rate));
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_body_force(const swsph_solver* s, int32_t index, float force[3], float torque[3],
+                              float* displaced_volume) {
+  if (!s || !force) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_body_force: null argument");
+  return guarded(SWSPH_ERROR_INVALID_ARGUMENT, [&] {
+    const swsph::BodyForce f = s->solver->body_force(index);
+    for (int k = 0; k < 3; ++k) {
+      force[k] = f.force[k];
+      if (torque) torque[k] = f.torque[k];
+    }
+    if (displaced_volume) *displaced_volume = f.displaced_volume;
+    return SWSPH_OK;
+  });
+}
+
 swsph_status swsph_set_param_text(swsph_solver* s, const char* name, const char* value) {
   if (!s || !name || !value)
     return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_set_param_text: null argument");

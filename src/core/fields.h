@@ -35,6 +35,8 @@ enum FieldRole : int { kState = 0, kScratch = 1 };
   X(float, h_prev, kScratch, "depth one step before (eq. 6), set by the density pass")  \
   X(Vec3, s, kState, "surface point (x, h + H(x), z)")                                  \
   X(Vec3, s_prev, kScratch, "surface point one step before (eq. 15), set by the density pass") \
+  X(float, body_head, kScratch, "pressure head of the bodies on the particle (m, bodies.h)")  \
+  X(Vec2, body_push, kScratch, "its push on the bodies, m g grad(head) (bodies.h)")          \
   X(int, id, kState, "persistent particle id")
 
 // 3D Position Based Fluids particles (docs/paper.md §2), reordered by 3D cell each step. The

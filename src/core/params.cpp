@@ -112,6 +112,10 @@ const std::vector<Entry>& entries() {
                      "Coulomb friction of 3D particles at walls, terrain and obstacles"));
     t.push_back(integer("max_particles_3d", "1", &P::max_particles_3d, 0, 1 << 28,
                         "capacity of the 3D particle arrays; spawns beyond it are refused"));
+    t.push_back(real("body_stiffness", "1", &P::body_stiffness, 0.0, 100.0,
+                     "kappa of the bodies' pressure head on the 2D layer, kappa x the water above a "
+                     "body's bottom (bodies.h; stiffer keeps the surface nearer the bottom, "
+                     "needs a smaller dt)"));
     t.push_back(integer("grid_buckets", "1", &P::grid_buckets, 0, 1 << 30,
                         "most buckets of a neighbour grid's table (0: the larger of 2^21 and "
                         "twice the grid's particles); far cells beyond share buckets"));
@@ -192,7 +196,7 @@ const char* const kRunTimeParams[] = {
     "scorr_dq", "xsph_c", "vorticity_eps", "collision_restitution", "collision_friction",
     "alpha_height", "gamma_3d", "gamma_top", "gamma_steep", "k_top", "k_steep",
     "delete_radius_ratio", "k_ghost", "gamma_ghost_ratio", "ssm_grid_px", "ssm_radius_ratio",
-    "ssm_zmax_ratio", "ssm_filter_passes", "ssm_silhouette_passes"};
+    "ssm_zmax_ratio", "ssm_filter_passes", "ssm_silhouette_passes", "body_stiffness"};
 
 const std::vector<ParamInfo>& params_table() {
   static const std::vector<ParamInfo> infos = [] {

@@ -176,6 +176,7 @@ SWSPH_HD Vec3 pbf_collide(const SimConst& c, Vec3 p, Vec3 x, Vec3* contact = nul
         p.z = out.z;
       }
     }
+    if (c.bodies && c.bodies->count > 0) p = body_collide_3d(*c.bodies, r, p);
     const Vec2 q{p.x, p.z};
     const float H = c.terrain.height(q);
     if (p.y < H + 4.0f * r) {  // near the ground only (slopes up to ~3.9); skips the gradient

@@ -106,6 +106,24 @@ struct Reader {
   }
 };
 
+}  // namespace
+
+Body make_body(Body::Shape shape, const float half_extents[3], const float position[3], float yaw,
+               const float velocity[3], float yaw_rate) {
+  Body b;
+  b.shape = shape;
+  for (int k = 0; k < 3; ++k) {
+    b.half_extents[k] = half_extents[k];
+    b.position[k] = position[k];
+    b.velocity[k] = velocity[k];
+  }
+  b.yaw = yaw;
+  b.yaw_rate = yaw_rate;
+  return b;
+}
+
+namespace {
+
 // A FIFO or a device would block or never end; a directory reads as empty.
 void require_regular_file(const std::string& path, const std::string& what) {
   struct stat st {};

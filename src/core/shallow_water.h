@@ -119,6 +119,29 @@ SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const FluidNb& fluid_nb, const 
   return (-c.params.gravity / c.params.rest_density) * s.grad_rho - c.params.gravity * gH + c.params.viscosity_2d * s.lap_u + c.ext_accel;
 }
 
+// The gradient of the bodies' pressure head at particle i (bodies.h), in the difference form
+// grad d_i = sum_j V_j (d_j - d_i) grad W_ij, V_j = m_j / rho_j, over fluid neighbours (zero for
+// a uniform head, so the still water around a body feels nothing).
+template <class FluidNb, class Sum>
+SWSPH_HD Vec2 body_head_gradient(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
+                                 int i, const Sum& sum) {
+  const SwKernel K(c.support_2d);
+  const float di = f.body_head[i];
+  auto acc = sum.start(Vec2{0.0f, 0.0f});
+  int k = 0;
+  fluid_nb(f.x[i], [&](int j, Vec2 d, float r2) {
+    acc.at(k++) += (f.m[j] * f.inv_rho[j] * (f.body_head[j] - di) * K.gradf(sqrtf(r2))) * d;
+  });
+  return acc.total();
+}
+
+// The body stage's per-particle end (bodies.h): eq. 5 gains -g grad d; the bodies take the
+// reaction, m g grad d.
+SWSPH_HD void apply_body_head(const SimConst& c, const Fluid2D& f, int i, Vec2 grad) {
+  f.a[i] -= c.params.gravity * grad;
+  f.body_push[i] = (f.m[i] * c.params.gravity) * grad;
+}
+
 // Long-wave speed clamp |u| <= k sqrt(g h) (docs/paper.md §1; the original's 3.1.2).
 SWSPH_HD Vec2 clamp_speed(const SimConst& c, Vec2 u, float h) {
   if (c.params.speed_limit_2d <= 0.0f) return u;
@@ -130,7 +153,8 @@ SWSPH_HD Vec2 clamp_speed(const SimConst& c, Vec2 u, float h) {
 // Contact with walls and obstacles: a particle closer than r2D to a wall or inside an obstacle's
 // footprint grown by r2D is put back on that border; its velocity becomes 0 ("stop", paper) or
 // loses its component into the wall ("slip").
-SWSPH_HD void wall_contact_2d(const SimConst& c, Vec2& x, Vec2& u) {
+// Returns the body whose wall the particle touched (-1: none; bodies.h).
+SWSPH_HD int wall_contact_2d(const SimConst& c, Vec2& x, Vec2& u) {
   const float r = c.radius_2d;
   const float lo_x = c.domain_min.x + r, hi_x = c.domain_max.x - r;
   const float lo_z = c.domain_min.z + r, hi_z = c.domain_max.z - r;
@@ -149,13 +173,21 @@ SWSPH_HD void wall_contact_2d(const SimConst& c, Vec2& x, Vec2& u) {
     }
   }
   if (hit && !walls_slip(c)) u = {0.0f, 0.0f};
+  // bodies that reach the ground: moving walls (bodies.h)
+  if (c.bodies && c.bodies->count > 0)
+    return body_contact_2d(*c.bodies, r, c.terrain.height(x), walls_slip(c), x, u);
+  return -1;
 }
 
-// Symplectic Euler: u += dt a, clamp, x += dt u, then the contact rule.
-SWSPH_HD void integrate_2d(const SimConst& c, Vec2& x, Vec2& u, Vec2 a, float h) {
+// Symplectic Euler: u += dt a, clamp, x += dt u, then the contact rule. Returns the body whose
+// wall the particle touched (-1: none), with the velocity change its wall made in *du.
+SWSPH_HD int integrate_2d(const SimConst& c, Vec2& x, Vec2& u, Vec2 a, float h, Vec2* du) {
   u = clamp_speed(c, u + c.params.dt * a, h);
   x = x + c.params.dt * u;
-  wall_contact_2d(c, x, u);
+  const Vec2 u0 = u;
+  const int body = wall_contact_2d(c, x, u);
+  if (body >= 0) *du = u - u0;  // (with a fixed wall's share where both touched: rare)
+  return body;
 }
 
 }  // namespace swsph

@@ -6,6 +6,7 @@
 #pragma once
 #include "geometry.h"
 #include "grid.h"
+#include "bodies.h"
 #include "sources.h"
 #include "swsph/params.hpp"
 
@@ -36,6 +37,8 @@ struct SimConst {
   TerrainView terrain;
   ObstacleSet obstacles;
   Source2DSet sources_2d;  // 2D sources and sinks (Solver::add_source_2d; changed between steps)
+  const BodySet* bodies;   // the bodies (Solver::add_body): the backend's own copy, set between
+                           // steps without touching the rest (null before upload)
   GridGeom2D grid2d;
   GridGeom3D grid3d;
 };

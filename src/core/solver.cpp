@@ -1,5 +1,6 @@
 #include "swsph/solver.hpp"
 
+#include <Eigen/Geometry>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -234,6 +235,7 @@ void Solver::save(const std::string& path) const {
   h.sources_2d = sources_2d_;
   h.emitters = emitters_;
   h.emitter_advanced = emitter_advanced_;
+  h.bodies = bodies_;
   OutputFile file(path);
   {
     std::ofstream out(file.temp_path(), std::ios::binary | std::ios::trunc);
@@ -260,6 +262,9 @@ void Solver::restore(const std::string& path) {
   validate(p);
   for (const Source2D& q : h.sources_2d) check_source_2d(q, "restore: " + path);
   for (const Emitter3D& e : h.emitters) check_emitter(e, "restore: " + path);
+  for (const Body& b : h.bodies) check_body(b, "restore: " + path);
+  if (h.bodies.size() > size_t(kMaxBodies))
+    throw Error("restore: " + path + ": more than " + std::to_string(kMaxBodies) + " bodies");
   if (h.sources_2d.size() > size_t(kMaxSources2D))
     throw Error("restore: " + path + ": more than " + std::to_string(kMaxSources2D) + " 2D sources");
   const DeviceScope on(*backend_);
@@ -267,6 +272,7 @@ void Solver::restore(const std::string& path) {
   apply_sources_2d(h.sources_2d);
   emitters_ = h.emitters;
   emitter_advanced_ = h.emitter_advanced;
+  apply_bodies(h.bodies);
   backend_->write_state(s);  // the counts were checked by read_state_file
   time_ = h.time;
   steps_ = long(h.steps);
@@ -392,6 +398,91 @@ void Solver::set_emitter(int index, const Emitter3D& e) {
                 std::to_string(emitters_.size()) + ")");
   check_emitter(e, "set_emitter");
   emitters_[size_t(index)] = e;
+}
+
+// ---- bodies (bodies.h) ----
+
+void Solver::check_body(const Body& b, const std::string& what) const {
+  const float* h = b.half_extents;
+  const float* p = b.position;
+  const float* v = b.velocity;
+  if (!finite({h[0], h[1], h[2], p[0], p[1], p[2], b.yaw, v[0], v[1], v[2], b.yaw_rate}))
+    throw Error(what + ": a body's size, pose and velocity must be finite");
+  const bool box = b.shape == Body::Shape::Box;
+  if (!(h[0] > 0.0f && h[1] > 0.0f && (!box || h[2] > 0.0f)))
+    throw Error(what + ": a body's half extents (a cylinder's radius and half height) must be > 0");
+  if (b.shape != Body::Shape::Box && b.shape != Body::Shape::Cylinder)
+    throw Error(what + ": a body's shape must be Box or Cylinder");
+  for (int k = 0; k < 3; ++k)
+    if (p[k] < scene_.domain_min[size_t(k)] || p[k] > scene_.domain_max[size_t(k)])
+      throw Error(what + ": the body's centre (" + std::to_string(p[0]) + ", " +
+                  std::to_string(p[1]) + ", " + std::to_string(p[2]) + ") is outside the domain");
+}
+
+void Solver::apply_bodies(const std::vector<Body>& bodies) {
+  if (bodies.size() > size_t(kMaxBodies))
+    throw Error("add_body: at most " + std::to_string(kMaxBodies) + " bodies");
+  BodySet set{};
+  for (const Body& b : bodies) {
+    const int k = set.count++;
+    set.shape[k] = b.shape == Body::Shape::Box ? BodySet::Box : BodySet::Cylinder;
+    set.half[k] = {b.half_extents[0], b.half_extents[1],
+                   b.shape == Body::Shape::Box ? b.half_extents[2] : b.half_extents[0]};
+    set.center[k] = {b.position[0], b.position[1], b.position[2]};
+    // the pose's rotation (Eigen): its x axis is (cos yaw, 0, -sin yaw)
+    const Eigen::Matrix3f R = Eigen::AngleAxisf(b.yaw, Eigen::Vector3f::UnitY()).toRotationMatrix();
+    set.cos_yaw[k] = R(0, 0);
+    set.sin_yaw[k] = -R(2, 0);
+    set.velocity[k] = {b.velocity[0], b.velocity[1], b.velocity[2]};
+    set.yaw_rate[k] = b.yaw_rate;
+  }
+  const DeviceScope on(*backend_);
+  const bool stage = !bodies.empty();
+  if (plan_->bodies != stage) {
+    plan_->bodies = stage;
+    backend_->set_constants(query_->c);  // the step's stages change: a captured graph goes
+  }
+  backend_->set_bodies(set);
+  bodies_ = bodies;
+}
+
+int Solver::add_body(const Body& b) {
+  check_body(b, "add_body");
+  std::vector<Body> next = bodies_;
+  next.push_back(b);
+  apply_bodies(next);
+  return int(bodies_.size()) - 1;
+}
+
+void Solver::set_body(int index, const Body& b) {
+  if (index < 0 || size_t(index) >= bodies_.size())
+    throw Error("set_body: no body " + std::to_string(index) + " (there are " +
+                std::to_string(bodies_.size()) + ")");
+  check_body(b, "set_body");
+  std::vector<Body> next = bodies_;
+  next[size_t(index)] = b;
+  apply_bodies(next);
+}
+
+BodyForce Solver::body_force(int index) const {
+  if (index < 0 || size_t(index) >= bodies_.size())
+    throw Error("body_force: no body " + std::to_string(index) + " (there are " +
+                std::to_string(bodies_.size()) + ")");
+  std::vector<BodyShare> all(bodies_.size());
+  {
+    const DeviceScope on(*backend_);
+    backend_->body_forces(all.data(), int(all.size()));
+  }
+  const BodyShare& s = all[size_t(index)];
+  BodyForce f;
+  f.force[0] = s.force.x;
+  f.force[1] = s.force.y;
+  f.force[2] = s.force.z;
+  f.torque[0] = s.torque.x;
+  f.torque[1] = s.torque.y;
+  f.torque[2] = s.torque.z;
+  f.displaced_volume = s.volume;
+  return f;
 }
 
 // The emitters' layers of this step, in emitter order, to the backend before the step's stages.

@@ -74,10 +74,18 @@ struct Reader {
     bytes(&s[0], n, item);
     return s;
   }
-  // An array saved under `name` with elements of sizeof(T), `count` of them.
+  std::string pending;  // a field name read ahead (a scratch field the file does not have)
+  // An array saved under `name` with elements of sizeof(T), `count` of them. A scratch field
+  // (written before it is read) that a file of an older build lacks reads as zeros.
   template <class T>
-  void array(const char* name, std::vector<T>& a, uint64_t count) {
-    const std::string got = text("a field name");
+  void array(const char* name, std::vector<T>& a, uint64_t count, bool optional = false) {
+    const std::string got = pending.empty() ? text("a field name") : pending;
+    pending.clear();
+    if (got != name && optional) {
+      pending = got;
+      a.assign(size_t(count), T{});
+      return;
+    }
     if (got != name) fail("field '" + got + "' where this build has '" + name + "'");
     const uint32_t es = get<uint32_t>(name);
     if (es != sizeof(T))
@@ -159,6 +167,15 @@ void write_state_file(std::ostream& out, const StateFileHeader& h, const Particl
     for (float v : {e.speed, e.radius, h.emitter_advanced[k]}) w.put(v);
     w.put(uint8_t(e.enabled));
   }
+  w.put(uint32_t(h.bodies.size()));
+  for (const Body& b : h.bodies) {
+    w.put(int32_t(b.shape));
+    for (float v : b.half_extents) w.put(v);
+    for (float v : b.position) w.put(v);
+    w.put(b.yaw);
+    for (float v : b.velocity) w.put(v);
+    w.put(b.yaw_rate);
+  }
   w.put(int64_t(s.n2));
   w.put(int64_t(s.n3));
   w.put(int64_t(s.boundary_mass.size()));
@@ -227,6 +244,20 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
       e.enabled = r.get<uint8_t>("the emitters") != 0;
       h.emitters.push_back(e);
     }
+    const uint32_t nb = r.get<uint32_t>("the bodies");
+    if (nb > 1000) r.fail("corrupt (" + std::to_string(nb) + " bodies)");
+    for (uint32_t k = 0; k < nb; ++k) {
+      Body b;
+      const int32_t shape = r.get<int32_t>("the bodies");
+      if (shape != 0 && shape != 1) r.fail("corrupt (a body of shape " + std::to_string(shape) + ")");
+      b.shape = Body::Shape(shape);
+      for (float& v : b.half_extents) v = r.get<float>("the bodies");
+      for (float& v : b.position) v = r.get<float>("the bodies");
+      b.yaw = r.get<float>("the bodies");
+      for (float& v : b.velocity) v = r.get<float>("the bodies");
+      b.yaw_rate = r.get<float>("the bodies");
+      h.bodies.push_back(b);
+    }
   }
   const int64_t n2 = r.get<int64_t>("the counts"), n3 = r.get<int64_t>("the counts");
   const int64_t nb = r.get<int64_t>("the counts"), ng = r.get<int64_t>("the counts");
@@ -247,8 +278,10 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
     s.counters.mass_added_2d = r.get<double>("the counters");
     s.counters.mass_removed_2d = r.get<double>("the counters");
   }
-  visit_fields_2d([&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n2)); }, s.f2);
-  visit_fields_3d([&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n3)); }, s.f3);
+  visit_fields_2d(
+      [&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n2), fi.role == kScratch); }, s.f2);
+  visit_fields_3d(
+      [&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n3), fi.role == kScratch); }, s.f3);
   if (version == 1) {  // version 1 numbered 3D particles from 0; ids now follow the 2D ones
     for (int& id : s.f3.id) id = initial_id_3d(s.n2, id);
     s.counters.next_id3 = initial_id_3d(s.n2, s.counters.next_id3);

@@ -30,6 +30,7 @@ struct StateFileHeader {
   std::vector<Source2D> sources_2d;
   std::vector<Emitter3D> emitters;
   std::vector<float> emitter_advanced;
+  std::vector<Body> bodies;  // likewise
 };
 
 // A hash of what a state depends on: every parameter's value, the domain, the water regions,

@@ -9,7 +9,8 @@ namespace swsph {
 const char* stage_name(int stage) {
   static const char* names[kNumStages] = {
       "grid_2d",   "boundary_2d", "density_2d", "forces_2d",  "integrate_2d", "spawn",
-      "predict_3d", "grid_3d",    "iterate_3d", "finalize_3d", "delete_couple", "ghosts"};
+      "predict_3d", "grid_3d",    "iterate_3d", "finalize_3d", "delete_couple", "ghosts",
+      "bodies_2d"};
   return (stage >= 0 && stage < kNumStages) ? names[stage] : "?";
 }
 
@@ -18,9 +19,10 @@ namespace {
 // The order of the stages in a step (spawning reads this step's accelerations and depths before
 // integrate_2d moves the particles; the 3D step runs on the spawned particles; deletion reads the
 // surface points of this step's grid; ghosts read this step's and the last step's surfaces).
-constexpr int kStageOrder[kNumStages] = {kGrid2D,    kBoundary2D, kDensity2D, kForces2D,
-                                         kSpawn,     kIntegrate2D, kPredict3D, kGrid3D,
-                                         kIterate3D, kFinalize3D, kDeleteCouple, kGhosts};
+constexpr int kStageOrder[kNumStages] = {kGrid2D,    kBoundary2D, kDensity2D,  kForces2D,
+                                         kBodies2D,  kSpawn,      kIntegrate2D, kPredict3D,
+                                         kGrid3D,    kIterate3D,  kFinalize3D,  kDeleteCouple,
+                                         kGhosts};
 
 bool runs(const StepPlan& p, int stage) {
   switch (stage) {
@@ -32,6 +34,8 @@ bool runs(const StepPlan& p, int stage) {
       return p.pbf;
     case kGhosts:
       return p.ghosts;
+    case kBodies2D:
+      return p.layer_2d && p.bodies;
   }
   return false;
 }
@@ -52,6 +56,7 @@ void run_stage(Backend& b, const StepPlan& p, int stage) {
     case kFinalize3D: b.pbf_finalize(); break;
     case kDeleteCouple: b.delete_and_couple(); break;
     case kGhosts: b.ghosts(); break;
+    case kBodies2D: b.bodies_2d(); break;
   }
 }
 
@@ -82,6 +87,9 @@ const StageAccess kAccess[kNumStages] = {
     {kData2DSurface | kData2DOrder | kData2DMass | kData2DVelocity | kData3D | kDataSpawnCounts,
      kData2DMass | kData2DVelocity | kData3D | kDataSpawnCounts},
     /* ghosts */ {kData2DSurface, kDataGhosts},
+    /* bodies_2d: the head and its push (scratch of the acceleration group), added to a */
+    {kData2DPosition | kData2DMass | kData2DDepth | kData2DSurface | kData2DAccel | kData2DOrder,
+     kData2DAccel},
 };
 
 const SideWork kSideWork[kNumSideWork] = {
@@ -126,6 +134,7 @@ StepPlan make_step_plan(const SimConst& c, bool has_2d) {
   p.coupling = p.pbf && has_2d;
   p.ghosts = c.params.ghosts && has_2d;
   p.pbf_iterations = c.params.pbf_iterations;
+  p.bodies = false;  // the solver turns it on with its first body
   return p;
 }
 

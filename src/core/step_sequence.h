@@ -11,6 +11,7 @@ struct StepPlan {
   bool coupling;        // spawning and deletion (2D layer present and 3D capacity > 0)
   bool ghosts;          // ghost particles (parameter "ghosts", 2D layer present)
   int pbf_iterations;   // parameter "pbf_iterations"
+  bool bodies = false;  // the body stage (bodies.h): the solver holds at least one body
   bool timers = true;   // stage timers around each stage
 };
 // The plan of a scene's constants (has_2d: the initial state holds 2D particles).

@@ -85,6 +85,7 @@ void CpuBackend::upload(const InitialState& s, const SimConst& c) {
   c_ = c;
   height_map_ = s.height_map;
   c_.terrain.map = height_map_.empty() ? nullptr : height_map_.data();
+  c_.bodies = &bodies_;
 
   n2_ = int(s.x2.size());
   f2_.resize(size_t(n2_));
@@ -108,6 +109,14 @@ void CpuBackend::set_constants(const SimConst& c) {
   const float* map = c_.terrain.map;
   c_ = c;
   c_.terrain.map = map;
+  c_.bodies = &bodies_;
+}
+
+void CpuBackend::set_bodies(const BodySet& b) { bodies_ = b; }
+
+void CpuBackend::body_forces(BodyShare* out, int count) const {
+  for (int k = 0; k < count; ++k)
+    out[k] = size_t(k) < body_totals_.size() ? body_totals_[size_t(k)] : BodyShare{};
 }
 
 void CpuBackend::read_state(ParticleState& o, const StateParts& parts) const {
@@ -348,11 +357,59 @@ void CpuBackend::forces_2d() {
   }
 }
 
+// The body stage (bodies.h): the head of every particle, then its gradient over the density
+// pass's neighbour lists, then each body's shares summed in particle order.
+void CpuBackend::bodies_2d() {
+  const Fluid2D f = fluid2d();
+  const int n = f.n;
+  const float kappa = c_.params.body_stiffness;
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) f.body_head[i] = body_head(bodies_, kappa, f.x[i], f.s[i].y);
+#pragma omp parallel for schedule(dynamic, 512)
+  for (int i = 0; i < n; ++i) {
+    const std::vector<int>& list = nb_lists_[size_t(nb_thread_[size_t(i)])];
+    const ListNeighbors2D nb{list.data() + nb_begin_[size_t(i)], nb_count_[size_t(i)], f.x};
+    apply_body_head(c_, f, i, body_head_gradient(c_, nb, f, i, BackendSum{}));
+  }
+  body_totals_.assign(size_t(bodies_.count), BodyShare{});
+  for (int k = 0; k < bodies_.count; ++k) {
+    BodyShare& t = body_totals_[size_t(k)];
+    for (int i = 0; i < n; ++i) {
+      const BodyShare s = body_share(bodies_, k, c_.params.rest_density, c_.params.gravity, f.x[i],
+                                     f.s[i].y, f.body_head[i], f.m[i] * f.inv_rho[i], f.body_push[i]);
+      t.force += s.force;
+      t.torque += s.torque;
+      t.volume += s.volume;
+    }
+  }
+}
+
 void CpuBackend::integrate_2d() {
   const Fluid2D f = fluid2d();
   const int n = f.n;
-#pragma omp parallel for schedule(static)
-  for (int i = 0; i < n; ++i) ::swsph::integrate_2d(c_, f.x[i], f.u[i], f.a[i], f.h[i]);
+  // the bodies' walls' pushes, summed per thread in particle order, then over the threads in order
+  const int nb = bodies_.count;
+  std::vector<std::vector<BodyShare>> pushes(size_t(thread_count()),
+                                             std::vector<BodyShare>(size_t(nb), BodyShare{}));
+#pragma omp parallel
+  {
+    std::vector<BodyShare>& mine = pushes[size_t(thread_index())];
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      Vec2 du;
+      const int k = ::swsph::integrate_2d(c_, f.x[i], f.u[i], f.a[i], f.h[i], &du);
+      if (k < 0) continue;
+      const BodyShare s = body_contact_share(bodies_, k, f.m[i], c_.params.dt, f.x[i], du);
+      mine[size_t(k)].force += s.force;
+      mine[size_t(k)].torque += s.torque;
+    }
+  }
+  if (body_totals_.size() == size_t(nb))
+    for (const std::vector<BodyShare>& p : pushes)
+      for (int k = 0; k < nb; ++k) {
+        body_totals_[size_t(k)].force += p[size_t(k)].force;
+        body_totals_[size_t(k)].torque += p[size_t(k)].torque;
+      }
   if (c_.sources_2d.count == 0) return;
   // sources and sinks at the new positions (sources.h); the counters summed in particle order
   const Source2DSet& s = c_.sources_2d;

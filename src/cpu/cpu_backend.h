@@ -44,6 +44,9 @@ class CpuBackend final : public Backend {
   std::vector<double> stage_seconds() const override { return seconds_; }
   MemoryUse memory_use() const override;
   void emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v) override;
+  void set_bodies(const BodySet& b) override;
+  void bodies_2d() override;
+  void body_forces(BodyShare* out, int count) const override;
   void reset_timers() override { seconds_.assign(kNumStages, 0.0); }
 
   // Views over the arrays, for the per-particle functions (and for tests).
@@ -92,6 +95,9 @@ class CpuBackend final : public Backend {
   // terrain height map samples (SimConst::terrain.map points here)
   std::vector<float> height_map_;
   LiveCounters counters_{};
+  // bodies (bodies.h): the set the steps see and what each got in the last body stage
+  BodySet bodies_{};
+  std::vector<BodyShare> body_totals_;
   // timers
   std::vector<double> seconds_ = std::vector<double>(kNumStages, 0.0);
   std::chrono::steady_clock::time_point t0_[kNumStages];

@@ -106,14 +106,24 @@ __global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid
   if (t.lane == 0) f.a[t.item] = a;
 }
 
-__global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f, DeviceCounters* kc) {
+__global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f, DeviceCounters* kc,
+                               BodyShare* bodies_out) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= f.n) return;
   const SimConst& c = *cp;
-  Vec2 x = f.x[i], u = f.u[i];
-  ::swsph::integrate_2d(c, x, u, f.a[i], f.h[i]);
+  Vec2 x = f.x[i], u = f.u[i], du;
+  const int k = ::swsph::integrate_2d(c, x, u, f.a[i], f.h[i], &du);
   f.x[i] = x;
   f.u[i] = u;
+  if (k >= 0) {  // a body's wall pushed it: the body takes the opposite (atomics: the reported
+                 // force's last bits depend on the order, the particles do not)
+    const BodyShare s = body_contact_share(*c.bodies, k, f.m[i], c.params.dt, x, du);
+    atomicAdd(&bodies_out[k].force.x, s.force.x);
+    atomicAdd(&bodies_out[k].force.z, s.force.z);
+    atomicAdd(&bodies_out[k].torque.x, s.torque.x);
+    atomicAdd(&bodies_out[k].torque.y, s.torque.y);
+    atomicAdd(&bodies_out[k].torque.z, s.torque.z);
+  }
   if (c.sources_2d.count == 0) return;
   // sources and sinks at the new position (sources.h); the counters by atomics (their last bits
   // depend on the order, the particles' masses do not)
@@ -258,6 +268,7 @@ void CudaBackend::drop_graphs() {
 void CudaBackend::set_constants(const SimConst& c) {
   SimConst next = c;
   next.terrain.map = c_.terrain.map;
+  next.bodies = c_.bodies;
   drop_graphs();
   SWSPH_CUDA(cudaMemcpy(c_d_.get(), &next, sizeof(SimConst), cudaMemcpyHostToDevice));
   c_ = next;
@@ -279,6 +290,12 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     SWSPH_CUDA(cudaMemcpy(height_map_.get(), s.height_map.data(),
                           s.height_map.size() * sizeof(float), cudaMemcpyHostToDevice));
   c_.terrain.map = height_map_.get();
+  bodies_d_.allocate(1);
+  body_out_d_.allocate(kMaxBodies);
+  bodies_host_ = BodySet{};
+  SWSPH_CUDA(cudaMemset(bodies_d_.get(), 0, sizeof(BodySet)));
+  SWSPH_CUDA(cudaMemset(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare)));
+  c_.bodies = bodies_d_.get();
   c_d_.allocate(1);
   SWSPH_CUDA(cudaMemcpy(c_d_.get(), &c_, sizeof(SimConst), cudaMemcpyHostToDevice));
 
@@ -590,9 +607,86 @@ void CudaBackend::forces_2d() {
                      boundary_grid_view(), boundary_view());
 }
 
+// ---- bodies (bodies.h) ----
+
+namespace {
+__global__ void k_body_head(const SimConst* __restrict__ cp, Fluid2D f) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= f.n) return;
+  const SimConst& c = *cp;
+  f.body_head[i] = body_head(*c.bodies, c.params.body_stiffness, f.x[i], f.s[i].y);
+}
+
+__global__ void k_body_gradient(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv) {
+  const cuda::GroupIndex t = cuda::group_index<G>();
+  const Fluid2D f = fv;
+  if (t.item >= f.n) return;
+  const SimConst& c = *cp;
+  const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t};
+  const Vec2 grad = body_head_gradient(c, fnb, f, t.item, cuda::GroupSum<G>{t.mask});
+  if (t.lane == 0) apply_body_head(c, f, t.item, grad);
+}
+
+// One block per body slot (blocks beyond the count leave at once): its shares over every
+// particle, summed by a tree in shared memory.
+constexpr int kBodyBlock = 256;
+__global__ void k_body_forces(const SimConst* __restrict__ cp, Fluid2D f, BodyShare* out) {
+  const int k = blockIdx.x;
+  const SimConst& c = *cp;
+  const BodySet& b = *c.bodies;
+  if (k >= b.count) return;  // the whole block: the count is read on the device (graphs)
+  BodyShare acc{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 0.0f};
+  for (int i = threadIdx.x; i < f.n; i += kBodyBlock) {
+    const BodyShare s = body_share(b, k, c.params.rest_density, c.params.gravity, f.x[i],
+                                   f.s[i].y, f.body_head[i], f.m[i] * f.inv_rho[i], f.body_push[i]);
+    acc.force += s.force;
+    acc.torque += s.torque;
+    acc.volume += s.volume;
+  }
+  __shared__ BodyShare part[kBodyBlock];
+  part[threadIdx.x] = acc;
+  __syncthreads();
+  for (int w = kBodyBlock / 2; w > 0; w /= 2) {
+    if (int(threadIdx.x) < w) {
+      BodyShare& a = part[threadIdx.x];
+      const BodyShare& o = part[threadIdx.x + w];
+      a.force += o.force;
+      a.torque += o.torque;
+      a.volume += o.volume;
+    }
+    __syncthreads();
+  }
+  if (threadIdx.x == 0) out[k] = part[0];
+}
+}  // namespace
+
+void CudaBackend::set_bodies(const BodySet& b) {
+  bodies_host_ = b;
+  // from pageable memory: the copy has taken bodies_host_ when it returns; in stream order, so
+  // the next step (a replayed graph included) sees the new set
+  SWSPH_CUDA(cudaMemcpyAsync(bodies_d_.get(), &bodies_host_, sizeof(BodySet),
+                             cudaMemcpyHostToDevice, stream_));
+}
+
+void CudaBackend::bodies_2d() {
+  if (n2_ == 0) return;
+  const Fluid2D& f = f2_[cur2_];
+  SWSPH_LAUNCH(k_body_head, n2_, c_d_.get(), f);
+  SWSPH_LAUNCH_GROUP(k_body_gradient, n2_, c_d_.get(), grid2d_view(), f);
+  k_body_forces<<<kMaxBodies, kBodyBlock, 0, stream_>>>(c_d_.get(), f, body_out_d_.get());
+  check_launch("launch of k_body_forces");
+}
+
+void CudaBackend::body_forces(BodyShare* out, int count) const {
+  if (count <= 0) return;
+  SWSPH_CUDA(cudaStreamSynchronize(stream_));
+  SWSPH_CUDA(cudaMemcpy(out, body_out_d_.get(), size_t(std::min(count, kMaxBodies)) * sizeof(BodyShare),
+                        cudaMemcpyDeviceToHost));
+}
+
 void CudaBackend::integrate_2d() {
   if (n2_ == 0) return;
-  SWSPH_LAUNCH(k_integrate_2d, n2_, c_d_.get(), f2_[cur2_], counters_d_.get());
+  SWSPH_LAUNCH(k_integrate_2d, n2_, c_d_.get(), f2_[cur2_], counters_d_.get(), body_out_d_.get());
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -117,6 +117,9 @@ class CudaBackend final : public Backend {
 
   void ghosts() override;
   void emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v) override;
+  void set_bodies(const BodySet& b) override;
+  void bodies_2d() override;
+  void body_forces(BodyShare* out, int count) const override;
 
   void stage_done(int stage) override;
   void run_step(const std::function<void()>& sequence) override;
@@ -221,6 +224,9 @@ class CudaBackend final : public Backend {
   DeviceArray<int> spawn_flag_, spawn_slot_;
   DeviceArray<Vec3> spawn_x_, spawn_v_;
   DeviceArray<Vec3> emit_x_, emit_v_;  // an emission's particles (grown on demand)
+  DeviceArray<BodySet> bodies_d_;      // the bodies the kernels see (SimConst::bodies)
+  BodySet bodies_host_{};              // its host copy (the source of the last upload)
+  DeviceArray<BodyShare> body_out_d_;  // each body's totals of the last body stage
   DeviceArray<int> keep3_, keep_slot3_;
   DeviceArray<int> del_nn_;      // 2D neighbours of each deleted 3D particle (0: kept)
   DeviceArray<int> dcs_, dce_;   // deleted 3D particles by 2D cell (ranges into the sorted list)

@@ -431,6 +431,51 @@ TEST(CudaSources, FollowTheCpuBitwise) {
               cb.mass_removed_2d);
 }
 
+// Bodies (src/core/bodies.h) on both backends, moved between steps with graph replay on: a
+// floating box and a grounded one crossing the basin. The particles to the bit on flat terrain;
+// the forces within float rounding (the GPU sums them by a tree and by atomics).
+TEST(CudaBodies, FollowTheCpuBitwise) {
+  REQUIRE_GPU();
+  const Scene s = splash_basin(false);
+  const float cx = 0.5f * (s.domain_min[0] + s.domain_max[0]);
+  const float cz = 0.5f * (s.domain_min[2] + s.domain_max[2]);
+  Body floating, grounded;
+  floating.half_extents[0] = floating.half_extents[2] = 0.15f;
+  floating.half_extents[1] = 0.1f;
+  floating.position[0] = cx - 0.4f;
+  floating.position[1] = s.domain_min[1] + 0.25f;
+  floating.position[2] = cz;
+  floating.yaw = 0.3f;
+  floating.yaw_rate = 0.5f;
+  grounded = floating;
+  grounded.shape = Body::Shape::Cylinder;
+  grounded.position[0] = cx + 0.4f;
+  grounded.position[1] = s.domain_min[1];
+  grounded.velocity[2] = 0.3f;
+  Solver cpu(s, "cpu"), gpu(s, "cuda");
+  for (Solver* sv : {&cpu, &gpu}) {
+    sv->add_body(floating);
+    sv->add_body(grounded);
+  }
+  double worst = 0.0;
+  for (int n = 0; n < 60; ++n) {
+    grounded.position[2] += s.params.dt * grounded.velocity[2];
+    for (Solver* sv : {&cpu, &gpu}) {
+      sv->step();
+      sv->set_body(1, grounded);
+    }
+    for (int k = 0; k < 2; ++k) {
+      const BodyForce a = cpu.body_force(k), b = gpu.body_force(k);
+      const double scale = std::max(1.0, double(std::fabs(a.force[1])));
+      for (int d = 0; d < 3; ++d) worst = std::max(worst, std::fabs(double(a.force[d] - b.force[d])) / scale);
+    }
+  }
+  swsph_test::expect_same_particles(cpu.snapshot(), gpu.snapshot());
+  std::printf("bodies on both backends: largest force difference %.2e (relative to the buoyancy)\n", worst);
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_GT(cpu.body_force(0).displaced_volume, 0.0f);
+}
+
 // ---- GPU: graphs, streams, device pointers ----
 
 TEST(CudaGraph, ReplayMatchesStreamLaunchesBitwise) {

@@ -119,6 +119,16 @@ def test_sources_and_emitters():
     assert s.counters()["emitted"] == c["emitted"]
 
 
+def test_bodies():
+    s = swsph.Solver(os.path.join(SCENES, "paper_scene3.json"), backend="cpu")
+    k = s.add_body("box", (0.3, 0.1, 0.3), (3.0, 0.55, 3.0))
+    s.step(5)
+    f = s.body_force(k)
+    assert f["force"][1] > 0 and f["displaced_volume"] > 0
+    with pytest.raises(swsph.Error, match="not one of box, cylinder"):
+        s.add_body("sphere", (0.3, 0.1, 0.3), (3.0, 0.55, 3.0))
+
+
 def test_water_queries():
     s = swsph.Solver(DAM, backend="cpu")
     w = s.sample_water(np.array([[-0.5, 0.0], [0.5, 0.0], [5.0, 0.0]]))
