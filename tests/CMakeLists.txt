@@ -22,10 +22,10 @@ set(SWSPH_FUZZ_SECONDS 20 CACHE STRING "Seconds the fuzz test mutates scenes for
 add_executable(fuzz_scenes ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_scenes.cpp)
 target_link_libraries(fuzz_scenes PRIVATE swsph_dev nlohmann_json::nlohmann_json)
 target_include_directories(fuzz_scenes PRIVATE ${PROJECT_SOURCE_DIR}/src)
-# The example engine loop (examples/engine_loop.cpp) on the fountain scene: it saves and loads the
+# The example engine loop (examples/engine_loop.cpp) in the harbour: it saves and loads the
 # game half way and fails unless the loaded one continues bit for bit.
 add_test(NAME Example.EngineLoop
-  COMMAND engine_loop ${PROJECT_SOURCE_DIR}/scenes/fountain.json --backend cpu --frames 4
+  COMMAND engine_loop ${PROJECT_SOURCE_DIR}/scenes/harbour.json --backend cpu --frames 4
           --steps-per-frame 5 --render-every 2 --out ${CMAKE_CURRENT_BINARY_DIR}/engine_loop_out)
 set_tests_properties(Example.EngineLoop PROPERTIES FAIL_REGULAR_EXPRESSION "DIFFERS|error"
                      PASS_REGULAR_EXPRESSION "continues bit for bit")
