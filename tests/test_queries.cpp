@@ -102,4 +102,8 @@ TEST(Queries, BadInputIsRefused) {
   swsph_test::expect_error([&] { sv.sample_water(pts, 2, w); }, "point 1 is not finite");
   swsph_test::expect_error([&] { sv.height_field(1, 10); }, "within 2 .. 8192");
   swsph_test::expect_error([&] { sv.sample_water(nullptr, 2, w); }, "null buffer");
+  // the device queries need device memory
+  swsph_test::expect_error([&] { sv.sample_water_device(pts, 2, w); }, "needs the CUDA backend");
+  swsph_test::expect_error([&] { sv.height_field_device(8, 8, w); }, "needs the CUDA backend");
+  swsph_test::expect_error([&] { sv.height_field_device(8, 9000, w); }, "within 2 .. 8192");
 }

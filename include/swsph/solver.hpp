@@ -174,6 +174,13 @@ class SWSPH_API Solver {
   // swsph::Error on a non-finite point or a bad grid size; points outside the domain are dry.
   void sample_water(const float* xz, size_t n, WaterSample* out) const;
   HeightField height_field(int nx, int nz) const;
+  // The same on the GPU (the CUDA backend; swsph::Error on the CPU backend): xz (n (x, z)
+  // pairs) and out (n samples) are device pointers, and the work is queued on
+  // device_arrays().cuda_stream without waiting; the height field's nx x nz nodes (index
+  // k nx + i, the nodes of height_field) go to out as WaterSamples, e.g. as a float4 texture
+  // for rendering. Points that are not finite read dry (there is no host check of them).
+  void sample_water_device(const float* xz, size_t n, WaterSample* out) const;
+  void height_field_device(int nx, int nz, WaterSample* out) const;
   // Seconds per stage since the last reset. Unavailable (all zero) where the backend runs a step
   // as one captured CUDA graph: build with SolverOptions::cuda_graph = false to time stages.
   bool stage_timers_available() const;

@@ -97,6 +97,15 @@ class Backend {
   virtual void set_bodies(const BodySet& b) = 0;
   virtual void bodies_2d() = 0;
   virtual void body_forces(BodyShare* out, int count) const = 0;
+  // Water queries on the device (queries.h): xz and out are device pointers, worked on in the
+  // backend's stream order; the height field's nodes as height_field_node. False where the
+  // backend has no device memory (the CPU).
+  virtual bool sample_water_device(const float* /*xz*/, size_t /*n*/, WaterSample* /*out*/) const {
+    return false;
+  }
+  virtual bool height_field_device(int /*nx*/, int /*nz*/, WaterSample* /*out*/) const {
+    return false;
+  }
   // Emitters (sources.h), before a step: x.size() new 3D particles (positions x, velocities v)
   // appended after the live ones, as many as fit the capacity (the rest refused and counted).
   virtual void emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v) = 0;

@@ -42,4 +42,30 @@ SWSPH_HD WaterSample sample_water(const SimConst& c, const FluidNb& fluid_nb, co
   return out;
 }
 
+// A query point as Solver::sample_water answers it on every backend: outside the domain, not
+// finite or without any fluid, dry at the terrain's height; else sample_water.
+template <class FluidNb, class BoundaryNb>
+SWSPH_HD WaterSample sample_water_at(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
+                                     const BoundaryNb& bnd_nb, const Boundary2D& b, Vec2 p) {
+  const bool inside = p.x >= c.domain_min.x && p.x <= c.domain_max.x && p.z >= c.domain_min.z &&
+                      p.z <= c.domain_max.z;  // false for NaN
+  if (!inside || f.n == 0) {
+    WaterSample dry;
+    const bool finite_p = fabsf(p.x) < 1e30f && fabsf(p.z) < 1e30f;  // false for NaN
+    dry.surface = finite_p ? c.terrain.height(p) : 0.0f;
+    dry.depth = dry.vx = dry.vz = 0.0f;
+    return dry;
+  }
+  return sample_water(c, fluid_nb, f, bnd_nb, b, p);
+}
+
+// Node (i, k) of a height field of nx x nz nodes spanning the domain's xz extent (the last node
+// exactly on the far wall).
+SWSPH_HD Vec2 height_field_node(const SimConst& c, int nx, int nz, int i, int k) {
+  const float dx = (c.domain_max.x - c.domain_min.x) / float(nx - 1);
+  const float dz = (c.domain_max.z - c.domain_min.z) / float(nz - 1);
+  return {i + 1 == nx ? c.domain_max.x : c.domain_min.x + float(i) * dx,
+          k + 1 == nz ? c.domain_max.z : c.domain_min.z + float(k) * dz};
+}
+
 }  // namespace swsph

@@ -553,18 +553,9 @@ void Solver::sample_water(const float* xz, size_t n, WaterSample* out) const {
                            q.c.support_2d};
   const GridNeighbors2D bnb{{q.c.grid2d, q.boundary_start.data(), q.boundary_end.data()}, b.x,
                             q.c.support_2d};
-  const bool has_fluid = st.n2 > 0;
 #pragma omp parallel for schedule(static)
-  for (long k = 0; k < long(n); ++k) {
-    const Vec2 p{xz[2 * k], xz[2 * k + 1]};
-    const bool inside = p.x >= q.c.domain_min.x && p.x <= q.c.domain_max.x &&
-                        p.z >= q.c.domain_min.z && p.z <= q.c.domain_max.z;
-    if (!inside || !has_fluid) {
-      out[k] = {q.c.terrain.height(p), 0.0f, 0.0f, 0.0f};
-      continue;
-    }
-    out[k] = ::swsph::sample_water(q.c, nb, f, bnb, b, p);
-  }
+  for (long k = 0; k < long(n); ++k)
+    out[k] = sample_water_at(q.c, nb, f, bnb, b, Vec2{xz[2 * k], xz[2 * k + 1]});
 }
 
 HeightField Solver::height_field(int nx, int nz) const {
@@ -583,8 +574,9 @@ HeightField Solver::height_field(int nx, int nz) const {
   for (int k = 0; k < nz; ++k)
     for (int i = 0; i < nx; ++i) {
       const size_t at = size_t(k) * size_t(nx) + size_t(i);
-      xz[2 * at] = i + 1 == nx ? scene_.domain_max[0] : h.x0 + float(i) * h.dx;
-      xz[2 * at + 1] = k + 1 == nz ? scene_.domain_max[2] : h.z0 + float(k) * h.dz;
+      const Vec2 p = height_field_node(query_->c, nx, nz, i, k);
+      xz[2 * at] = p.x;
+      xz[2 * at + 1] = p.z;
     }
   std::vector<WaterSample> w(n);
   sample_water(xz.data(), n, w.data());
@@ -599,6 +591,26 @@ HeightField Solver::height_field(int nx, int nz) const {
     h.vz[k] = w[k].vz;
   }
   return h;
+}
+
+void Solver::sample_water_device(const float* xz, size_t n, WaterSample* out) const {
+  if (n == 0) return;
+  if (!xz || !out) throw Error("sample_water_device: null buffer");
+  const DeviceScope on(*backend_);
+  if (!backend_->sample_water_device(xz, n, out))
+    throw Error("sample_water_device: needs the CUDA backend (this solver runs on " +
+                backend_->name() + "; sample_water works on every backend)");
+}
+
+void Solver::height_field_device(int nx, int nz, WaterSample* out) const {
+  if (nx < 2 || nz < 2 || nx > 8192 || nz > 8192)
+    throw Error("height_field_device: " + std::to_string(nx) + " x " + std::to_string(nz) +
+                " nodes; each side must be within 2 .. 8192");
+  if (!out) throw Error("height_field_device: null buffer");
+  const DeviceScope on(*backend_);
+  if (!backend_->height_field_device(nx, nz, out))
+    throw Error("height_field_device: needs the CUDA backend (this solver runs on " +
+                backend_->name() + "; height_field works on every backend)");
 }
 
 DeviceArrays Solver::device_arrays() const {

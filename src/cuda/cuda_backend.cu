@@ -12,6 +12,7 @@
 #include "cuda_backend.h"
 #include "cuda_backend_kernels.cuh"
 #include "cuda_group.cuh"
+#include "../core/queries.h"
 #include "swsph/error.hpp"
 
 namespace swsph {
@@ -800,6 +801,89 @@ std::vector<double> CudaBackend::stage_seconds() const {
 void CudaBackend::reset_timers() {
   poll_timers(true);
   seconds_.assign(kNumStages, 0.0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// water queries on the device (src/core/queries.h): a grid of the current 2D positions of its
+// own (the step's grid is of the positions before integrate_2d moved them, and the next step's
+// sort may be pending on the side branch), then one thread per point
+
+namespace {
+__global__ void k_query_gather(Fluid2D s, const int* __restrict__ order,
+                               const unsigned* __restrict__ keys, int n, Fluid2D q, int* cs,
+                               int* ce) {
+  const int k = blockIdx.x * blockDim.x + threadIdx.x;
+  if (k >= n) return;
+  const int j = order[k];
+  q.x[k] = s.x[j];
+  q.u[k] = s.u[j];
+  q.m[k] = s.m[j];
+  q.rho[k] = s.rho[j];
+  cuda::mark_cell_range(keys, k, n, cs, ce);
+}
+
+// Point i: xz[2i], xz[2i + 1], or node (i mod nx, i / nx) of a height field where xz is null.
+__global__ void k_sample_water(const SimConst* __restrict__ cp, GridView2D qg, Fluid2D q,
+                               GridView2D bg, Boundary2D b, const float* __restrict__ xz, long n,
+                               int nx, int nz, WaterSample* out) {
+  const long i = long(blockIdx.x) * blockDim.x + threadIdx.x;
+  if (i >= n) return;
+  const SimConst& c = *cp;
+  const Vec2 p = xz ? Vec2{xz[2 * i], xz[2 * i + 1]}
+                    : height_field_node(c, nx, nz, int(i % nx), int(i / nx));
+  const GridNeighbors2D nb{qg, q.x, c.support_2d}, bnb{bg, b.x, c.support_2d};
+  out[i] = sample_water_at(c, nb, q, bnb, b, p);
+}
+}  // namespace
+
+void CudaBackend::sample_on_device(const float* xz, long n, int nx, int nz, WaterSample* out) const {
+  if (n <= 0) return;
+  join_side();
+  const int nc = c_.grid2d.num_buckets();
+  if (q_x_.size() < size_t(std::max(n2_, 1))) {
+    const size_t m = size_t(std::max(n2_, 1));
+    q_keys_[0].allocate(m);
+    q_keys_[1].allocate(m);
+    q_order_[0].allocate(m);
+    q_order_[1].allocate(m);
+    q_x_.allocate(m);
+    q_u_.allocate(m);
+    q_m_.allocate(m);
+    q_rho_.allocate(m);
+    q_cs_.allocate(size_t(nc));
+    q_ce_.allocate(size_t(nc));
+  }
+  Fluid2D q{};
+  q.x = q_x_.get();
+  q.u = q_u_.get();
+  q.m = q_m_.get();
+  q.rho = q_rho_.get();
+  q.n = n2_;
+  if (n2_ > 0) {
+    k_keys_2d<<<cuda::blocks_for(std::max(n2_, nc)), cuda::kBlock, 0, stream_>>>(
+        c_d_.get(), f2_[cur2_].x, n2_, q_keys_[0].get(), q_order_[0].get(), q_cs_.get(),
+        q_ce_.get(), nc);
+    check_launch("launch of k_keys_2d (queries)");
+    size_t bytes = cub_temp_bytes_;
+    SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(cub_temp_.get(), bytes, q_keys_[0].get(),
+                                               q_keys_[1].get(), q_order_[0].get(),
+                                               q_order_[1].get(), n2_, 0, bits2_, stream_));
+    SWSPH_LAUNCH(k_query_gather, n2_, f2_[cur2_], q_order_[1].get(), q_keys_[1].get(), n2_, q,
+                 q_cs_.get(), q_ce_.get());
+  }
+  const GridView2D qg{c_.grid2d, q_cs_.get(), q_ce_.get()};
+  SWSPH_LAUNCH(k_sample_water, n, c_d_.get(), qg, q, boundary_grid_view(), boundary_view(), xz, n,
+               nx, nz, out);
+}
+
+bool CudaBackend::sample_water_device(const float* xz, size_t n, WaterSample* out) const {
+  sample_on_device(xz, long(n), 0, 0, out);
+  return true;
+}
+
+bool CudaBackend::height_field_device(int nx, int nz, WaterSample* out) const {
+  sample_on_device(nullptr, long(nx) * long(nz), nx, nz, out);
+  return true;
 }
 
 }  // namespace swsph

@@ -120,6 +120,8 @@ class CudaBackend final : public Backend {
   void set_bodies(const BodySet& b) override;
   void bodies_2d() override;
   void body_forces(BodyShare* out, int count) const override;
+  bool sample_water_device(const float* xz, size_t n, WaterSample* out) const override;
+  bool height_field_device(int nx, int nz, WaterSample* out) const override;
 
   void stage_done(int stage) override;
   void run_step(const std::function<void()>& sequence) override;
@@ -227,6 +229,12 @@ class CudaBackend final : public Backend {
   DeviceArray<BodySet> bodies_d_;      // the bodies the kernels see (SimConst::bodies)
   BodySet bodies_host_{};              // its host copy (the source of the last upload)
   DeviceArray<BodyShare> body_out_d_;  // each body's totals of the last body stage
+  // water queries: their own grid of the current 2D positions (allocated by the first query)
+  mutable DeviceArray<unsigned> q_keys_[2];
+  mutable DeviceArray<int> q_order_[2], q_cs_, q_ce_;
+  mutable DeviceArray<Vec2> q_x_, q_u_;
+  mutable DeviceArray<float> q_m_, q_rho_;
+  void sample_on_device(const float* xz, long n, int nx, int nz, WaterSample* out) const;
   DeviceArray<int> keep3_, keep_slot3_;
   DeviceArray<int> del_nn_;      // 2D neighbours of each deleted 3D particle (0: kept)
   DeviceArray<int> dcs_, dce_;   // deleted 3D particles by 2D cell (ranges into the sorted list)

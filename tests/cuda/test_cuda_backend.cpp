@@ -476,6 +476,54 @@ TEST(CudaBodies, FollowTheCpuBitwise) {
   EXPECT_GT(cpu.body_force(0).displaced_volume, 0.0f);
 }
 
+// Water queries on the device equal the host's (the same per-point function over a grid of the
+// same order): points inside, outside and on the walls of paper scene 5 after 60 steps of its
+// flood, and a height field.
+TEST(CudaQueries, DeviceEqualsHost) {
+  REQUIRE_GPU();
+  Solver sv(load_scene(swsph_test::scene_path("paper_scene5.json")), "cuda");
+  sv.run(60);
+  std::vector<float> xz;
+  for (int k = 0; k < 4000; ++k) {
+    xz.push_back(-1.0f + 22.0f * float((k * 7919) % 4000) / 4000.0f);
+    xz.push_back(-0.5f + 13.4f * float((k * 104729) % 4000) / 4000.0f);
+  }
+  const size_t n = xz.size() / 2;
+  std::vector<WaterSample> host(n), dev(n);
+  sv.sample_water(xz.data(), n, host.data());
+  float* d_xz = nullptr;
+  WaterSample* d_out = nullptr;
+  ASSERT_EQ(cudaMalloc(&d_xz, xz.size() * sizeof(float)), cudaSuccess);
+  ASSERT_EQ(cudaMalloc(&d_out, 128 * 96 * sizeof(WaterSample) + n * sizeof(WaterSample)), cudaSuccess);
+  ASSERT_EQ(cudaMemcpy(d_xz, xz.data(), xz.size() * sizeof(float), cudaMemcpyHostToDevice), cudaSuccess);
+  sv.sample_water_device(d_xz, n, d_out);
+  const HeightField hf = sv.height_field(128, 96);
+  sv.height_field_device(128, 96, d_out + n);
+  ASSERT_EQ(cudaDeviceSynchronize(), cudaSuccess);
+  ASSERT_EQ(cudaMemcpy(dev.data(), d_out, n * sizeof(WaterSample), cudaMemcpyDeviceToHost), cudaSuccess);
+  std::vector<WaterSample> field(128 * 96);
+  ASSERT_EQ(cudaMemcpy(field.data(), d_out + n, field.size() * sizeof(WaterSample),
+                       cudaMemcpyDeviceToHost), cudaSuccess);
+  cudaFree(d_xz);
+  cudaFree(d_out);
+  double worst = 0.0;
+  int wet = 0;
+  for (size_t k = 0; k < n; ++k) {
+    wet += host[k].depth > 0.0f;
+    worst = std::max({worst, double(std::fabs(host[k].depth - dev[k].depth)),
+                      double(std::fabs(host[k].surface - dev[k].surface)),
+                      double(std::fabs(host[k].vx - dev[k].vx)), double(std::fabs(host[k].vz - dev[k].vz))});
+  }
+  for (size_t k = 0; k < field.size(); ++k)
+    worst = std::max({worst, double(std::fabs(hf.depth[k] - field[k].depth)),
+                      double(std::fabs(hf.surface[k] - field[k].surface)),
+                      double(std::fabs(hf.vx[k] - field[k].vx))});
+  std::printf("device queries: %zu points (%d wet) and a 128 x 96 field, largest difference from "
+              "the host %.3g\n", n, wet, worst);
+  EXPECT_GT(wet, 1000);
+  EXPECT_LT(worst, 1e-5);
+}
+
 // ---- GPU: graphs, streams, device pointers ----
 
 TEST(CudaGraph, ReplayMatchesStreamLaunchesBitwise) {
