@@ -99,6 +99,9 @@ TEST(CApi, SourcesAndEmitters) {
   EXPECT_GT(force[1], 0.0f);
   EXPECT_GT(volume, 0.0f);
   EXPECT_EQ(swsph_body_force(s, 4, force, nullptr, nullptr), SWSPH_ERROR_INVALID_ARGUMENT);
+  float field[4 * 16];
+  EXPECT_EQ(swsph_height_field_device(s, 4, 4, field), SWSPH_ERROR_BACKEND);  // a CPU solver
+  EXPECT_NE(std::string(swsph_last_error()).find("needs the CUDA backend"), std::string::npos);
   swsph_destroy(s);
 }
 

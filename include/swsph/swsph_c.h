@@ -115,6 +115,13 @@ SWSPH_API swsph_status swsph_copy_array(const swsph_solver* s, int array, void* 
 /* The 2D layer's water at n points (xz: n (x, z) pairs): out receives 4 floats a point,
  * surface height, depth, vx, vz (a dry point: the terrain's height and zeros). */
 SWSPH_API swsph_status swsph_sample_water(const swsph_solver* s, const float* xz, size_t n, float* out);
+/* The same on the GPU (SWSPH_ERROR_BACKEND on the CPU backend): xz and out are device pointers,
+ * queued on the backend's CUDA stream without waiting; out holds 4 floats a point, or a node of
+ * the nx x nz height field (index k nx + i). */
+SWSPH_API swsph_status swsph_sample_water_device(const swsph_solver* s, const float* xz, size_t n,
+                                                 float* out);
+SWSPH_API swsph_status swsph_height_field_device(const swsph_solver* s, int32_t nx, int32_t nz,
+                                                 float* out);
 /* The CUDA backend's device arrays (SWSPH_ERROR_BACKEND on the CPU backend). */
 SWSPH_API swsph_status swsph_get_device_arrays(const swsph_solver* s, swsph_device_arrays* out);
 SWSPH_API const char* swsph_backend_name(const swsph_solver* s);

@@ -182,6 +182,24 @@ swsph_status swsph_sample_water(const swsph_solver* s, const float* xz, size_t n
   });
 }
 
+swsph_status swsph_sample_water_device(const swsph_solver* s, const float* xz, size_t n,
+                                       float* out) {
+  if (!s || (n > 0 && (!xz || !out)))
+    return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_sample_water_device: null argument");
+  return guarded(SWSPH_ERROR_BACKEND, [&] {
+    s->solver->sample_water_device(xz, n, reinterpret_cast<swsph::WaterSample*>(out));
+    return SWSPH_OK;
+  });
+}
+
+swsph_status swsph_height_field_device(const swsph_solver* s, int32_t nx, int32_t nz, float* out) {
+  if (!s || !out) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_height_field_device: null argument");
+  return guarded(SWSPH_ERROR_BACKEND, [&] {
+    s->solver->height_field_device(nx, nz, reinterpret_cast<swsph::WaterSample*>(out));
+    return SWSPH_OK;
+  });
+}
+
 swsph_status swsph_get_device_arrays(const swsph_solver* s, swsph_device_arrays* out) {
   if (!s || !out) return fail(SWSPH_ERROR_INVALID_ARGUMENT, "swsph_get_device_arrays: null argument");
   return guarded(SWSPH_ERROR_BACKEND, [&] {
