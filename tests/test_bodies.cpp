@@ -197,3 +197,19 @@ TEST(Bodies, BadCallsAndSavedStates) {
   EXPECT_GT(a.body_force(0).displaced_volume, 0.0f);
 }
 
+
+// A run-time parameter changed while bodies float keeps the body stage: the box stays held up,
+// its force follows the water step by step.
+TEST(Bodies, RunTimeParametersKeepTheBodyStage) {
+  Solver sv(pool(2.0f, 0.3f, 0.05f), "cpu");
+  sv.add_body(box(1.0f, 0.35f, 1.0f, 0.3f, 0.1f, 0.3f));  // 5 cm under water
+  sv.run(5);
+  const float before = sv.body_force(0).force[1];
+  sv.set_param("body_stiffness", 8.0);
+  sv.set_param("viscosity_2d", 0.02);
+  sv.run(5);
+  const float after = sv.body_force(0).force[1];
+  sv.step();
+  EXPECT_GT(after, 0.5f * before);
+  EXPECT_NE(sv.body_force(0).force[1], after) << "the force must follow the water each step";
+}

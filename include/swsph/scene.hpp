@@ -80,7 +80,8 @@ struct Source2D {
 // A 3D emitter (Solver::add_emitter): a nozzle at `position` facing `direction` (any length but
 // 0) sends 3D particles at `speed` through a disc of `radius`: the 3D rest lattice, one layer of
 // the disc's lattice points each time the column advances spacing_3d, about
-// pi radius^2 speed m^3/s. Layers that do not fit max_particles_3d are refused and counted.
+// pi radius^2 speed m^3/s. Particles that do not fit max_particles_3d are refused and counted
+// (near the capacity a layer may be cut short).
 struct Emitter3D {
   float position[3] = {0, 0, 0};
   float direction[3] = {0, -1, 0};

@@ -211,7 +211,8 @@ class SWSPH_API Solver {
 
   // Sources, sinks and emitters (Source2D, Emitter3D above), set between steps on both backends
   // alike, taking effect from the next step; indices are kept for the solver's life (turn one
-  // off with enabled = false). Saved states carry them. A bad one (not finite, a radius or speed
+  // off with enabled = false). Saved states carry them, and a restore replaces them with the
+  // saved ones. A bad one (not finite, a radius or speed
   // out of range, a disc or nozzle outside the domain, a layer larger than max_particles_3d,
   // more than 16 sources) is refused naming why, and nothing changes. Throws swsph::Error.
   int add_source_2d(const Source2D& s);

@@ -330,6 +330,9 @@ void validate(const Params& p) {
   }
   if (p.gamma_top > p.gamma_steep)
     throw Error("parameters 'gamma_top' and 'gamma_steep': gamma_top must not exceed gamma_steep");
+  if (p.grid_buckets > 0 && p.grid_buckets < 27)
+    throw Error("parameter 'grid_buckets': " + std::to_string(p.grid_buckets) +
+                " is too few (0 for the automatic size, or at least 27: 3 buckets an axis)");
 }
 
 std::string params_help() {

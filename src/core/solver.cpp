@@ -288,8 +288,9 @@ void Solver::apply_params(const Params& p) {
   Scene next = scene_;
   next.params = p;
   SimConst c = make_sim_const(next);
-  c.sources_2d = query_->c.sources_2d;  // the sources set through the API stay
-  const StepPlan plan = make_step_plan(c, backend_->count_2d() > 0);
+  c.sources_2d = query_->c.sources_2d;  // the sources and bodies set through the API stay
+  StepPlan plan = make_step_plan(c, backend_->count_2d() > 0);
+  plan.bodies = plan_->bodies;
   const DeviceScope on(*backend_);
   if ((p.dt != scene_.params.dt || p.gravity != scene_.params.gravity) && backend_->count_2d() > 0) {
     StateParts parts{field_bit(Field2D::h) | field_bit(Field2D::u), 0u, false, false};

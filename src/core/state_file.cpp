@@ -104,7 +104,12 @@ struct Reader {
 
 uint64_t scene_fingerprint(const Scene& s) {
   Fnv f;
+  // Parameters added with format version 3 count only where they differ from their defaults, so
+  // a scene keeps the fingerprint that files of earlier builds hold.
+  static const Params defaults;
   for (const ParamInfo& p : params_table()) {
+    const bool added_in_v3 = p.name == "grid_buckets" || p.name == "body_stiffness";
+    if (added_in_v3 && get_param(s.params, p.name) == get_param(defaults, p.name)) continue;
     f.bytes(p.name.data(), p.name.size());
     f.add(get_param(s.params, p.name));
   }

@@ -144,6 +144,7 @@ void CpuBackend::read_state(ParticleState& o, const StateParts& parts) const {
 
 void CpuBackend::write_state(const ParticleState& s) {
   check_state_fits(s, {n2_, long(xb_.size()), cap3_, long(ghosts_.size())});
+  body_totals_.clear();  // a restored state has no body stage of its own yet
   visit_fields_2d([&](FieldInfo, auto& to, const auto& from) {
     std::copy(from.begin(), from.end(), to.begin());
   }, f2_, s.f2);

@@ -502,6 +502,8 @@ void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
 void CudaBackend::write_state(const ParticleState& s) {
   check_state_fits(s, {n2_, nb_, cap3_, capg_});
   join_side();
+  // a restored state has no body stage of its own yet
+  SWSPH_CUDA(cudaMemsetAsync(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare), stream_));
   presorted_ = false;
   list_ready_ = false;
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
@@ -628,16 +630,18 @@ __global__ void k_body_gradient(const SimConst* __restrict__ cp, GridView2D g, F
   if (t.lane == 0) apply_body_head(c, f, t.item, grad);
 }
 
-// One block per body slot (blocks beyond the count leave at once): its shares over every
-// particle, summed by a tree in shared memory.
-constexpr int kBodyBlock = 256;
+// kBodyBlocks blocks per body slot (the slots beyond the count leave at once, their count read
+// on the device, so a captured graph serves any number of bodies): each block sums its
+// particles' shares by a tree in shared memory and adds its sum to the body's (atomics: the
+// force's last bits depend on the order, the particles do not).
+constexpr int kBodyBlock = 256, kBodyBlocks = 64;
 __global__ void k_body_forces(const SimConst* __restrict__ cp, Fluid2D f, BodyShare* out) {
-  const int k = blockIdx.x;
+  const int k = blockIdx.y;
   const SimConst& c = *cp;
   const BodySet& b = *c.bodies;
-  if (k >= b.count) return;  // the whole block: the count is read on the device (graphs)
+  if (k >= b.count) return;  // the whole block
   BodyShare acc{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 0.0f};
-  for (int i = threadIdx.x; i < f.n; i += kBodyBlock) {
+  for (int i = blockIdx.x * kBodyBlock + threadIdx.x; i < f.n; i += kBodyBlocks * kBodyBlock) {
     const BodyShare s = body_share(b, k, c.params.rest_density, c.params.gravity, f.x[i],
                                    f.s[i].y, f.body_head[i], f.m[i] * f.inv_rho[i], f.body_push[i]);
     acc.force += s.force;
@@ -657,7 +661,15 @@ __global__ void k_body_forces(const SimConst* __restrict__ cp, Fluid2D f, BodySh
     }
     __syncthreads();
   }
-  if (threadIdx.x == 0) out[k] = part[0];
+  if (threadIdx.x != 0) return;
+  const BodyShare& s = part[0];
+  atomicAdd(&out[k].force.x, s.force.x);
+  atomicAdd(&out[k].force.y, s.force.y);
+  atomicAdd(&out[k].force.z, s.force.z);
+  atomicAdd(&out[k].torque.x, s.torque.x);
+  atomicAdd(&out[k].torque.y, s.torque.y);
+  atomicAdd(&out[k].torque.z, s.torque.z);
+  atomicAdd(&out[k].volume, s.volume);
 }
 }  // namespace
 
@@ -674,7 +686,9 @@ void CudaBackend::bodies_2d() {
   const Fluid2D& f = f2_[cur2_];
   SWSPH_LAUNCH(k_body_head, n2_, c_d_.get(), f);
   SWSPH_LAUNCH_GROUP(k_body_gradient, n2_, c_d_.get(), grid2d_view(), f);
-  k_body_forces<<<kMaxBodies, kBodyBlock, 0, stream_>>>(c_d_.get(), f, body_out_d_.get());
+  SWSPH_CUDA(cudaMemsetAsync(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare), stream_));
+  k_body_forces<<<dim3(kBodyBlocks, kMaxBodies), kBodyBlock, 0, stream_>>>(c_d_.get(), f,
+                                                                          body_out_d_.get());
   check_launch("launch of k_body_forces");
 }
 
