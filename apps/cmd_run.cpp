@@ -160,6 +160,11 @@ int cmd_run(const Args& a) {
               c.n_ghosts);
   std::printf("  spawned %ld, deleted %ld, refused spawns %ld (capacity %d)\n", c.spawned, c.deleted,
               c.refused_spawns, scene.params.max_particles_3d);
+  if (c.emitted || c.refused_emissions)
+    std::printf("  emitted %ld 3D particles, refused %ld\n", c.emitted, c.refused_emissions);
+  if (c.mass_added_2d > 0.0 || c.mass_removed_2d > 0.0)
+    std::printf("  2D sources added %.3f kg, sinks removed %.3f kg\n", c.mass_added_2d,
+                c.mass_removed_2d);
   std::printf("  steps per second: %.1f (simulation only), %.1f with export and rendering, "
               "wall time %.2f s\n",
               sim_seconds > 0 ? double(done) / sim_seconds : 0.0,
