@@ -13,25 +13,27 @@
 
 namespace {
 
-swsph::Solver* scene5(const char* backend) {
+// The scene's solver on `backend`, built once; null (the benchmark skipped, naming why) where the
+// backend is not available.
+swsph::Solver* scene5(benchmark::State& state, const char* backend) {
   static std::unique_ptr<swsph::Solver> solvers[2];
   const int k = std::string(backend) == "cpu" ? 0 : 1;
-  if (!solvers[k]) {
-    solvers[k] = std::make_unique<swsph::Solver>(
-        swsph::load_scene(std::string(SWSPH_SOURCE_DIR) + "/scenes/paper_scene5.json"), backend);
-    solvers[k]->run(200);
+  try {
+    if (!solvers[k]) {
+      solvers[k] = std::make_unique<swsph::Solver>(
+          swsph::load_scene(std::string(SWSPH_SOURCE_DIR) + "/scenes/paper_scene5.json"), backend);
+      solvers[k]->run(200);
+    }
+  } catch (const swsph::Error& e) {
+    state.SkipWithError(e.what());
+    return nullptr;
   }
   return solvers[k].get();
 }
 
 void sample_points(benchmark::State& state, const char* backend) {
-  swsph::Solver* s = nullptr;
-  try {
-    s = scene5(backend);
-  } catch (const swsph::Error& e) {
-    state.SkipWithError(e.what());
-    return;
-  }
+  swsph::Solver* s = scene5(state, backend);
+  if (!s) return;
   const size_t n = size_t(state.range(0));
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> ux(0.0f, 20.0f), uz(0.0f, 12.4f);
@@ -50,13 +52,8 @@ void sample_points(benchmark::State& state, const char* backend) {
 }
 
 void height_field(benchmark::State& state, const char* backend) {
-  swsph::Solver* s = nullptr;
-  try {
-    s = scene5(backend);
-  } catch (const swsph::Error& e) {
-    state.SkipWithError(e.what());
-    return;
-  }
+  swsph::Solver* s = scene5(state, backend);
+  if (!s) return;
   const int n = int(state.range(0));
   for (auto _ : state) {
     swsph::HeightField h = s->height_field(n, n);

@@ -57,11 +57,8 @@ SWSPH_HD void commit_spawns(LiveCounters& k, int wanted, int accepted) {
 }
 
 // ---- emitters (sources.h) ----
-// `wanted` particles of a step's emitter layers; those that fit are written at
-// spawn_index(k, slot) with spawn_id(k, slot) for slot < accepted, then committed.
-SWSPH_HD int emissions_accepted(const LiveCounters& k, int wanted, int capacity) {
-  return spawns_accepted(k, wanted, capacity);
-}
+// `wanted` particles of a step's emitter layers: as with spawns, the spawns_accepted(k, wanted,
+// capacity) that fit are written at spawn_index(k, slot) with spawn_id(k, slot), then committed.
 SWSPH_HD void commit_emissions(LiveCounters& k, int wanted, int accepted) {
   k.n3 += accepted;
   k.next_id3 += accepted;

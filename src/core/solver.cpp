@@ -308,6 +308,12 @@ void Solver::apply_params(const Params& p) {
 // ---- sources, sinks and emitters (sources.h) ----
 
 namespace {
+// An index into one of the solver's lists of sources, emitters or bodies: refused naming what.
+void require_index(const char* call, const char* what, int index, size_t count) {
+  if (index < 0 || size_t(index) >= count)
+    throw Error(std::string(call) + ": no " + what + " " + std::to_string(index) + " (there are " +
+                std::to_string(count) + ")");
+}
 bool finite(std::initializer_list<float> v) {
   for (float x : v)
     if (!std::isfinite(x)) return false;
@@ -377,9 +383,7 @@ int Solver::add_source_2d(const Source2D& s) {
 }
 
 void Solver::set_source_2d(int index, const Source2D& s) {
-  if (index < 0 || size_t(index) >= sources_2d_.size())
-    throw Error("set_source_2d: no 2D source " + std::to_string(index) + " (there are " +
-                std::to_string(sources_2d_.size()) + ")");
+  require_index("set_source_2d", "2D source", index, sources_2d_.size());
   check_source_2d(s, "set_source_2d");
   std::vector<Source2D> next = sources_2d_;
   next[size_t(index)] = s;
@@ -394,9 +398,7 @@ int Solver::add_emitter(const Emitter3D& e) {
 }
 
 void Solver::set_emitter(int index, const Emitter3D& e) {
-  if (index < 0 || size_t(index) >= emitters_.size())
-    throw Error("set_emitter: no emitter " + std::to_string(index) + " (there are " +
-                std::to_string(emitters_.size()) + ")");
+  require_index("set_emitter", "emitter", index, emitters_.size());
   check_emitter(e, "set_emitter");
   emitters_[size_t(index)] = e;
 }
@@ -456,9 +458,7 @@ int Solver::add_body(const Body& b) {
 }
 
 void Solver::set_body(int index, const Body& b) {
-  if (index < 0 || size_t(index) >= bodies_.size())
-    throw Error("set_body: no body " + std::to_string(index) + " (there are " +
-                std::to_string(bodies_.size()) + ")");
+  require_index("set_body", "body", index, bodies_.size());
   check_body(b, "set_body");
   std::vector<Body> next = bodies_;
   next[size_t(index)] = b;
@@ -466,9 +466,7 @@ void Solver::set_body(int index, const Body& b) {
 }
 
 BodyForce Solver::body_force(int index) const {
-  if (index < 0 || size_t(index) >= bodies_.size())
-    throw Error("body_force: no body " + std::to_string(index) + " (there are " +
-                std::to_string(bodies_.size()) + ")");
+  require_index("body_force", "body", index, bodies_.size());
   std::vector<BodyShare> all(bodies_.size());
   {
     const DeviceScope on(*backend_);

@@ -389,9 +389,11 @@ void CpuBackend::integrate_2d() {
   const Fluid2D f = fluid2d();
   const int n = f.n;
   // the bodies' walls' pushes, summed per thread in particle order, then over the threads in order
+  // (per-thread sums kept between steps: no allocation on the step's path)
   const int nb = bodies_.count;
-  std::vector<std::vector<BodyShare>> pushes(size_t(thread_count()),
-                                             std::vector<BodyShare>(size_t(nb), BodyShare{}));
+  std::vector<std::vector<BodyShare>>& pushes = body_pushes_;
+  pushes.resize(size_t(thread_count()));
+  for (std::vector<BodyShare>& p : pushes) p.assign(size_t(nb), BodyShare{});
 #pragma omp parallel
   {
     std::vector<BodyShare>& mine = pushes[size_t(thread_index())];
@@ -425,7 +427,7 @@ void CpuBackend::integrate_2d() {
 
 void CpuBackend::emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v) {
   const int wanted = int(x.size());
-  const int accepted = emissions_accepted(counters_, wanted, cap3_);
+  const int accepted = spawns_accepted(counters_, wanted, cap3_);
   const Fluid3D d = f3_.view(cap3_, cap3_);
   for (int k = 0; k < accepted; ++k)
     init_particle_3d(d, spawn_index(counters_, k), x[size_t(k)], v[size_t(k)], spawn_id(counters_, k));

@@ -98,6 +98,7 @@ class CpuBackend final : public Backend {
   // bodies (bodies.h): the set the steps see and what each got in the last body stage
   BodySet bodies_{};
   std::vector<BodyShare> body_totals_;
+  std::vector<std::vector<BodyShare>> body_pushes_;  // integrate_2d's wall pushes, per thread
   // timers
   std::vector<double> seconds_ = std::vector<double>(kNumStages, 0.0);
   std::chrono::steady_clock::time_point t0_[kNumStages];

@@ -205,11 +205,11 @@ __global__ void k_emit_append(const Vec3* __restrict__ x, const Vec3* __restrict
                               int capacity, Fluid3D f3, const DeviceCounters* __restrict__ kc) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   const LiveCounters live = kc->live;
-  if (k >= emissions_accepted(live, wanted, capacity)) return;
+  if (k >= spawns_accepted(live, wanted, capacity)) return;
   init_particle_3d(f3, spawn_index(live, k), x[k], v[k], spawn_id(live, k));
 }
 __global__ void k_emit_commit(int wanted, int capacity, DeviceCounters* kc) {
-  commit_emissions(kc->live, wanted, emissions_accepted(kc->live, wanted, capacity));
+  commit_emissions(kc->live, wanted, spawns_accepted(kc->live, wanted, capacity));
 }
 }  // namespace
 
