@@ -160,6 +160,9 @@ int cmd_run(const Args& a) {
               c.n_ghosts);
   std::printf("  spawned %ld, deleted %ld, refused spawns %ld (capacity %d)\n", c.spawned, c.deleted,
               c.refused_spawns, scene.params.max_particles_3d);
+  if (c.landed || c.refused_landings)
+    std::printf("  landed %ld 3D particles on dry ground as 2D ones, refused %ld (2D capacity)\n",
+                c.landed, c.refused_landings);
   if (c.emitted || c.refused_emissions)
     std::printf("  emitted %ld 3D particles, refused %ld\n", c.emitted, c.refused_emissions);
   if (c.mass_added_2d > 0.0 || c.mass_removed_2d > 0.0)

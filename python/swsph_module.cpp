@@ -171,6 +171,8 @@ PYBIND11_MODULE(swsph, m) {
              d["refused_emissions"] = c.refused_emissions;
              d["mass_added_2d"] = c.mass_added_2d;
              d["mass_removed_2d"] = c.mass_removed_2d;
+             d["landed"] = c.landed;
+             d["refused_landings"] = c.refused_landings;
              return d;
            })
       .def("particles_2d",

@@ -19,7 +19,7 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | 
 SECONDS=0
 LD_LIBRARY_PATH=$NEW:${LD_LIBRARY_PATH:-} timeout 100 "$NEW/cuda_test_cuda_backend" > "$OUT/cuda_tests.txt" 2>&1
 echo "tests rc $? (${SECONDS}s)" | tee -a "$L"
-grep -E "^\[  PASSED|^\[  FAILED|Failure|64-bucket|excerpt|sources on both|bodies on both|device queries" \
+grep -E "^\[  PASSED|^\[  FAILED|Failure|64-bucket|excerpt|sources on both|bodies on both|landing on both|device queries" \
   "$OUT/cuda_tests.txt" | head -30 | tee -a "$L"
 for v in "$NEW" $BASE; do
   echo "=== swsph bench $v (${SECONDS}s)" | tee -a "$L"

@@ -45,6 +45,30 @@ inline swsph::Scene splash_basin(bool bumps) {
   return s;
 }
 
+// A block of 3D water (10 x 4 x 10 particles at 0.05 m) dropped 0.2 m onto dry ground, in a 2 m
+// basin whose 2D water (0.1 m deep) fills only a strip along x < 0.4.
+inline swsph::Scene dry_drop() {
+  using namespace swsph;
+  Scene s;
+  s.name = "dry_drop";
+  s.domain_min = {0.0f, -0.5f, 0.0f};
+  s.domain_max = {2.0f, 2.0f, 2.0f};
+  Water2D strip;
+  strip.min_x = 0.0f; strip.max_x = 0.4f; strip.min_z = 0.0f; strip.max_z = 2.0f;
+  strip.depth = 0.1f;
+  s.water_2d.push_back(strip);
+  Water3D block;
+  block.shape = Water3D::Shape::Block;
+  block.min = {1.25f, 0.2f, 0.75f};
+  block.max = {1.75f, 0.4f, 1.25f};
+  s.water_3d.push_back(block);
+  s.params.spacing_2d = 0.05f;
+  s.params.spacing_3d = 0.05f;
+  s.params.max_particles_3d = 5000;
+  s.params.ghosts = false;
+  return s;
+}
+
 // Two snapshots hold the same particles, bit for bit (ids, positions, velocities, masses, step).
 inline bool same_snapshot(const swsph::Snapshot& a, const swsph::Snapshot& b) {
   return a.id2 == b.id2 && a.x2 == b.x2 && a.z2 == b.z2 && a.y2 == b.y2 && a.vx2 == b.vx2 &&

@@ -12,6 +12,7 @@
 #include "core/step_sequence.h"
 #include "cpu/cpu_backend.h"
 #include "core/host_grid.h"
+#include "splash_basin.h"
 #include "test_util.h"
 #include "swsph/swsph.hpp"
 
@@ -199,13 +200,39 @@ TEST(Delete, BelowEveryNeighbourOnly) {
   std::vector<float> y(8, 0.2f);
   Hood hd = make_hood(c, {0.5f, 0.5f}, 0.2f, 0.2f, {0, 0}, 0.5f * c.delete_radius, y);
   const GridView2D g = hd.grid_view(c);
-  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.5f, 0.1f, 0.5f}), 9);
-  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.5f, 0.2f, 0.5f}), 0);  // not below (equal)
+  const Vec3 falling{0.0f, -2.0f, 0.0f};  // not at rest: the paper's rule alone
+  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.5f, 0.1f, 0.5f}, falling), 9);
+  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.5f, 0.2f, 0.5f}, falling), 0);  // equal
   // one neighbour lower than the particle: kept
   hd.f.s[size_t(hd.self == 0 ? 1 : 0)].y = 0.05f;
-  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.5f, 0.1f, 0.5f}), 0);
+  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.5f, 0.1f, 0.5f}, falling), 0);
   // no neighbour at all (dry land): kept
-  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.1f, -0.4f, 0.1f}), 0);
+  EXPECT_EQ(deletion_neighbours(c, g, hd.f.s.data(), {0.1f, -0.4f, 0.1f}, falling), 0);
+}
+
+// Dry landing (docs/hybrid.md): a 3D particle at rest (|v_y| < land_speed) is deleted where it
+// lies less than spacing_3d above every neighbour's surface, and lands where it rests on dry
+// ground; the paper's preset keeps the paper's rule.
+TEST(Delete, AtRestOnAThinLayerOrOnDryGround) {
+  SimConst c = table1_const();
+  ASSERT_TRUE(c.params.dry_landing);
+  std::vector<float> y(8, 0.2f);
+  Hood hd = make_hood(c, {0.5f, 0.5f}, 0.2f, 0.2f, {0, 0}, 0.5f * c.delete_radius, y);
+  const GridView2D g = hd.grid_view(c);
+  const Vec3* s = hd.f.s.data();
+  const float s3 = c.params.spacing_3d;
+  const Vec3 rest{1.0f, 0.9f * c.land_speed, 0.0f}, moving{0.0f, 1.1f * c.land_speed, 0.0f};
+  EXPECT_EQ(deletion_neighbours(c, g, s, {0.5f, 0.2f + 0.9f * s3, 0.5f}, rest), 9);
+  EXPECT_EQ(deletion_neighbours(c, g, s, {0.5f, 0.2f + 1.1f * s3, 0.5f}, rest), 0);
+  EXPECT_EQ(deletion_neighbours(c, g, s, {0.5f, 0.2f + 0.9f * s3, 0.5f}, moving), 0);
+  // no 2D neighbour: lands where it rests on the terrain (flat, at 0), not above it
+  EXPECT_EQ(deletion_neighbours(c, g, s, {0.1f, 0.9f * s3, 0.1f}, rest), kLands);
+  EXPECT_EQ(deletion_neighbours(c, g, s, {0.1f, 1.1f * s3, 0.1f}, rest), 0);
+  EXPECT_EQ(deletion_neighbours(c, g, s, {0.1f, 0.9f * s3, 0.1f}, moving), 0);
+  c.params.dry_landing = false;
+  EXPECT_EQ(deletion_neighbours(c, g, s, {0.5f, 0.2f + 0.9f * s3, 0.5f}, rest), 0);
+  EXPECT_EQ(deletion_neighbours(c, g, s, {0.1f, 0.9f * s3, 0.1f}, rest), 0);
+  EXPECT_EQ(preset_params("paper").dry_landing, false);
 }
 
 TEST(Delete, ShareIsEquation14) {
@@ -573,4 +600,111 @@ TEST(Run, CapacityReachedRunsToTheEnd) {
   for (size_t k = 0; k < sn.x3.size(); ++k)
     ASSERT_TRUE(std::isfinite(sn.x3[k]) && std::isfinite(sn.y3[k]) && std::isfinite(sn.z3[k]));
   for (size_t i = 0; i < sn.x2.size(); ++i) ASSERT_TRUE(std::isfinite(sn.y2[i]));
+}
+
+// ---- dry landing (docs/hybrid.md, "Dry landing") ----
+
+namespace {
+double mass_of(const Snapshot& sn, float m3) {
+  double m = 0.0;
+  for (float v : sn.mass2) m += v;
+  return m + double(sn.x3.size()) * m3;
+}
+}  // namespace
+
+// The drop lands on the dry floor and ends as 2D particles: the 3D count goes to zero, the 2D
+// count grows by as many as landed (ids kept), and the total mass holds to float rounding. The
+// water that lands on the first landed particles is deleted into them (eq. 14) and, where their
+// depth rises fast, spawns again (eq. 6): it all ends in the 2D layer.
+TEST(DryLanding, ADropOnDryGroundEndsAs2DParticles) {
+  Solver sv(swsph_test::dry_drop(), "cpu");
+  const Snapshot s0 = sv.snapshot();
+  const float m3 = sv.scene().params.mass_3d();
+  const double m0 = mass_of(s0, m3);
+  const long n2_0 = long(s0.x2.size()), n3_0 = long(s0.x3.size());
+  ASSERT_EQ(n3_0, 400);
+  sv.run(300);  // 1.5 s: the drop falls 0.2 m in 0.2 s and spreads
+  const Counters c = sv.counters();
+  const Snapshot s1 = sv.snapshot();
+  std::printf("dry drop: %ld landed, %ld deleted into 2D water, %ld left in 3D; 2D %ld -> %ld\n",
+              c.landed, c.deleted, c.n3d, n2_0, c.n2d);
+  EXPECT_EQ(c.n3d, 0) << "3D water left on the floor";
+  EXPECT_GE(c.landed, n3_0 / 4) << "the bottom layer was meant to land";
+  EXPECT_EQ(c.landed + c.deleted - c.spawned, n3_0);
+  EXPECT_EQ(c.n2d, n2_0 + c.landed);
+  EXPECT_EQ(c.refused_landings, 0);
+  EXPECT_NEAR(mass_of(s1, m3), m0, 1e-6 * m0);
+  // ids stay unique; the 2D particles with 3D ids (those from n2_0 on) are the landed ones
+  std::vector<int> ids2 = s1.id2;
+  std::sort(ids2.begin(), ids2.end());
+  EXPECT_TRUE(std::adjacent_find(ids2.begin(), ids2.end()) == ids2.end());
+  for (size_t i = 0; i < s1.x2.size(); ++i)
+    ASSERT_TRUE(std::isfinite(s1.y2[i]) && std::isfinite(s1.vx2[i]) && std::isfinite(s1.vz2[i]));
+  // The landed water stays where it fell: its 2D particles are away from the strip.
+  double cx = 0.0;
+  long nl = 0;
+  for (size_t i = 0; i < s1.x2.size(); ++i)
+    if (s1.id2[i] >= int(n2_0)) {
+      cx += s1.x2[i];
+      ++nl;
+    }
+  EXPECT_EQ(nl, c.landed);
+  ASSERT_GT(nl, 0);
+  EXPECT_NEAR(cx / double(nl), 1.5, 0.25) << "the landed water moved off";
+}
+
+// One 3D particle resting on dry ground with a horizontal velocity becomes one 2D particle with
+// its mass, id and horizontal velocity (momentum kept); in the paper's preset it stays 3D.
+TEST(DryLanding, OneParticleKeepsItsMassIdAndHorizontalMomentum) {
+  Scene s = swsph_test::dry_drop();
+  s.water_3d[0].min = {1.5f, 0.0f, 1.0f};
+  s.water_3d[0].max = {1.55f, 0.05f, 1.05f};
+  s.water_3d[0].velocity = {0.4f, 0.0f, -0.2f};
+  Solver sv(s, "cpu");
+  const Snapshot s0 = sv.snapshot();
+  ASSERT_EQ(s0.x3.size(), 1u);
+  sv.step();
+  const Snapshot s1 = sv.snapshot();
+  ASSERT_EQ(s1.x3.size(), 0u);
+  ASSERT_EQ(s1.x2.size(), s0.x2.size() + 1);
+  size_t k = s1.x2.size();
+  for (size_t i = 0; i < s1.x2.size(); ++i)
+    if (s1.id2[i] == s0.id3[0]) k = i;
+  ASSERT_LT(k, s1.x2.size()) << "the landed particle lost its id";
+  EXPECT_EQ(s1.mass2[k], sv.scene().params.mass_3d());
+  // the step's PBF finalize changes the velocity by gravity only (no neighbours, no friction)
+  EXPECT_NEAR(s1.vx2[k], 0.4f, 1e-4f);
+  EXPECT_NEAR(s1.vz2[k], -0.2f, 1e-4f);
+  EXPECT_EQ(sv.counters().landed, 1);
+
+  Scene paper = s;
+  paper.params.dry_landing = false;
+  Solver sp(paper, "cpu");
+  sp.run(20);
+  EXPECT_EQ(sp.counters().n3d, 1);
+  EXPECT_EQ(sp.counters().landed, 0);
+}
+
+// A 2D capacity with room for 10 landings: 10 land, the rest are refused, counted and stay 3D.
+TEST(DryLanding, CapacityRefusesAndCounts) {
+  Scene s = swsph_test::dry_drop();
+  Solver probe(s, "cpu");
+  const long n2_0 = probe.counters().n2d;
+  s.params.max_particles_2d = int(n2_0) + 10;
+  Solver sv(s, "cpu");
+  const double m0 = mass_of(sv.snapshot(), s.params.mass_3d());
+  sv.run(120);
+  const Counters c = sv.counters();
+  EXPECT_EQ(c.landed, 10);
+  EXPECT_EQ(c.n2d, n2_0 + 10);
+  EXPECT_GT(c.refused_landings, 0);
+  EXPECT_GT(c.n3d, 0);
+  EXPECT_NEAR(mass_of(sv.snapshot(), s.params.mass_3d()), m0, 1e-6 * m0);
+  s.params.max_particles_2d = int(n2_0) - 1;
+  try {
+    Solver bad(s, "cpu");
+    FAIL() << "a 2D capacity below the scene's 2D water was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("max_particles_2d"), std::string::npos) << e.what();
+  }
 }

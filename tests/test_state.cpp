@@ -27,7 +27,7 @@ struct CpuRun {
   StepPlan plan;
   CpuBackend b;
   explicit CpuRun(const Scene& s)
-      : c(make_sim_const(s)), init(make_initial_state(s, c)), plan(make_step_plan(c, true)) {
+      : c(make_sim_const(s)), init(make_initial_state(s, c)), plan(make_step_plan(c, init.capacity_2d)) {
     plan.timers = false;
     b.upload(init, c);
     prime(b);

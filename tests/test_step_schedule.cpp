@@ -31,7 +31,7 @@ TEST(StepSchedule, SideWorkDoesNotRaceTheStagesAfterItsForkPoint) {
     ASSERT_FALSE(later.empty()) << "side work " << kind << " forks after the last stage";
     for (int st : later) {
       if (kind == kSideGhosts && st == kGhosts) continue;  // the side work itself
-      const StageAccess& a = stage_access(st);
+      const StageAccess a = stage_access(st, !w.fixed_2d_only);
       const unsigned raw = a.writes & w.access.reads, war = a.reads & w.access.writes,
                      waw = a.writes & w.access.writes;
       EXPECT_EQ(raw, 0u) << stage_name(st) << " writes " << data_names(raw)
@@ -55,6 +55,11 @@ TEST(StepSchedule, TheCheckFindsARace) {
   EXPECT_EQ(side_work_after(kDensity2D), int(kSideGhosts));
   EXPECT_EQ(side_work_after(kIntegrate2D), int(kSideNextSort2D));
   EXPECT_EQ(side_work_after(kForces2D), int(kNumSideWork));
+  // Where dry landings add 2D particles after integrate_2d, the next step's sort must wait.
+  const SideWork& sort = side_work(kSideNextSort2D);
+  EXPECT_TRUE(sort.fixed_2d_only);
+  EXPECT_NE(stage_access(kDeleteCouple, true).writes & sort.access.reads, 0u);
+  EXPECT_EQ(stage_access(kDeleteCouple, false).writes & sort.access.reads, 0u);
 }
 
 TEST(StepSchedule, EveryStageDeclaresWhatItWrites) {

@@ -55,8 +55,12 @@ struct Params {
   float k_steep = 0.2f;
   MassMode mass_mode = MassMode::Conserve;
 
-  // --- deletion (docs/paper.md §4) ---
+  // --- deletion (docs/paper.md §4) and dry landing (docs/hybrid.md, "Dry landing") ---
   float delete_radius_ratio = 1.0f;  // l2D / 2D support radius
+  bool dry_landing = true;           // 3D water at rest on dry ground joins the 2D layer
+                                     // (the paper's preset: off, 3D particles stay 3D)
+  float land_speed_ratio = 0.5f;     // at rest: |v_y| below this x sqrt(g spacing_3d)
+  int max_particles_2d = 0;          // capacity of the 2D arrays (0: automatic, coupling.h)
 
   // --- ghost particles (docs/paper.md §5, eq. 15) ---
   bool ghosts = true;
@@ -109,7 +113,8 @@ SWSPH_API std::vector<std::string> run_time_params();
 // own "params". "default" is Params{}; "paper" is the paper's rules where they differ from the
 // defaults: wall_contact "stop" (a 2D particle touching a wall stops) and speed_limit_2d 1 (the
 // sqrt(g h) clamp), which the defaults leave off because they change the flow with the channel's
-// width and forbid supercritical flow (docs/equations.md, "Walls and the speed clamp").
+// width and forbid supercritical flow (docs/equations.md, "Walls and the speed clamp"); and
+// dry_landing off (3D water that lands on dry ground stays 3D; docs/hybrid.md, "Dry landing").
 SWSPH_API Params preset_params(const std::string& name);
 SWSPH_API std::vector<std::string> preset_names();
 // Checks relations between parameters (gamma_top <= gamma_steep, ...). Throws swsph::Error.

@@ -38,6 +38,8 @@ struct Counters {
   long refused_emissions = 0;  // emitted particles refused because max_particles_3d was reached
   double mass_added_2d = 0;    // kg added to the 2D layer by sources since the start
   double mass_removed_2d = 0;  // kg removed from it by sinks (positive)
+  long landed = 0;             // 3D particles that came to rest on dry ground and became 2D
+  long refused_landings = 0;   // landings refused because max_particles_2d was reached
 };
 
 // What the water did to a body in the last step (Solver::body_force): force (N) and torque about
@@ -51,8 +53,9 @@ struct BodyForce {
 // The memory a solver's backend holds for the simulation (device memory on a GPU; the mesher's
 // buffers and pinned host staging are not counted), by what it grows with.
 struct MemoryUse {
-  double bytes_per_2d = 0;  // per 2D particle: its fields (both buffer sets on a GPU), sort and
-                            // coupling scratch
+  double bytes_per_2d = 0;  // per unit of 2D capacity (the 2D count, or max_particles_2d where
+                            // dry landings can add particles): its fields (both buffer sets on a
+                            // GPU), sort and coupling scratch
   double bytes_per_3d = 0;  // per unit of 3D capacity (max_particles_3d): fields, sort, PBF lists
   size_t grids = 0;         // the neighbour grids' bucket tables (grid_buckets)
   size_t other = 0;         // boundary particles, ghosts, sort temporaries, counters

@@ -12,10 +12,11 @@
 extern "C" {
 #endif
 
-/* 3: sources, sinks, emitters and bodies; the emitters' and sources' counters in swsph_counts.
+/* 4: dry landing: landed and refused_landings in swsph_counts (the 2D count can grow).
+ * 3: sources, sinks, emitters and bodies; the emitters' and sources' counters in swsph_counts.
  * 2: counts are int64_t; swsph_sizeof_*, swsph_version, swsph_create_from_json and _with_options,
  * single-array copies, device arrays, run-time parameters, save and restore added */
-#define SWSPH_C_API_VERSION 3
+#define SWSPH_C_API_VERSION 4
 
 typedef struct swsph_solver swsph_solver; /* opaque */
 
@@ -32,6 +33,7 @@ typedef struct {
   int64_t spawned, refused_spawns, deleted, ghosts_dropped;
   int64_t emitted, refused_emissions;   /* 3D particles sent by emitters, and refused (full) */
   double mass_added_2d, mass_removed_2d; /* kg added by 2D sources, removed by sinks */
+  int64_t landed, refused_landings;     /* 3D particles that became 2D on dry ground, refused (full) */
 } swsph_counts;
 
 /* One particle array (swsph_copy_array), as swsph::ParticleArray. */

@@ -24,6 +24,7 @@ struct InitialState {
   std::vector<int> boundary_cell_end;
   std::vector<Vec3> x3, v3;
   std::vector<float> height_map;  // samples the TerrainView of SimConst refers to
+  int capacity_2d = 0;            // entries of the 2D arrays, at least x2.size() (capacity_2d)
 };
 
 enum Stage : int {
@@ -64,7 +65,8 @@ class Backend {
   virtual void write_state(const ParticleState& s) = 0;
   // Live counts and cumulative counters (may synchronise with a device).
   virtual LiveCounters live_counters() const = 0;
-  virtual long count_2d() const = 0;
+  virtual long count_2d() const = 0;     // live 2D particles (may synchronise with a device)
+  virtual long capacity_2d() const = 0;  // entries of the 2D arrays (InitialState::capacity_2d)
   virtual long count_boundary() const = 0;
 
   // The public snapshot (kSnapshotParts of read_state) and counters, for every backend.

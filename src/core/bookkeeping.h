@@ -8,13 +8,16 @@
 namespace swsph {
 
 struct LiveCounters {
+  int n2;          // live 2D particles (more after dry landings, coupling.h)
   int n3;          // live 3D particles
   int n_ghosts;    // ghosts written by the last ghost stage
   int next_id3;    // the id the next spawned 3D particle gets
   int peak_n3;     // the most live 3D particles at the end of a step since the start
   unsigned long long spawned;         // 3D particles created since the start
   unsigned long long refused_spawns;  // spawns refused because the 3D arrays were full
-  unsigned long long deleted;         // 3D particles deleted back into the 2D layer
+  unsigned long long deleted;         // 3D particles deleted back into the 2D layer (eq. 14)
+  unsigned long long landed;          // 3D particles that became 2D particles (dry landing)
+  unsigned long long refused_landings;  // landings refused because the 2D arrays were full
   unsigned long long ghosts_dropped;  // ghosts beyond the ghost capacity
   unsigned long long emitted;            // 3D particles sent by emitters
   unsigned long long refused_emissions;  // emitted particles refused because the 3D arrays were full
@@ -24,13 +27,15 @@ struct LiveCounters {
 
 // Particle ids are unique across kinds and kept for a particle's lifetime: the n2 2D particles
 // have ids 0 .. n2-1, the initial 3D particles n2 .. n2+n3-1, and each spawned 3D particle the
-// next id after those (a deleted particle's id is not handed out again).
+// next id after those (a deleted particle's id is not handed out again). A 3D particle that lands
+// keeps its id as a 2D particle: it is the same water.
 SWSPH_HD int initial_id_2d(int i) { return i; }
 SWSPH_HD int initial_id_3d(int n2, int i) { return n2 + i; }
 // The counters of a state that holds n2 2D and n3 3D particles with their initial ids and
 // nothing else.
 SWSPH_HD LiveCounters initial_counters(int n2, int n3) {
   LiveCounters k{};
+  k.n2 = n2;
   k.n3 = n3;
   k.peak_n3 = n3;
   k.next_id3 = initial_id_3d(n2, n3);
@@ -71,13 +76,41 @@ SWSPH_HD void count_source_mass(double& added, double& removed, float dm) {
   else removed -= double(dm);
 }
 
-// ---- deletion (docs/paper.md §4) ----
-// A stable compaction keeps `kept` of the n3 particles; the others were deleted.
-SWSPH_HD int deleted_count(const LiveCounters& k, int kept) { return k.n3 - kept; }
-SWSPH_HD void commit_deletion(LiveCounters& k, int kept) {
-  k.deleted += (unsigned long long)(k.n3 - kept);
-  k.n3 = kept;
-  if (kept > k.peak_n3) k.peak_n3 = kept;
+// ---- deletion (docs/paper.md §4) and dry landing (docs/hybrid.md) ----
+// Each live 3D particle k is kept, deleted (eq. 14) or wants to land. With the exclusive prefix
+// counts before k of the kept ones (kept_before) and of those that want to land (land_before),
+// the step's first `accepted` landings fit the 2D arrays and become 2D particles
+// [n2, n2 + accepted) in 3D-index order; the refused ones stay 3D particles, in order with the
+// kept ones, and are counted.
+// n2: the 2D particles before the step's landings.
+SWSPH_HD int landings_accepted(int n2, int wanted, int capacity_2d) {
+  const int room = capacity_2d - n2;
+  return wanted < room ? wanted : room;
+}
+// The refused landings before k (land_before counts accepted and refused alike).
+SWSPH_HD int refused_before(int land_before, int accepted) {
+  return land_before > accepted ? land_before - accepted : 0;
+}
+// Where a 3D particle that stays (kept, or its landing refused) goes in the compaction.
+SWSPH_HD int stay_slot(int kept_before, int land_before, int accepted) {
+  return kept_before + refused_before(land_before, accepted);
+}
+// The index of an eq. 14 deletion among the step's deletions, in 3D-index order.
+SWSPH_HD int deletion_slot(int k, int kept_before, int land_before) {
+  return k - kept_before - land_before;
+}
+// The deletions of a step whose compaction keeps `stay` of the n3 particles and lands `accepted`.
+SWSPH_HD int deleted_count(const LiveCounters& k, int stay, int accepted) {
+  return k.n3 - stay - accepted;
+}
+// After the compaction and every landed 2D particle are written.
+SWSPH_HD void commit_deletion(LiveCounters& k, int stay, int land_wanted, int accepted) {
+  k.deleted += (unsigned long long)deleted_count(k, stay, accepted);
+  k.landed += (unsigned long long)accepted;
+  k.refused_landings += (unsigned long long)(land_wanted - accepted);
+  k.n2 += accepted;
+  k.n3 = stay;
+  if (stay > k.peak_n3) k.peak_n3 = stay;
 }
 
 // ---- ghosts (docs/paper.md §5, eq. 15) ----

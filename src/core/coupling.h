@@ -113,19 +113,51 @@ SWSPH_HD bool spawn_candidate(const SimConst& c, const GridView2D& grid, const F
 // ---------------------------------------------------------------------------------------------
 // Deletion and momentum transfer (docs/paper.md §4, Fig. 4)
 
-// Number of 2D neighbours j with |s_j,xz - x_xz| < l2D when the 3D particle at x lies below the
-// surface of every one of them (y < y_j); 0 when it does not, or when it has no neighbour (a
-// splash over dry land stays a 3D particle).
-SWSPH_HD int deletion_neighbours(const SimConst& c, const GridView2D& grid, const Vec3* s, Vec3 x) {
+// Dry landing (docs/hybrid.md, "Dry landing"): a 3D particle is at rest when its vertical speed
+// is below land_speed = land_speed_ratio sqrt(g spacing_3d) and dry_landing is on.
+SWSPH_HD bool at_rest_3d(const SimConst& c, Vec3 v) {
+  return c.params.dry_landing && fabsf(v.y) < c.land_speed;
+}
+
+// What deletion_neighbours returns for a 3D particle at rest on dry ground: no 2D neighbour
+// within l2D and less than spacing_3d above the terrain. It becomes a 2D particle (land_2d).
+constexpr int kLands = -1;
+
+// The deletion test of a 3D particle at x with velocity v. The paper's rule: the number N of 2D
+// neighbours j with |s_j,xz - x_xz| < l2D when x lies below the surface of every one of them
+// (y < y_j), else 0. A particle at rest is also deleted when it lies less than spacing_3d above
+// every neighbour's surface (3D water settled on a thin 2D layer), and lands (kLands) where it
+// rests on dry ground. Without dry landing a splash over dry land stays a 3D particle.
+SWSPH_HD int deletion_neighbours(const SimConst& c, const GridView2D& grid, const Vec3* s, Vec3 x,
+                                 Vec3 v) {
+  const bool rest = at_rest_3d(c, v);
+  const float lift = rest ? c.params.spacing_3d : 0.0f;
   int n = 0;
   // Stops at the first neighbour whose surface is not above x: most 3D particles are in the air.
   bool below_all = true;
   for_each_neighbor(grid, s, Vec2{x.x, x.z}, c.delete_radius, [&](int j, Vec2, float) {
-    below_all = x.y < s[j].y;
+    below_all = x.y < s[j].y + lift;
     ++n;
     return below_all;
   });
+  if (n == 0)
+    return rest && x.y - c.terrain.height(Vec2{x.x, x.z}) < c.params.spacing_3d ? kLands : 0;
   return below_all ? n : 0;
+}
+
+// The 2D particle a landed 3D particle (x, v, id) becomes in slot k: its mass m3D, its horizontal
+// velocity (the vertical momentum goes into the ground, as in a collision with restitution 0), its
+// id, and the density of its own mass alone (so that the boundary pass before its first density
+// pass divides by no zero). Its depth is 0 until that density pass, which then also takes the new
+// depth as the previous one (store_density_2d): a landing is no rise (eq. 6).
+SWSPH_HD void land_2d(const SimConst& c, const Fluid2D& d, int k, Vec3 x, Vec3 v, int id) {
+  visit_fields_2d([&](FieldInfo, auto* a) { a[k] = {}; }, d);
+  d.x[k] = Vec2{x.x, x.z};
+  d.u[k] = Vec2{v.x, v.z};
+  d.m[k] = c.mass_3d;
+  d.rho[k] = c.mass_3d * SwKernel(c.support_2d).W(0.0f);
+  d.s[k] = Vec3{x.x, c.terrain.height(Vec2{x.x, x.z}), x.z};
+  d.id[k] = id;
 }
 
 // Eq. 14's share for one neighbour: momentum (m3D / N) (u3D_xz + |u3D_y| r_xz / |r_xz|), with

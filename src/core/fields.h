@@ -56,7 +56,8 @@ enum FieldRole : int { kState = 0, kScratch = 1 };
 #define SWSPH_FIELD_POINTER(T, name, role, doc) T* name;
 struct Fluid2D {
   SWSPH_FIELDS_2D(SWSPH_FIELD_POINTER)
-  int n;  // particles
+  int n;  // particles; on the GPU, where dry landings can add some, the arrays' capacity
+  const int* n_step = nullptr;  // there: this step's 2D count, in device memory
 };
 struct Fluid3D {
   SWSPH_FIELDS_3D(SWSPH_FIELD_POINTER)
@@ -64,6 +65,10 @@ struct Fluid3D {
   int capacity;  // entries each array holds
 };
 #undef SWSPH_FIELD_POINTER
+
+// The 2D particles a stage of this step runs over (dry landings append theirs after the step's
+// 2D stages, coupling.h).
+SWSPH_HD int step_count(const Fluid2D& f) { return f.n_step ? *f.n_step : f.n; }
 
 // Boundary particles on the domain walls and inside obstacles (static positions, sorted by cell
 // once at setup). Their mass follows the depth of the water next to them, so that the density

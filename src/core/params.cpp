@@ -144,6 +144,16 @@ const std::vector<Entry>& entries() {
     }
     t.push_back(real("delete_radius_ratio", "1", &P::delete_radius_ratio, 0.1, 1.0,
                      "deletion neighbourhood radius l2D in units of the 2D support radius"));
+    t.push_back(boolean("dry_landing", &P::dry_landing,
+                        "3D water at rest on dry ground becomes 2D particles, and at rest just above "
+                        "the 2D surface is deleted into it (docs/hybrid.md; preset paper: off)"));
+    t.push_back(real("land_speed_ratio", "1", &P::land_speed_ratio, 0.0, 100.0,
+                     "a 3D particle is at rest when its vertical speed is below land_speed_ratio "
+                     "sqrt(g spacing_3d)"));
+    t.push_back(integer("max_particles_2d", "1", &P::max_particles_2d, 0, 1 << 23,
+                        "capacity of the 2D arrays; landings beyond it are refused (0: the initial "
+                        "2D count plus a quarter of it, at least 4096, where dry_landing is on and "
+                        "the scene has 2D water; else the initial count)"));
 
     t.push_back(boolean("ghosts", &P::ghosts, "produce ghost particles for meshing (eq. 15)"));
     t.push_back(real("k_ghost", "1", &P::k_ghost, 0.0, 16.0,
@@ -195,8 +205,8 @@ const char* const kRunTimeParams[] = {
     "wall_contact", "pbf_iterations", "pbf_gradient", "pbf_relaxation", "scorr_k", "scorr_n",
     "scorr_dq", "xsph_c", "vorticity_eps", "collision_restitution", "collision_friction",
     "alpha_height", "gamma_3d", "gamma_top", "gamma_steep", "k_top", "k_steep",
-    "delete_radius_ratio", "k_ghost", "gamma_ghost_ratio", "ssm_grid_px", "ssm_radius_ratio",
-    "ssm_zmax_ratio", "ssm_filter_passes", "ssm_silhouette_passes", "body_stiffness"};
+    "delete_radius_ratio", "land_speed_ratio", "k_ghost", "gamma_ghost_ratio", "ssm_grid_px",
+    "ssm_radius_ratio", "ssm_zmax_ratio", "ssm_filter_passes", "ssm_silhouette_passes", "body_stiffness"};
 
 const std::vector<ParamInfo>& params_table() {
   static const std::vector<ParamInfo> infos = [] {
@@ -218,6 +228,7 @@ Params preset_params(const std::string& name) {
   if (name == "paper") {
     p.wall_contact = WallContact::Stop;
     p.speed_limit_2d = 1.0f;
+    p.dry_landing = false;
     return p;
   }
   throw Error("unknown preset '" + name + "' (expected default, paper)");

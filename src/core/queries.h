@@ -49,7 +49,7 @@ SWSPH_HD WaterSample sample_water_at(const SimConst& c, const FluidNb& fluid_nb,
                                      const BoundaryNb& bnd_nb, const Boundary2D& b, Vec2 p) {
   const bool inside = p.x >= c.domain_min.x && p.x <= c.domain_max.x && p.z >= c.domain_min.z &&
                       p.z <= c.domain_max.z;  // false for NaN
-  if (!inside || f.n == 0) {
+  if (!inside || step_count(f) == 0) {
     WaterSample dry;
     const bool finite_p = fabsf(p.x) < 1e30f && fabsf(p.z) < 1e30f;  // false for NaN
     dry.surface = finite_p ? c.terrain.height(p) : 0.0f;

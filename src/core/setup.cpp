@@ -111,6 +111,7 @@ SimConst make_sim_const(const Scene& s) {
   c.scorr_w_dq = poly6_W<3>(dq * dq, c.support_3d);
 
   c.delete_radius = p.delete_radius();
+  c.land_speed = p.land_speed_ratio * std::sqrt(p.gravity * p.spacing_3d);
   c.gamma_ghost = p.gamma_ghost_ratio * p.radius_2d();
   c.ghost_spacing = p.radius_2d();
 
@@ -233,6 +234,18 @@ namespace {
 }
 }  // namespace
 
+int capacity_2d(const Params& p, int n2) {
+  if (p.max_particles_2d > 0) {
+    if (p.max_particles_2d < n2)
+      throw Error("max_particles_2d = " + std::to_string(p.max_particles_2d) + " is below the " +
+                  std::to_string(n2) + " 2D particles the scene's water_2d fills");
+    return p.max_particles_2d;
+  }
+  if (!p.dry_landing || p.max_particles_3d == 0 || n2 == 0) return n2;
+  const long long cap = (long long)n2 + std::max(n2 / 4, 4096);
+  return int(std::min(cap, (long long)kMax2DParticles));
+}
+
 InitialState make_initial_state(const Scene& scene, const SimConst& c) {
   InitialState st;
   if (scene.terrain.type == TerrainDesc::Type::HeightMap) st.height_map = scene.terrain.heights;
@@ -329,6 +342,8 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
           st.v3.push_back({w.velocity[0], w.velocity[1], w.velocity[2]});
         }
   }
+
+  st.capacity_2d = capacity_2d(c.params, int(st.x2.size()));
 
   // Boundary particles never move: sorted by cell here, once, for both backends.
   HostGrid gb;

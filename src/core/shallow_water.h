@@ -70,15 +70,19 @@ SWSPH_HD Vec3 surface_point(const SimConst& c, Vec2 x, float h) {
 }
 
 // What the density pass writes for particle i from its density rho: the last step's depth and
-// surface point, then density, 1/density, depth and surface point.
+// surface point, then density, 1/density, depth and surface point. A particle of depth 0 has no
+// last step (a landed 3D particle, coupling.h: land_2d; every other particle's depth holds at
+// least its own mass): its last depth and surface are the new ones.
 SWSPH_HD void store_density_2d(const SimConst& c, const Fluid2D& f, int i, float rho) {
-  f.h_prev[i] = f.h[i];
-  f.s_prev[i] = f.s[i];
   const float h = depth_from_density(c, rho);
+  const Vec3 s = surface_point(c, f.x[i], h);
+  const bool fresh = !(f.h[i] > 0.0f);
+  f.h_prev[i] = fresh ? h : f.h[i];
+  f.s_prev[i] = fresh ? s : f.s[i];
   f.rho[i] = rho;
   f.inv_rho[i] = 1.0f / rho;
   f.h[i] = h;
-  f.s[i] = surface_point(c, f.x[i], h);
+  f.s[i] = s;
 }
 
 // Acceleration, eq. 5 with rho0 in the denominator:

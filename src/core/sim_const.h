@@ -29,6 +29,8 @@ struct SimConst {
   float scorr_k_lambda;  // tensile correction strength in units of lambda (m^2) = scorr_k / that sum
   float scorr_w_dq;      // poly6 W(scorr_dq * support_3d)
   float delete_radius;   // l2D = delete_radius_ratio support_2d
+  float land_speed;      // a 3D particle is at rest below this vertical speed (coupling.h)
+                         //   = land_speed_ratio sqrt(g spacing_3d)
   float gamma_ghost;     // ghost displacement threshold = gamma_ghost_ratio r2D
   float ghost_spacing;   // distance between ghosts on a segment = r2D
 

@@ -116,7 +116,7 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
   const InitialState init = make_initial_state(scene_, c);
   if (init.x2.empty() && init.x3.empty() && scene_.emitters.empty())
     throw Error("scene '" + scene_.name + "': no water (no 2D or 3D particle was filled)");
-  plan_ = std::make_unique<StepPlan>(make_step_plan(c, !init.x2.empty()));
+  plan_ = std::make_unique<StepPlan>(make_step_plan(c, init.capacity_2d));
   fingerprint_ = scene_fingerprint(scene_);
   built_params_ = scene_.params;
   query_ = std::make_unique<QueryData>();
@@ -251,7 +251,7 @@ void Solver::restore(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error("restore: cannot open " + path + ": " + std::strerror(errno));
   StateFileHeader h;
-  const StateLimits limits{backend_->count_2d(), backend_->count_boundary(),
+  const StateLimits limits{backend_->capacity_2d(), backend_->count_boundary(),
                            scene_.params.max_particles_3d, scene_.params.max_ghosts};
   const ParticleState s = read_state_file(in, fingerprint_, limits, &h, "restore: " + path);
   Params p = built_params_;  // the saved run-time parameters, checked before anything changes
@@ -289,7 +289,7 @@ void Solver::apply_params(const Params& p) {
   next.params = p;
   SimConst c = make_sim_const(next);
   c.sources_2d = query_->c.sources_2d;  // the sources and bodies set through the API stay
-  StepPlan plan = make_step_plan(c, backend_->count_2d() > 0);
+  StepPlan plan = make_step_plan(c, backend_->capacity_2d());
   plan.bodies = plan_->bodies;
   const DeviceScope on(*backend_);
   if ((p.dt != scene_.params.dt || p.gravity != scene_.params.gravity) && backend_->count_2d() > 0) {

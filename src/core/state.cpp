@@ -25,8 +25,9 @@ ParticleState initial_particle_state(const InitialState& s) {
 void check_counts_fit(const std::string& what, long n2, long n_boundary, long n3, long n_ghosts,
                       const StateLimits& lim) {
   auto refuse = [&](const std::string& why) { throw Error(what + ": " + why); };
-  if (n2 != lim.n2)
-    refuse("holds " + std::to_string(n2) + " 2D particles, the solver " + std::to_string(lim.n2));
+  if (n2 < 0 || n2 > lim.capacity_2d)
+    refuse("holds " + std::to_string(n2) + " 2D particles, more than the solver's 2D capacity " +
+           std::to_string(lim.capacity_2d) + " (max_particles_2d)");
   if (n_boundary != lim.n_boundary)
     refuse("holds " + std::to_string(n_boundary) + " boundary masses, the solver has " +
            std::to_string(lim.n_boundary) + " boundary particles");
@@ -41,7 +42,7 @@ void check_counts_fit(const std::string& what, long n2, long n_boundary, long n3
 void check_state_fits(const ParticleState& s, const StateLimits& lim) {
   const std::string what = "particle state";
   check_counts_fit(what, s.n2, long(s.boundary_mass.size()), s.n3, long(s.ghosts.size()), lim);
-  if (s.counters.n3 != s.n3 || s.counters.n_ghosts != int(s.ghosts.size()))
+  if (s.counters.n2 != s.n2 || s.counters.n3 != s.n3 || s.counters.n_ghosts != int(s.ghosts.size()))
     throw Error(what + ": its counters do not match its particle counts");
   bool sized = true;
   visit_fields_2d([&](FieldInfo, const auto& a) { sized &= long(a.size()) == long(s.n2); }, s.f2);
@@ -160,6 +161,8 @@ Counters public_counters(const LiveCounters& k, long n2, long n_boundary) {
   c.refused_emissions = long(k.refused_emissions);
   c.mass_added_2d = k.mass_added_2d;
   c.mass_removed_2d = k.mass_removed_2d;
+  c.landed = long(k.landed);
+  c.refused_landings = long(k.refused_landings);
   return c;
 }
 

@@ -59,7 +59,7 @@ ParticleState initial_particle_state(const InitialState& s);
 
 // What a solver's backend holds: the counts a state must have and the capacities it must fit.
 struct StateLimits {
-  long n2, n_boundary, capacity_3d, capacity_ghosts;
+  long capacity_2d, n_boundary, capacity_3d, capacity_ghosts;
 };
 // Refuses (swsph::Error "WHAT: ..." naming the mismatch) counts that do not fit the limits: the
 // one check of write_state on both backends and of the state-file reader (before it allocates).

@@ -104,12 +104,14 @@ struct Reader {
 
 uint64_t scene_fingerprint(const Scene& s) {
   Fnv f;
-  // Parameters added with format version 3 count only where they differ from their defaults, so
-  // a scene keeps the fingerprint that files of earlier builds hold.
+  // Parameters added with format versions 3 and 4 count only where they differ from their
+  // defaults, so a scene at those defaults keeps the fingerprint that files of earlier builds hold.
   static const Params defaults;
   for (const ParamInfo& p : params_table()) {
-    const bool added_in_v3 = p.name == "grid_buckets" || p.name == "body_stiffness";
-    if (added_in_v3 && get_param(s.params, p.name) == get_param(defaults, p.name)) continue;
+    const bool added_later = p.name == "grid_buckets" || p.name == "body_stiffness" ||
+                             p.name == "dry_landing" || p.name == "land_speed_ratio" ||
+                             p.name == "max_particles_2d";
+    if (added_later && get_param(s.params, p.name) == get_param(defaults, p.name)) continue;
     f.bytes(p.name.data(), p.name.size());
     f.add(get_param(s.params, p.name));
   }
@@ -192,6 +194,8 @@ void write_state_file(std::ostream& out, const StateFileHeader& h, const Particl
     w.put(uint64_t(c));
   w.put(k.mass_added_2d);
   w.put(k.mass_removed_2d);
+  w.put(uint64_t(k.landed));
+  w.put(uint64_t(k.refused_landings));
   visit_fields_2d([&](FieldInfo fi, const auto& a) { w.array(fi.name, a); }, s.f2);
   visit_fields_3d([&](FieldInfo fi, const auto& a) { w.array(fi.name, a); }, s.f3);
   w.array("boundary_mass", s.boundary_mass);
@@ -270,6 +274,7 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
   ParticleState s;
   s.n2 = int(n2);
   s.n3 = int(n3);
+  s.counters.n2 = int(n2);
   s.counters.n3 = int(n3);
   s.counters.n_ghosts = int(ng);
   s.counters.next_id3 = int(r.get<int64_t>("the counters"));
@@ -282,6 +287,10 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
     s.counters.refused_emissions = r.get<uint64_t>("the counters");
     s.counters.mass_added_2d = r.get<double>("the counters");
     s.counters.mass_removed_2d = r.get<double>("the counters");
+  }
+  if (version >= 4) {
+    s.counters.landed = r.get<uint64_t>("the counters");
+    s.counters.refused_landings = r.get<uint64_t>("the counters");
   }
   visit_fields_2d(
       [&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n2), fi.role == kScratch); }, s.f2);

@@ -14,8 +14,9 @@
 
 namespace swsph {
 
-// 3: sources, emitters and their counters; 2: the run-time parameters; 1 and 2 are read too
-constexpr uint32_t kStateFileVersion = 3;
+// 4: the dry-landing counters; 3: sources, emitters and their counters; 2: the run-time
+// parameters; 1 to 3 are read too
+constexpr uint32_t kStateFileVersion = 4;
 
 struct StateFileHeader {
   uint64_t scene_fingerprint = 0;  // scene_fingerprint() of the scene that produced the state

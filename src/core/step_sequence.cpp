@@ -83,27 +83,34 @@ const StageAccess kAccess[kNumStages] = {
     /* grid_3d */ {kData3D | kDataSpawnCounts, kData3D | kDataSpawnCounts},
     /* iterate_3d */ {kData3D | kDataSpawnCounts, kData3D},
     /* finalize_3d */ {kData3D | kDataSpawnCounts, kData3D},
-    /* delete_couple */
+    /* delete_couple: and the 2D particles it lands, where the 2D count can grow */
     {kData2DSurface | kData2DOrder | kData2DMass | kData2DVelocity | kData3D | kDataSpawnCounts,
-     kData2DMass | kData2DVelocity | kData3D | kDataSpawnCounts},
+     k2DState | kData3D | kDataSpawnCounts},
     /* ghosts */ {kData2DSurface, kDataGhosts},
     /* bodies_2d: the head and its push (scratch of the acceleration group), added to a */
     {kData2DPosition | kData2DMass | kData2DDepth | kData2DSurface | kData2DAccel | kData2DOrder,
      kData2DAccel},
 };
 
+// What delete_couple writes only where it lands 3D particles as 2D ones.
+constexpr unsigned kLandingWrites = kData2DPosition | kData2DDepth | kData2DSurface;
+
 const SideWork kSideWork[kNumSideWork] = {
-    {kSideGhosts, kDensity2D, kAccess[kGhosts],
-     "the ghosts read only the surface points, which density_2d writes last in a step"},
-    {kSideNextSort2D, kIntegrate2D, {kData2DPosition | kData2DOrder, kData2DNextOrder},
-     "the next step's 2D sort keys need only the positions, which integrate_2d writes last"},
+    {kSideGhosts, kDensity2D, kAccess[kGhosts], false,
+     "the ghosts read only the surface points of this step's 2D particles, which density_2d "
+     "writes last in a step (landed particles come after them)"},
+    {kSideNextSort2D, kIntegrate2D, {kData2DPosition | kData2DOrder, kData2DNextOrder}, true,
+     "the next step's 2D sort keys need only the positions, which integrate_2d writes last "
+     "where no dry landing adds 2D particles after it"},
 };
 
 }  // namespace
 
-const StageAccess& stage_access(int stage) {
+StageAccess stage_access(int stage, bool growing_2d) {
   if (stage < 0 || stage >= kNumStages) throw Error("stage_access: no stage " + std::to_string(stage));
-  return kAccess[stage];
+  StageAccess a = kAccess[stage];
+  if (stage == kDeleteCouple && !growing_2d) a.writes &= ~kLandingWrites;
+  return a;
 }
 
 const SideWork& side_work(int kind) {
@@ -127,7 +134,8 @@ std::vector<int> stages_after(int stage) {
   return v;
 }
 
-StepPlan make_step_plan(const SimConst& c, bool has_2d) {
+StepPlan make_step_plan(const SimConst& c, long capacity_2d) {
+  const bool has_2d = capacity_2d > 0;
   StepPlan p;
   p.pbf = c.params.max_particles_3d > 0;
   p.layer_2d = has_2d;

@@ -6,7 +6,7 @@
 namespace swsph {
 
 struct StepPlan {
-  bool layer_2d;        // the scene has 2D particles (their number never changes)
+  bool layer_2d;        // the scene has 2D particles or room for them (a 2D capacity)
   bool pbf;             // 3D particles can exist (capacity > 0)
   bool coupling;        // spawning and deletion (2D layer present and 3D capacity > 0)
   bool ghosts;          // ghost particles (parameter "ghosts", 2D layer present)
@@ -14,8 +14,8 @@ struct StepPlan {
   bool bodies = false;  // the body stage (bodies.h): the solver holds at least one body
   bool timers = true;   // stage timers around each stage
 };
-// The plan of a scene's constants (has_2d: the initial state holds 2D particles).
-StepPlan make_step_plan(const SimConst& c, bool has_2d);
+// The plan of a scene's constants and 2D capacity (capacity_2d of setup.h).
+StepPlan make_step_plan(const SimConst& c, long capacity_2d);
 
 // Initial depth, boundary masses and surface points, before the first step.
 void prime(Backend& b);
@@ -44,8 +44,9 @@ enum DataGroup : unsigned {
 struct StageAccess {
   unsigned reads, writes;
 };
-// Per stage (Stage), what it reads and writes.
-const StageAccess& stage_access(int stage);
+// Per stage (Stage), what it reads and writes, where the 2D count can grow (dry landing) or not:
+// delete_couple writes the 2D particles it lands (coupling.h) only where it can.
+StageAccess stage_access(int stage, bool growing_2d = true);
 
 // Work that may run beside the main sequence: it starts once stage `after` has finished, and the
 // main sequence waits for it at the end of the step (before anything the next step or a host
@@ -55,6 +56,7 @@ struct SideWork {
   int kind;
   int after;           // Stage after which it may start
   StageAccess access;  // what it reads and writes
+  bool fixed_2d_only;  // only where the 2D count cannot grow (no room for dry landings)
   const char* why;
 };
 const SideWork& side_work(int kind);

@@ -88,7 +88,8 @@ void CpuBackend::upload(const InitialState& s, const SimConst& c) {
   c_.bodies = &bodies_;
 
   n2_ = int(s.x2.size());
-  f2_.resize(size_t(n2_));
+  cap2_ = s.capacity_2d;
+  f2_.resize(size_t(cap2_));
   xb_ = s.boundary;
   mb_.assign(xb_.size(), 0.0f);
   cs_b_ = s.boundary_cell_start;
@@ -99,8 +100,8 @@ void CpuBackend::upload(const InitialState& s, const SimConst& c) {
   check_host_memory(cap, size_t(c_.params.max_ghosts));
   f3_.resize(cap);
   delete_flag_.assign(cap, 0);
-  spawn_flag_.assign(size_t(n2_), 0);
-  spawn_slot_.assign(size_t(n2_), 0);
+  spawn_flag_.assign(size_t(cap2_), 0);
+  spawn_slot_.assign(size_t(cap2_), 0);
   ghosts_.assign(size_t(c_.params.max_ghosts), Vec3{0, 0, 0});
   write_state(initial_particle_state(s));
 }
@@ -120,12 +121,12 @@ void CpuBackend::body_forces(BodyShare* out, int count) const {
 }
 
 void CpuBackend::read_state(ParticleState& o, const StateParts& parts) const {
-  const int n3 = counters_.n3;
-  o.resize(n2_, n3, parts.fields_2d, parts.fields_3d);
+  const int n2 = counters_.n2, n3 = counters_.n3;
+  o.resize(n2, n3, parts.fields_2d, parts.fields_3d);
   visit_fields_2d(
       [&](FieldInfo fi, auto& to, const auto& from) {
         if (parts.fields_2d & field_bit(fi.index))
-          std::copy(from.begin(), from.begin() + n2_, to.begin());
+          std::copy(from.begin(), from.begin() + n2, to.begin());
       },
       o.f2, f2_);
   visit_fields_3d(
@@ -143,7 +144,7 @@ void CpuBackend::read_state(ParticleState& o, const StateParts& parts) const {
 }
 
 void CpuBackend::write_state(const ParticleState& s) {
-  check_state_fits(s, {n2_, long(xb_.size()), cap3_, long(ghosts_.size())});
+  check_state_fits(s, {cap2_, long(xb_.size()), cap3_, long(ghosts_.size())});
   body_totals_.clear();  // a restored state has no body stage of its own yet
   visit_fields_2d([&](FieldInfo, auto& to, const auto& from) {
     std::copy(from.begin(), from.end(), to.begin());
@@ -154,6 +155,7 @@ void CpuBackend::write_state(const ParticleState& s) {
   mb_ = s.boundary_mass;
   std::copy(s.ghosts.begin(), s.ghosts.end(), ghosts_.begin());
   counters_ = s.counters;
+  n2_ = s.n2;
 }
 
 namespace {
@@ -180,7 +182,7 @@ MemoryUse CpuBackend::memory_use() const {
   const size_t grids = bytes_of(grid2_.cell_start, grid2_.cell_end, grid2_.filled, cs_b_, ce_b_,
                                 grid3_.cell_start, grid3_.cell_end, grid3_.filled);
   const size_t other = bytes_of(xb_, mb_, ghosts_, height_map_);
-  return memory_use_of(b2, n2_, b3, cap3_, grids, other);
+  return memory_use_of(b2, cap2_, b3, cap3_, grids, other);
 }
 
 GridView2D CpuBackend::grid2d_view() const {
@@ -194,6 +196,7 @@ GridView3D CpuBackend::grid3d_view() const {
 // ---- 2D shallow-water stages (docs/paper.md §1) ----
 
 void CpuBackend::build_grid_2d() {
+  n2_ = counters_.n2;  // the 2D particles of this step (dry landings append after its 2D stages)
   grid2_.build(c_.grid2d, f2_.x.data(), n2_);
   visit_fields_2d(
       [&](FieldInfo fi, auto& a) {

@@ -20,7 +20,8 @@ class CpuBackend final : public Backend {
   void read_state(ParticleState& out, const StateParts& parts) const override;
   void write_state(const ParticleState& s) override;
   LiveCounters live_counters() const override { return counters_; }
-  long count_2d() const override { return n2_; }
+  long count_2d() const override { return counters_.n2; }
+  long capacity_2d() const override { return cap2_; }
   long count_boundary() const override { return long(xb_.size()); }
 
   void build_grid_2d() override;
@@ -60,8 +61,9 @@ class CpuBackend final : public Backend {
 
  private:
   SimConst c_{};
-  // 2D fluid
-  int n2_ = 0;
+  // 2D fluid: the arrays hold cap2_ entries, the first counters_.n2 live; n2_ are this step's
+  // (a dry landing appends after the step's 2D stages)
+  int n2_ = 0, cap2_ = 0;
   Fluid2DArrays<HostVector> f2_;
   HostGrid grid2_;
   // fluid neighbour lists recorded by density_2d, replayed by forces_2d (one buffer per thread)

@@ -73,6 +73,8 @@ void CpuBackend::spawn_3d() {
 // docs/paper.md §4: a 3D particle below the surface of every 2D neighbour within l2D is removed; its
 // momentum (eq. 14) and, in the conserving mode, its mass go to those neighbours. The gather is
 // serial over the deleted particles in array order, so the result does not depend on threads.
+// Dry landing (docs/hybrid.md): a 3D particle at rest on dry ground becomes a 2D particle,
+// appended after the step's 2D particles in 3D-index order while the 2D arrays have room.
 void CpuBackend::delete_and_couple() {
   const int n3 = counters_.n3;
   if (n3 == 0) return;
@@ -80,21 +82,23 @@ void CpuBackend::delete_and_couple() {
   const Fluid2D f = fluid2d();
   const Fluid3D p = fluid3d();
   const Vec3* s = f.s;
-  long deleted = 0;
-#pragma omp parallel for schedule(static) reduction(+ : deleted) if (n3 > kSerialBelow / 8)
+  long changed = 0;
+#pragma omp parallel for schedule(static) reduction(+ : changed) if (n3 > kSerialBelow / 8)
   for (int k = 0; k < n3; ++k) {
-    const int nn = deletion_neighbours(c_, g, s, p.x[k]);
+    const int nn = deletion_neighbours(c_, g, s, p.x[k], p.v[k]);
     delete_flag_[size_t(k)] = nn;
-    deleted += nn > 0 ? 1 : 0;
+    changed += nn != 0 ? 1 : 0;
   }
-  if (deleted == 0) return;
+  if (changed == 0) return;
 
   const size_t n2 = size_t(n2_);
   gain_p_.assign(n2, Vec2{0, 0});
   gain_m_.assign(n2, 0.0f);
+  int land_wanted = 0;
   for (int k = 0; k < n3; ++k) {
     const int nn = delete_flag_[size_t(k)];
-    if (nn == 0) continue;
+    land_wanted += nn == kLands ? 1 : 0;
+    if (nn <= 0) continue;
     for_each_deletion_share(c_, g, s, p.x[k], p.v[k], nn,
                             [&](int j, Vec2 dp, float dm) {
                               gain_p_[size_t(j)] += dp;
@@ -108,14 +112,25 @@ void CpuBackend::delete_and_couple() {
     if (P.x != 0.0f || P.z != 0.0f || M != 0.0f) absorb_deletion(f.m[j], f.u[j], P, M);
   }
 
-  // Stable compaction of the 3D state.
-  int w = 0;
+  // The landings that fit become 2D particles; then a stable compaction of the 3D state keeps the
+  // particles that stay (kept, or their landing refused).
+  const int accepted = landings_accepted(counters_.n2, land_wanted, cap2_);
+  const Fluid2D all2 = f2_.view(cap2_);
+  int kept_before = 0, land_before = 0, stay = 0;
   for (int k = 0; k < n3; ++k) {
-    if (delete_flag_[size_t(k)]) continue;
-    if (w != k) copy_state_3d(p, w, p, k);
-    ++w;
+    const int nn = delete_flag_[size_t(k)];
+    const bool lands = nn == kLands;
+    if (lands && land_before < accepted)
+      land_2d(c_, all2, counters_.n2 + land_before, p.x[k], p.v[k], p.id[k]);
+    if (nn == 0 || (lands && land_before >= accepted)) {
+      const int w = stay_slot(kept_before, land_before, accepted);
+      if (w != k) copy_state_3d(p, w, p, k);
+      stay = w + 1;
+    }
+    kept_before += nn == 0 ? 1 : 0;
+    land_before += lands ? 1 : 0;
   }
-  commit_deletion(counters_, w);
+  commit_deletion(counters_, stay, land_wanted, accepted);
 }
 
 // Eq. 15: per-particle ghost counts, a scan in 2D-particle order, then the positions, written up

@@ -45,11 +45,17 @@ void CudaBackend::check_launch(const char* kernel) const {
 namespace {
 using cuda::kBlock;
 
-__global__ void k_keys_2d(const SimConst* __restrict__ c, const Vec2* __restrict__ x, int n,
-                          unsigned* keys, int* idx, int* cs, int* ce, int nc) {
+// Keys of the first n of cap positions (n = *n_live where the 2D count can grow, else cap; the
+// other slots are keyed nc, past the last bucket, and sort last). n_step, where given, takes n:
+// the count this step's 2D stages run over.
+__global__ void k_keys_2d(const SimConst* __restrict__ c, const Vec2* __restrict__ x, int cap,
+                          const int* n_live, int* n_step, unsigned* keys, int* idx, int* cs,
+                          int* ce, int nc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i < n) {
-    keys[i] = unsigned(c->grid2d.bucket_of(x[i]));
+  const int n = n_live ? *n_live : cap;
+  if (i == 0 && n_step) *n_step = n;
+  if (i < cap) {
+    keys[i] = i < n ? unsigned(c->grid2d.bucket_of(x[i])) : unsigned(nc);
     idx[i] = i;
   }
   if (i < nc) {
@@ -59,8 +65,9 @@ __global__ void k_keys_2d(const SimConst* __restrict__ c, const Vec2* __restrict
 }
 
 __global__ void k_gather_2d(Fluid2D s, Fluid2D d, const int* __restrict__ order,
-                            const unsigned* __restrict__ keys, int n, int* cs, int* ce) {
+                            const unsigned* __restrict__ keys, int* cs, int* ce) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
+  const int n = step_count(s);
   if (k >= n) return;
   copy_state_2d(d, k, s, order[k]);
   cuda::mark_cell_range(keys, k, n, cs, ce);
@@ -86,7 +93,7 @@ __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Flui
   const cuda::GroupIndex t = cuda::group_index<G>();
   const Fluid2D f = fv;
   const int i = t.item;
-  if (i >= f.n) return;
+  if (i >= step_count(f)) return;
   const SimConst& c = *cp;
   const Boundary2D b = bv;
   const Vec2 xi = f.x[i];
@@ -99,7 +106,7 @@ __global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid
                             GridView2D gb, Boundary2D bv) {
   const cuda::GroupIndex t = cuda::group_index<G>();
   const Fluid2D f = fv;
-  if (t.item >= f.n) return;
+  if (t.item >= step_count(f)) return;
   const SimConst& c = *cp;
   const Boundary2D b = bv;
   const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
@@ -110,7 +117,7 @@ __global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid
 __global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f, DeviceCounters* kc,
                                BodyShare* bodies_out) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= f.n) return;
+  if (i >= step_count(f)) return;
   const SimConst& c = *cp;
   Vec2 x = f.x[i], u = f.u[i], du;
   const int k = ::swsph::integrate_2d(c, x, u, f.a[i], f.h[i], &du);
@@ -190,7 +197,8 @@ void CudaBackend::stage_done(int stage) {
   if (kind == kNumSideWork) return;
   SWSPH_CUDA(cudaEventRecord(ev_side_[kind], stream_));
   side_ready_[kind] = true;
-  if (kind == kSideNextSort2D && n2_ > 0) {
+  // (not where dry landings can add 2D particles after integrate_2d: grid_2d sorts them then)
+  if (kind == kSideNextSort2D && cap2_ > 0 && !grow2_) {
     fork_side(ev_side_[kind]);
     sort_keys_2d(side_, cub_temp_side_.get(), cub_temp_bytes_);
     presorted_ = true;
@@ -300,14 +308,21 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   c_d_.allocate(1);
   SWSPH_CUDA(cudaMemcpy(c_d_.get(), &c_, sizeof(SimConst), cudaMemcpyHostToDevice));
 
-  // 2D fluid, two buffer sets of every field
+  // 2D fluid, two buffer sets of every field, at the 2D capacity. Where dry landings can add
+  // particles (capacity above the count), kernels run over the capacity and read this step's
+  // count on the device (Fluid2D::n_step).
+  counters_d_.allocate(1);
+  SWSPH_CUDA(cudaMemset(counters_d_.get(), 0, sizeof(DeviceCounters)));
   n2_ = int(s.x2.size());
-  const size_t n2 = size_t(n2_);
+  cap2_ = s.capacity_2d;
+  grow2_ = cap2_ > n2_;
+  const size_t n2 = size_t(cap2_);
   {
     CountBytes count(&bytes_2d);
     for (int k = 0; k < 2; ++k) {
       a2_[k].resize(n2);
-      f2_[k] = a2_[k].view(n2_);
+      f2_[k] = a2_[k].view(cap2_);
+      if (grow2_) f2_[k].n_step = &counters_d_.get()->n2_step;
       keys2_[k].allocate(n2);
       order2_[k].allocate(n2);
     }
@@ -323,7 +338,8 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     SWSPH_CUDA(cudaMemset(cs2_[k].get(), 0, size_t(nc2) * sizeof(int)));
     SWSPH_CUDA(cudaMemset(ce2_[k].get(), 0, size_t(nc2) * sizeof(int)));
   }
-  bits2_ = cuda::bits_for(unsigned(std::max(nc2 - 1, 0)));
+  // key nc2 marks a free slot where the 2D count can grow
+  bits2_ = cuda::bits_for(unsigned(std::max(grow2_ ? nc2 : nc2 - 1, 0)));
 
   csb_.allocate(size_t(nc2));
   ceb_.allocate(size_t(nc2));
@@ -379,18 +395,16 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   SWSPH_CUDA(cudaMemset(seg_.get(), 0, 2 * sizeof(int)));
   capg_ = std::max(c_.params.max_ghosts, 0);
   ghost_x_.allocate(size_t(capg_));
-  counters_d_.allocate(1);
-  SWSPH_CUDA(cudaMemset(counters_d_.get(), 0, sizeof(DeviceCounters)));
 
   // CUB temporary storage: one allocation large enough for every CUB call of a step
   size_t need = 0, b = 0;
   if (n2) {
     SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(nullptr, b, keys2_[0].get(), keys2_[1].get(),
-                                               order2_[0].get(), order2_[1].get(), n2_, 0,
+                                               order2_[0].get(), order2_[1].get(), cap2_, 0,
                                                bits2_, stream_));
     need = std::max(need, b);
     SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(nullptr, b, spawn_flag_.get(), spawn_slot_.get(),
-                                             n2_, stream_));
+                                             cap2_, stream_));
     need = std::max(need, b);
   }
   if (cap3_) {
@@ -419,7 +433,7 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     }, f3_[k]);
   }
   SWSPH_CUDA(cudaDeviceSynchronize());
-  memory_ = memory_use_of(bytes_2d, n2_, bytes_3d, cap3_, bytes_grids, bytes_other);
+  memory_ = memory_use_of(bytes_2d, cap2_, bytes_3d, cap3_, bytes_grids, bytes_other);
 
   write_state(initial_particle_state(s));
 }
@@ -451,13 +465,14 @@ size_t staged_bytes(size_t n) { return (n + 15) & ~size_t(15); }
 
 void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
   const LiveCounters k = live_counters();  // joins the side branch, synchronises
+  const int n2 = std::min(std::max(k.n2, 0), cap2_);
   const int n3 = std::min(std::max(k.n3, 0), cap3_);
   const int ng = parts.ghosts ? std::min(std::max(k.n_ghosts, 0), capg_) : 0;
   const Fluid2D& f = f2_[cur2_];
   const Fluid3D& g = f3_[cur3_];
   size_t bytes = 0;
   visit_fields_2d([&](FieldInfo fi, auto*) {
-    if (parts.fields_2d & field_bit(fi.index)) bytes += staged_bytes(size_t(n2_) * fi.bytes);
+    if (parts.fields_2d & field_bit(fi.index)) bytes += staged_bytes(size_t(n2) * fi.bytes);
   }, f);
   visit_fields_3d([&](FieldInfo fi, auto*) {
     if (parts.fields_3d & field_bit(fi.index)) bytes += staged_bytes(size_t(n3) * fi.bytes);
@@ -471,7 +486,7 @@ void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
     off += staged_bytes(nbytes);
   };
   visit_fields_2d([&](FieldInfo fi, auto* d) {
-    if (parts.fields_2d & field_bit(fi.index)) stage(d, size_t(n2_) * fi.bytes);
+    if (parts.fields_2d & field_bit(fi.index)) stage(d, size_t(n2) * fi.bytes);
   }, f);
   visit_fields_3d([&](FieldInfo fi, auto* d) {
     if (parts.fields_3d & field_bit(fi.index)) stage(d, size_t(n3) * fi.bytes);
@@ -480,14 +495,14 @@ void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
   stage(ghost_x_.get(), size_t(ng) * sizeof(Vec3));
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
 
-  o.resize(n2_, n3, parts.fields_2d, parts.fields_3d);
+  o.resize(n2, n3, parts.fields_2d, parts.fields_3d);
   off = 0;
   auto take = [&](void* dst, size_t nbytes) {
     if (nbytes) std::memcpy(dst, p + off, nbytes);
     off += staged_bytes(nbytes);
   };
   visit_fields_2d([&](FieldInfo fi, auto& a) {
-    if (parts.fields_2d & field_bit(fi.index)) take(a.data(), size_t(n2_) * fi.bytes);
+    if (parts.fields_2d & field_bit(fi.index)) take(a.data(), size_t(n2) * fi.bytes);
   }, o.f2);
   visit_fields_3d([&](FieldInfo fi, auto& a) {
     if (parts.fields_3d & field_bit(fi.index)) take(a.data(), size_t(n3) * fi.bytes);
@@ -500,7 +515,7 @@ void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
 }
 
 void CudaBackend::write_state(const ParticleState& s) {
-  check_state_fits(s, {n2_, nb_, cap3_, capg_});
+  check_state_fits(s, {cap2_, nb_, cap3_, capg_});
   join_side();
   // a restored state has no body stage of its own yet
   SWSPH_CUDA(cudaMemsetAsync(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare), stream_));
@@ -520,6 +535,8 @@ void CudaBackend::write_state(const ParticleState& s) {
   put(ghost_x_.get(), s.ghosts.data(), s.ghosts.size() * sizeof(Vec3));
   DeviceCounters k{};
   k.live = s.counters;
+  k.n2_step = s.n2;
+  n2_ = s.n2;
   // the 3D grid's cell ranges are cleared from the cells of the last build: keep that count
   SWSPH_CUDA(cudaMemcpy(&k.n3_built, &counters_d_.get()->n3_built, sizeof(int),
                         cudaMemcpyDeviceToHost));
@@ -543,7 +560,7 @@ bool CudaBackend::device_arrays(DeviceArrays* out) const {
   const Fluid2D& f = f2_[cur2_];
   const Fluid3D& g = f3_[cur3_];
   out->cuda_stream = stream_;
-  out->n2 = n2_;
+  out->n2 = int(count_2d());
   out->x2 = reinterpret_cast<const float*>(f.x);
   out->u2 = reinterpret_cast<const float*>(f.u);
   out->surface2 = reinterpret_cast<const float*>(f.s);
@@ -569,25 +586,26 @@ bool CudaBackend::device_arrays(DeviceArrays* out) const {
 void CudaBackend::sort_keys_2d(cudaStream_t st, unsigned char* temp, size_t temp_bytes) {
   const int nc = c_.grid2d.num_buckets();
   const int other = cur2_ ^ 1;
-  k_keys_2d<<<cuda::blocks_for(std::max(n2_, nc)), cuda::kBlock, 0, st>>>(
-      c_d_.get(), f2_[cur2_].x, n2_, keys2_[0].get(), order2_[0].get(), cs2_[other].get(),
-      ce2_[other].get(), nc);
+  DeviceCounters* kc = grow2_ ? counters_d_.get() : nullptr;
+  k_keys_2d<<<cuda::blocks_for(std::max(cap2_, nc)), cuda::kBlock, 0, st>>>(
+      c_d_.get(), f2_[cur2_].x, cap2_, kc ? &kc->live.n2 : nullptr, kc ? &kc->n2_step : nullptr,
+      keys2_[0].get(), order2_[0].get(), cs2_[other].get(), ce2_[other].get(), nc);
   check_launch("launch of k_keys_2d");
   size_t bytes = temp_bytes;
   SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(temp, bytes, keys2_[0].get(), keys2_[1].get(),
-                                             order2_[0].get(), order2_[1].get(), n2_, 0, bits2_,
+                                             order2_[0].get(), order2_[1].get(), cap2_, 0, bits2_,
                                              st));
 }
 
 void CudaBackend::build_grid_2d() {
-  if (n2_ == 0) return;
+  if (cap2_ == 0) return;
   if (presorted_)
     join_side();  // the sort of these positions ran on the side branch after integrate_2d
   else
     sort_keys_2d(stream_, cub_temp_.get(), cub_temp_bytes_);
   presorted_ = false;
   const int other = cur2_ ^ 1;
-  SWSPH_LAUNCH(k_gather_2d, n2_, f2_[cur2_], f2_[other], order2_[1].get(), keys2_[1].get(), n2_,
+  SWSPH_LAUNCH(k_gather_2d, cap2_, f2_[cur2_], f2_[other], order2_[1].get(), keys2_[1].get(),
                cs2_[other].get(), ce2_[other].get());
   cur2_ = other;
 }
@@ -599,14 +617,14 @@ void CudaBackend::boundary_mass_2d() {
 }
 
 void CudaBackend::density_2d() {
-  if (n2_ == 0) return;
-  SWSPH_LAUNCH_GROUP(k_density_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+  if (cap2_ == 0) return;
+  SWSPH_LAUNCH_GROUP(k_density_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                      boundary_grid_view(), boundary_view());
 }
 
 void CudaBackend::forces_2d() {
-  if (n2_ == 0) return;
-  SWSPH_LAUNCH_GROUP(k_forces_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+  if (cap2_ == 0) return;
+  SWSPH_LAUNCH_GROUP(k_forces_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                      boundary_grid_view(), boundary_view());
 }
 
@@ -615,7 +633,7 @@ void CudaBackend::forces_2d() {
 namespace {
 __global__ void k_body_head(const SimConst* __restrict__ cp, Fluid2D f) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= f.n) return;
+  if (i >= step_count(f)) return;
   const SimConst& c = *cp;
   f.body_head[i] = body_head(*c.bodies, c.params.body_stiffness, f.x[i], f.s[i].y);
 }
@@ -623,7 +641,7 @@ __global__ void k_body_head(const SimConst* __restrict__ cp, Fluid2D f) {
 __global__ void k_body_gradient(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv) {
   const cuda::GroupIndex t = cuda::group_index<G>();
   const Fluid2D f = fv;
-  if (t.item >= f.n) return;
+  if (t.item >= step_count(f)) return;
   const SimConst& c = *cp;
   const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t};
   const Vec2 grad = body_head_gradient(c, fnb, f, t.item, cuda::GroupSum<G>{t.mask});
@@ -641,7 +659,8 @@ __global__ void k_body_forces(const SimConst* __restrict__ cp, Fluid2D f, BodySh
   const BodySet& b = *c.bodies;
   if (k >= b.count) return;  // the whole block
   BodyShare acc{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 0.0f};
-  for (int i = blockIdx.x * kBodyBlock + threadIdx.x; i < f.n; i += kBodyBlocks * kBodyBlock) {
+  const int n = step_count(f);
+  for (int i = blockIdx.x * kBodyBlock + threadIdx.x; i < n; i += kBodyBlocks * kBodyBlock) {
     const BodyShare s = body_share(b, k, c.params.rest_density, c.params.gravity, f.x[i],
                                    f.s[i].y, f.body_head[i], f.m[i] * f.inv_rho[i], f.body_push[i]);
     acc.force += s.force;
@@ -682,10 +701,10 @@ void CudaBackend::set_bodies(const BodySet& b) {
 }
 
 void CudaBackend::bodies_2d() {
-  if (n2_ == 0) return;
+  if (cap2_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
-  SWSPH_LAUNCH(k_body_head, n2_, c_d_.get(), f);
-  SWSPH_LAUNCH_GROUP(k_body_gradient, n2_, c_d_.get(), grid2d_view(), f);
+  SWSPH_LAUNCH(k_body_head, cap2_, c_d_.get(), f);
+  SWSPH_LAUNCH_GROUP(k_body_gradient, cap2_, c_d_.get(), grid2d_view(), f);
   SWSPH_CUDA(cudaMemsetAsync(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare), stream_));
   k_body_forces<<<dim3(kBodyBlocks, kMaxBodies), kBodyBlock, 0, stream_>>>(c_d_.get(), f,
                                                                           body_out_d_.get());
@@ -700,8 +719,8 @@ void CudaBackend::body_forces(BodyShare* out, int count) const {
 }
 
 void CudaBackend::integrate_2d() {
-  if (n2_ == 0) return;
-  SWSPH_LAUNCH(k_integrate_2d, n2_, c_d_.get(), f2_[cur2_], counters_d_.get(), body_out_d_.get());
+  if (cap2_ == 0) return;
+  SWSPH_LAUNCH(k_integrate_2d, cap2_, c_d_.get(), f2_[cur2_], counters_d_.get(), body_out_d_.get());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -824,9 +843,9 @@ void CudaBackend::reset_timers() {
 
 namespace {
 __global__ void k_query_gather(Fluid2D s, const int* __restrict__ order,
-                               const unsigned* __restrict__ keys, int n, Fluid2D q, int* cs,
-                               int* ce) {
+                               const unsigned* __restrict__ keys, Fluid2D q, int* cs, int* ce) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
+  const int n = step_count(s);
   if (k >= n) return;
   const int j = order[k];
   q.x[k] = s.x[j];
@@ -854,8 +873,8 @@ void CudaBackend::sample_on_device(const float* xz, long n, int nx, int nz, Wate
   if (n <= 0) return;
   join_side();
   const int nc = c_.grid2d.num_buckets();
-  if (q_x_.size() < size_t(std::max(n2_, 1))) {
-    const size_t m = size_t(std::max(n2_, 1));
+  if (q_x_.size() < size_t(std::max(cap2_, 1))) {
+    const size_t m = size_t(std::max(cap2_, 1));
     q_keys_[0].allocate(m);
     q_keys_[1].allocate(m);
     q_order_[0].allocate(m);
@@ -872,18 +891,23 @@ void CudaBackend::sample_on_device(const float* xz, long n, int nx, int nz, Wate
   q.u = q_u_.get();
   q.m = q_m_.get();
   q.rho = q_rho_.get();
-  q.n = n2_;
-  if (n2_ > 0) {
-    k_keys_2d<<<cuda::blocks_for(std::max(n2_, nc)), cuda::kBlock, 0, stream_>>>(
-        c_d_.get(), f2_[cur2_].x, n2_, q_keys_[0].get(), q_order_[0].get(), q_cs_.get(),
-        q_ce_.get(), nc);
+  // every live 2D particle: where the count can grow, the live count on the device
+  const int* n_live = grow2_ ? &counters_d_.get()->live.n2 : nullptr;
+  q.n = cap2_;
+  q.n_step = n_live;
+  if (cap2_ > 0) {
+    k_keys_2d<<<cuda::blocks_for(std::max(cap2_, nc)), cuda::kBlock, 0, stream_>>>(
+        c_d_.get(), f2_[cur2_].x, cap2_, n_live, nullptr, q_keys_[0].get(), q_order_[0].get(),
+        q_cs_.get(), q_ce_.get(), nc);
     check_launch("launch of k_keys_2d (queries)");
     size_t bytes = cub_temp_bytes_;
     SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(cub_temp_.get(), bytes, q_keys_[0].get(),
                                                q_keys_[1].get(), q_order_[0].get(),
-                                               q_order_[1].get(), n2_, 0, bits2_, stream_));
-    SWSPH_LAUNCH(k_query_gather, n2_, f2_[cur2_], q_order_[1].get(), q_keys_[1].get(), n2_, q,
-                 q_cs_.get(), q_ce_.get());
+                                               q_order_[1].get(), cap2_, 0, bits2_, stream_));
+    Fluid2D from = f2_[cur2_];
+    from.n_step = n_live;
+    SWSPH_LAUNCH(k_query_gather, cap2_, from, q_order_[1].get(), q_keys_[1].get(), q, q_cs_.get(),
+                 q_ce_.get());
   }
   const GridView2D qg{c_.grid2d, q_cs_.get(), q_ce_.get()};
   SWSPH_LAUNCH(k_sample_water, n, c_d_.get(), qg, q, boundary_grid_view(), boundary_view(), xz, n,

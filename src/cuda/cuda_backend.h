@@ -77,6 +77,7 @@ class DeviceArray {
 struct DeviceCounters {
   LiveCounters live;
   int n3_built;    // 3D particles at the last 3D grid build (their cells are cleared next time)
+  int n2_step;     // the 2D particles of this step (live.n2 at its 2D sort; Fluid2D::n_step)
 };
 
 struct CudaOptions {
@@ -98,7 +99,9 @@ class CudaBackend final : public Backend {
   void read_state(ParticleState& out, const StateParts& parts) const override;
   void write_state(const ParticleState& s) override;
   LiveCounters live_counters() const override;
-  long count_2d() const override { return n2_; }
+  // where dry landings can add 2D particles, the live count is on the device: a synchronisation
+  long count_2d() const override { return grow2_ ? live_counters().n2 : n2_; }
+  long capacity_2d() const override { return cap2_; }
   long count_boundary() const override { return nb_; }
 
   void build_grid_2d() override;
@@ -189,8 +192,11 @@ class CudaBackend final : public Backend {
   DeviceArray<SimConst> c_d_;   // the same on the device, passed to every kernel by pointer
   DeviceArray<float> height_map_;
 
-  // 2D fluid, double-buffered: the grid build gathers set cur2_ into the other one
-  int n2_ = 0, cur2_ = 0;
+  // 2D fluid, double-buffered: the grid build gathers set cur2_ into the other one. The arrays
+  // hold cap2_ entries; where that is more than the count (grow2_: dry landings can add 2D
+  // particles) the count lives on the device and n2_ is the one of the last write_state.
+  int n2_ = 0, cap2_ = 0, cur2_ = 0;
+  bool grow2_ = false;
   Fluid2D f2_[2]{};
   Fluid2DArrays<DeviceArray> a2_[2];
   DeviceArray<unsigned> keys2_[2];
@@ -235,7 +241,7 @@ class CudaBackend final : public Backend {
   mutable DeviceArray<Vec2> q_x_, q_u_;
   mutable DeviceArray<float> q_m_, q_rho_;
   void sample_on_device(const float* xz, long n, int nx, int nz, WaterSample* out) const;
-  DeviceArray<int> keep3_, keep_slot3_;
+  DeviceArray<unsigned long long> keep3_, keep_slot3_;  // stay and land flags, their prefix counts
   DeviceArray<int> del_nn_;      // 2D neighbours of each deleted 3D particle (0: kept)
   DeviceArray<int> dcs_, dce_;   // deleted 3D particles by 2D cell (ranges into the sorted list)
   DeviceArray<int> seg_;         // [0, D): the deleted particles of the step (device)

@@ -26,7 +26,8 @@ __global__ void k_spawn_candidates(const SimConst* __restrict__ cp, GridView2D g
   if (i >= f.n) return;
   const GridView2D gl = g;
   SpawnCandidate sc;
-  const bool yes = spawn_candidate(*cp, gl, f, i, &sc);
+  // the slots past this step's 2D count (where it can grow) take part in the scan as zeros
+  const bool yes = i < step_count(f) && spawn_candidate(*cp, gl, f, i, &sc);
   flag[i] = yes ? 1 : 0;
   if (yes) {
     sx[i] = sc.x;
@@ -66,10 +67,19 @@ __global__ void k_spawn_commit(const int* __restrict__ flag, const int* __restri
 // with a 9-way merge in ascending k, evaluating the same pair test and share functions as the CPU
 // (the pair relation is symmetric: adjacent cells, |r_xz| < l2D <= cell size). No atomics.
 
+// Each slot's pair of flags, counted by one exclusive scan: kept in the low 32 bits, wants to
+// land (dry ground, coupling.h) in the high 32.
+constexpr int kLandShift = 32;
+__device__ inline unsigned long long stay_land_flags(bool kept, bool lands) {
+  return (kept ? 1ull : 0ull) | ((lands ? 1ull : 0ull) << kLandShift);
+}
+__device__ inline int kept_part(unsigned long long v) { return int(v & 0xffffffffull); }
+__device__ inline int land_part(unsigned long long v) { return int(v >> kLandShift); }
+
 __global__ void k_delete_flags(const SimConst* __restrict__ cp, GridView2D g,
                                const Vec3* __restrict__ s, Fluid3D f,
-                               const DeviceCounters* __restrict__ kc, int* keep, int* nnb,
-                               int* dcs, int* dce, int nc2) {
+                               const DeviceCounters* __restrict__ kc, unsigned long long* flags,
+                               int* nnb, int* dcs, int* dce, int nc2) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   if (k < nc2) {
     dcs[k] = 0;
@@ -79,33 +89,42 @@ __global__ void k_delete_flags(const SimConst* __restrict__ cp, GridView2D g,
   int nn = 0;
   if (k < kc->live.n3) {
     const GridView2D gl = g;
-    nn = deletion_neighbours(*cp, gl, s, f.x[k]);
-    keep[k] = nn == 0 ? 1 : 0;
-  } else {
-    keep[k] = 0;
+    nn = deletion_neighbours(*cp, gl, s, f.x[k], f.v[k]);
   }
+  flags[k] = stay_land_flags(k < kc->live.n3 && nn == 0, nn == kLands);
   nnb[k] = nn;
 }
 
-// Stable compaction of the kept particles into the other buffer set, the deleted ones listed in
-// ascending k with their 2D cell, and the new count. Only the last thread reads or writes n3.
-__global__ void k_delete_compact(const SimConst* __restrict__ cp, Fluid3D s, Fluid3D d,
-                                 const int* __restrict__ keep, const int* __restrict__ slot,
+// Stable compaction of the particles that stay (kept, or their landing refused) into the other
+// buffer set, the landings that fit written as 2D particles after this step's (f2), the deleted
+// ones listed in ascending k with their 2D cell, and the new counts (bookkeeping.h). Only the last
+// thread writes the counts; the others read this step's 2D count, n2_step, which stays.
+__global__ void k_delete_compact(const SimConst* __restrict__ cp, Fluid3D s, Fluid3D d, Fluid2D f2,
+                                 const unsigned long long* __restrict__ flags,
+                                 const unsigned long long* __restrict__ before,
                                  const int* __restrict__ nnb, unsigned* del_key, int* del_idx,
                                  int* seg, DeviceCounters* kc) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   const int cap = s.capacity;
   if (k >= cap) return;
+  const unsigned long long total = before[cap - 1] + flags[cap - 1];
+  const int n2 = kc->n2_step;
+  const int wanted = land_part(total);
+  const int accepted = landings_accepted(n2, wanted, f2.n);
+  const int kb = kept_part(before[k]), lb = land_part(before[k]);
   if (k == cap - 1) {
-    const int kept = slot[k] + keep[k];
+    const int stay = stay_slot(kept_part(total), wanted, accepted);
     seg[0] = 0;
-    seg[1] = deleted_count(kc->live, kept);
-    commit_deletion(kc->live, kept);
+    seg[1] = deleted_count(kc->live, stay, accepted);
+    commit_deletion(kc->live, stay, wanted, accepted);
   }
-  if (keep[k]) {
-    copy_state_3d(d, slot[k], s, k);
-  } else if (nnb[k] > 0) {
-    const int r = k - slot[k];  // deleted particles before k
+  const int nn = nnb[k];
+  if (nn == kLands && lb < accepted) {
+    land_2d(*cp, f2, n2 + lb, s.x[k], s.v[k], s.id[k]);
+  } else if (kept_part(flags[k]) || nn == kLands) {
+    copy_state_3d(d, stay_slot(kb, lb, accepted), s, k);
+  } else if (nn > 0) {
+    const int r = deletion_slot(k, kb, lb);
     const Vec3 x = s.x[k];
     del_key[r] = unsigned(cp->grid2d.bucket_of(Vec2{x.x, x.z}));
     del_idx[r] = k;
@@ -124,7 +143,7 @@ __global__ void k_absorb(const SimConst* __restrict__ cp, GridGeom2D g, Fluid2D 
                          const int* __restrict__ nnb, const int* __restrict__ order,
                          const int* __restrict__ dcs, const int* __restrict__ dce) {
   const int j = blockIdx.x * blockDim.x + threadIdx.x;
-  if (j >= f.n) return;
+  if (j >= step_count(f)) return;  // not the particles landed this step
   const SimConst& c = *cp;
   const Vec3 sj = f.s[j];
   // the deleted particles of the cells around j, one cursor per cell (ties of k cannot occur)
@@ -180,7 +199,7 @@ __global__ void k_absorb(const SimConst* __restrict__ cp, GridGeom2D g, Fluid2D 
 __global__ void k_ghost_count(const SimConst* __restrict__ cp, Fluid2D f, int* cnt) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= f.n) return;
-  cnt[i] = ghost_count(*cp, f.s[i], f.s_prev[i]);
+  cnt[i] = i < step_count(f) ? ghost_count(*cp, f.s[i], f.s_prev[i]) : 0;
 }
 
 __global__ void k_ghost_write(const SimConst* __restrict__ cp, Fluid2D f,
@@ -233,22 +252,22 @@ void CudaBackend::emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v
 }
 
 void CudaBackend::spawn_3d() {
-  if (n2_ == 0 || cap3_ == 0) return;
+  if (cap2_ == 0 || cap3_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
-  SWSPH_LAUNCH(k_spawn_candidates, n2_, c_d_.get(), grid2d_view(), f, spawn_flag_.get(),
+  SWSPH_LAUNCH(k_spawn_candidates, cap2_, c_d_.get(), grid2d_view(), f, spawn_flag_.get(),
                spawn_x_.get(), spawn_v_.get());
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, spawn_flag_.get(),
-                                           spawn_slot_.get(), n2_, stream_));
-  SWSPH_LAUNCH(k_spawn_append, n2_, c_d_.get(), f, spawn_flag_.get(), spawn_slot_.get(),
+                                           spawn_slot_.get(), cap2_, stream_));
+  SWSPH_LAUNCH(k_spawn_append, cap2_, c_d_.get(), f, spawn_flag_.get(), spawn_slot_.get(),
                spawn_x_.get(), spawn_v_.get(), f3_[cur3_], counters_d_.get());
-  k_spawn_commit<<<1, 1, 0, stream_>>>(spawn_flag_.get(), spawn_slot_.get(), n2_, cap3_,
+  k_spawn_commit<<<1, 1, 0, stream_>>>(spawn_flag_.get(), spawn_slot_.get(), cap2_, cap3_,
                                        counters_d_.get());
   check_launch("launch of k_spawn_commit");
 }
 
 void CudaBackend::delete_and_couple() {
-  if (n2_ == 0 || cap3_ == 0) return;
+  if (cap2_ == 0 || cap3_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
   const int nc2 = c_.grid2d.num_buckets();
   const Fluid3D& src = f3_[cur3_];
@@ -257,7 +276,7 @@ void CudaBackend::delete_and_couple() {
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, keep3_.get(),
                                            keep_slot3_.get(), cap3_, stream_));
-  SWSPH_LAUNCH(k_delete_compact, cap3_, c_d_.get(), src, f3_[cur3_ ^ 1], keep3_.get(),
+  SWSPH_LAUNCH(k_delete_compact, cap3_, c_d_.get(), src, f3_[cur3_ ^ 1], f, keep3_.get(),
                keep_slot3_.get(), del_nn_.get(), keys3_[0].get(), order3_[0].get(), seg_.get(),
                counters_d_.get());
   bytes = cub_temp_bytes_;
@@ -265,25 +284,25 @@ void CudaBackend::delete_and_couple() {
       cub_temp_.get(), bytes, keys3_[0].get(), keys3_[1].get(), order3_[0].get(),
       order3_[1].get(), cap3_, 1, seg_.get(), seg_.get() + 1, 0, bits_del_, stream_));
   SWSPH_LAUNCH(k_deleted_ranges, cap3_, keys3_[1].get(), seg_.get(), dcs_.get(), dce_.get());
-  SWSPH_LAUNCH(k_absorb, n2_, c_d_.get(), c_.grid2d, f, src, del_nn_.get(), order3_[1].get(),
+  SWSPH_LAUNCH(k_absorb, cap2_, c_d_.get(), c_.grid2d, f, src, del_nn_.get(), order3_[1].get(),
                dcs_.get(), dce_.get());
   cur3_ ^= 1;
 }
 
 void CudaBackend::ghosts() {
-  if (n2_ == 0) return;
+  if (cap2_ == 0) return;
   // On the side branch from the stage step_sequence.h names (graph mode), where that stage ran
   // in this step; else (a caller running stages one by one) in order on the main stream.
   const bool side = side_on_ && side_ready_[kSideGhosts];
   if (side) fork_side(ev_side_[kSideGhosts]);
   const cudaStream_t st = work_stream(side);
   const Fluid2D& f = f2_[cur2_];
-  k_ghost_count<<<cuda::blocks_for(n2_), cuda::kBlock, 0, st>>>(c_d_.get(), f, ghost_count_.get());
+  k_ghost_count<<<cuda::blocks_for(cap2_), cuda::kBlock, 0, st>>>(c_d_.get(), f, ghost_count_.get());
   check_launch("launch of k_ghost_count");
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(side ? cub_temp_side_.get() : cub_temp_.get(), bytes,
-                                           ghost_count_.get(), ghost_offset_.get(), n2_, st));
-  k_ghost_write<<<cuda::blocks_for(n2_), cuda::kBlock, 0, st>>>(
+                                           ghost_count_.get(), ghost_offset_.get(), cap2_, st));
+  k_ghost_write<<<cuda::blocks_for(cap2_), cuda::kBlock, 0, st>>>(
       c_d_.get(), f, ghost_count_.get(), ghost_offset_.get(), ghost_x_.get(), capg_,
       counters_d_.get());
   check_launch("launch of k_ghost_write");

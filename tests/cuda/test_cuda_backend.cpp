@@ -51,7 +51,7 @@ std::string no_gpu_reason() {
 using swsph_test::splash_basin;
 
 StepPlan plan_of(const SimConst& c, const InitialState& init) {
-  StepPlan p = make_step_plan(c, !init.x2.empty());
+  StepPlan p = make_step_plan(c, init.capacity_2d);
   p.timers = false;
   return p;
 }
@@ -429,6 +429,28 @@ TEST(CudaSources, FollowTheCpuBitwise) {
   std::printf("sources on both backends: emitted %ld, added %.6f / %.6f kg, removed %.6f / %.6f\n",
               ca.emitted, ca.mass_added_2d, cb.mass_added_2d, ca.mass_removed_2d,
               cb.mass_removed_2d);
+}
+
+// Dry landing (docs/hybrid.md) on both backends: a drop on dry ground lands as 2D particles, the
+// 2D count grows on the device, graph replay on; the particles and counters to the bit.
+TEST(CudaLanding, FollowsTheCpuBitwise) {
+  REQUIRE_GPU();
+  const Scene s = swsph_test::dry_drop();
+  Solver cpu(s, "cpu"), gpu(s, "cuda");
+  for (int k = 0; k < 3; ++k) {  // compared three times on the way: the count grows between
+    cpu.run(60);
+    gpu.run(60);
+    const Counters ca = cpu.counters(), cb = gpu.counters();
+    EXPECT_EQ(ca.n2d, cb.n2d);
+    EXPECT_EQ(ca.n3d, cb.n3d);
+    EXPECT_EQ(ca.landed, cb.landed);
+    EXPECT_EQ(ca.deleted, cb.deleted);
+    EXPECT_EQ(ca.spawned, cb.spawned);
+    swsph_test::expect_same_particles(cpu.snapshot(), gpu.snapshot());
+    std::printf("landing on both backends, step %d: landed %ld / %ld, 2D %ld / %ld, 3D %ld / %ld\n",
+                60 * (k + 1), ca.landed, cb.landed, ca.n2d, cb.n2d, ca.n3d, cb.n3d);
+  }
+  EXPECT_GT(cpu.counters().landed, 0);
 }
 
 // Bodies (src/core/bodies.h) on both backends, moved between steps with graph replay on: a
