@@ -158,6 +158,140 @@ TEST(Bodies, ThreeDWaterDoesNotEnterABody) {
   EXPECT_GT(on_top, 20);
 }
 
+namespace {
+
+// The wave front of a wedge in one cross-section: e[k] is the surface at z = k dz (outward from
+// the body's track) minus its level there before the body came. The front is the centroid of
+// the outermost crest: the samples around the outermost rise above `thr` where e exceeds a fifth
+// of that crest's top, weighted by the excess. (Not the point where e first passes a fixed
+// fraction: viscosity widens the crest as it travels, so such a point drifts outwards; the
+// centroid stays on the crest's ray.) NaN where nothing rises above thr; *top gets the crest.
+double wedge_front(const std::vector<double>& e, double dz, double thr, double* top) {
+  int k = int(e.size()) - 1;
+  while (k >= 0 && e[size_t(k)] < thr) --k;
+  if (k < 0) return std::nan("");
+  int peak = k;
+  for (int j = k; j >= 0 && e[size_t(j)] >= thr; --j)
+    if (e[size_t(j)] > e[size_t(peak)]) peak = j;
+  const double cut = 0.2 * e[size_t(peak)];
+  int lo = peak, hi = peak;
+  while (lo > 0 && e[size_t(lo) - 1] > cut) --lo;
+  while (hi + 1 < int(e.size()) && e[size_t(hi) + 1] > cut) ++hi;
+  double w = 0.0, wz = 0.0;
+  for (int j = lo; j <= hi; ++j) {
+    w += e[size_t(j)] - cut;
+    wz += (e[size_t(j)] - cut) * j * dz;
+  }
+  *top = e[size_t(peak)];
+  return wz / w;
+}
+
+struct Wake {
+  double angle_deg;       // atan of the fitted slope of the front
+  double worst_residual;  // m, of the front positions about the fitted line
+  double top_near, top_far;  // the crest's height at the first and the last cross-section (m)
+  long particles;
+  double seconds;          // simulated
+};
+
+// A small box (0.4 m long, 0.2 m wide, 3 mm draft) pushed at Froude number fr along x through
+// still water 0.1 m deep. Only the half z >= 0 is simulated: the box's track runs along the
+// slip wall z = 0, which mirrors the other half. Cross-sections every 0.25 m from 0.5 m to 3 m
+// behind the box's centre; the box has travelled far enough that their fronts were sent out at
+// least 1.4 m after its start (the front at s behind it left the box s / (1 - 1/Fr^2) back),
+// and the side wall is beyond where the fronts reach.
+Wake supercritical_wake(float fr) {
+  const float depth = 0.1f, draft = 0.003f, spacing = 0.05f;
+  const float c = std::sqrt(9.81f * depth), U = fr * c;
+  const float s_last = 3.0f, start = 1.0f;
+  const float travel = s_last / (1.0f - 1.0f / (fr * fr)) + 1.4f;
+  // whole lattice rows (a partial row next to a wall would first settle, sending out a wave)
+  const auto rows = [&](float l) { return spacing * std::ceil(l / spacing); };
+  const float width = rows(1.0f + s_last * std::tan(std::asin(1.0f / fr)) + 0.5f);
+  Scene s = pool(1.0f, depth, spacing);
+  s.name = "bodies_wake";
+  s.domain_max[0] = rows(start + travel + 1.0f);
+  s.domain_max[2] = width;
+  s.water_2d[0].max_x = s.domain_max[0];
+  s.water_2d[0].max_z = width;
+  Solver sv(s, "cpu");
+  const float dt = sv.params().dt;
+  const int steps = int(std::ceil(travel / (U * dt)));
+  const float x_end = start + float(steps) * dt * U;
+  // the cross-sections where the box will have left them, sampled before it comes
+  const float dz = 0.25f * spacing;
+  const int nz = int(width / dz), ns = 11;
+  std::vector<float> xz;
+  for (int q = 0; q < ns; ++q)
+    for (int k = 0; k < nz; ++k) {
+      xz.push_back(x_end - (0.5f + 0.25f * float(q)));
+      xz.push_back(float(k) * dz);
+    }
+  std::vector<WaterSample> before(xz.size() / 2), after(xz.size() / 2);
+  sv.sample_water(xz.data(), before.size(), before.data());
+  const float hy = 0.1f;
+  Body b = box(start, depth - draft + hy, 0.0f, 0.2f, hy, 0.1f);
+  b.velocity[0] = U;
+  sv.add_body(b);
+  for (int n = 0; n < steps; ++n) {
+    sv.step();
+    b.position[0] = start + float(n + 1) * dt * U;
+    sv.set_body(0, b);
+  }
+  sv.sample_water(xz.data(), after.size(), after.data());
+  std::vector<double> sd, zf;
+  Wake w{0.0, 0.0, 0.0, 0.0, sv.counters().n2d, sv.time()};
+  for (int q = 0; q < ns; ++q) {
+    std::vector<double> e(static_cast<size_t>(nz));
+    for (int k = 0; k < nz; ++k) {
+      const size_t i = size_t(q * nz + k);
+      e[size_t(k)] = double(after[i].surface) - double(before[i].surface);
+    }
+    double top = 0.0;
+    const double z = wedge_front(e, dz, 2e-4, &top);
+    if (!std::isfinite(z)) continue;
+    sd.push_back(0.5 + 0.25 * q);
+    zf.push_back(z);
+    if (q == 0) w.top_near = top;
+    if (q == ns - 1) w.top_far = top;
+  }
+  EXPECT_EQ(sd.size(), size_t(ns)) << "a cross-section without a front at Fr " << fr;
+  double mx = 0, mz = 0, sxx = 0, sxz = 0;
+  for (size_t i = 0; i < sd.size(); ++i) mx += sd[i] / double(sd.size()), mz += zf[i] / double(sd.size());
+  for (size_t i = 0; i < sd.size(); ++i) {
+    sxx += (sd[i] - mx) * (sd[i] - mx);
+    sxz += (sd[i] - mx) * (zf[i] - mz);
+  }
+  const double slope = sxz / sxx;
+  for (size_t i = 0; i < sd.size(); ++i)
+    w.worst_residual = std::max(w.worst_residual, std::fabs(zf[i] - (mz + slope * (sd[i] - mx))));
+  w.angle_deg = std::atan(slope) * 180.0 / 3.14159265358979;
+  return w;
+}
+
+}  // namespace
+
+// A small floating box pushed through still water faster than the long waves leaves a wedge of
+// waves whose half-angle is the Mach angle asin(1 / Fr), Fr = U / sqrt(g h) (linear shallow water:
+// the disturbance spreads at sqrt(g h) while the box moves on at U). At Fr = 1.5 and 2 the front
+// behind it is straight and within 10% of that angle. (The box is shallow, 3 mm in 0.1 m of water,
+// so that the wave is weak: a deep one pushes a bow jump whose shock stands steeper;
+// docs/equations.md, "Bodies".)
+TEST(Bodies, SupercriticalWakeHasTheMachAngle) {
+  for (const float fr : {1.5f, 2.0f}) {
+    const Wake w = supercritical_wake(fr);
+    const double mach = std::asin(1.0 / fr) * 180.0 / 3.14159265358979;
+    std::printf("Fr %.1f: wedge half-angle %.2f deg (asin(1/Fr) = %.2f), front off its line by at "
+                "most %.3f m, crest %.2f -> %.2f mm; %ld particles, %.2f s\n",
+                fr, w.angle_deg, mach, w.worst_residual, 1e3 * w.top_near, 1e3 * w.top_far,
+                w.particles, w.seconds);
+    EXPECT_NEAR(w.angle_deg, mach, 0.1 * mach) << "Fr " << fr;
+    EXPECT_LT(w.worst_residual, 0.05) << "the front should be a straight line, Fr " << fr;
+    EXPECT_GT(w.top_far, 5e-4) << "the wave should be well above the threshold, Fr " << fr;
+    EXPECT_LT(w.top_near, 0.05 * 0.1) << "the wave should be weak (linear), Fr " << fr;
+  }
+}
+
 // Bad calls are refused naming why and change nothing; a saved state carries its bodies and
 // continues bit for bit.
 TEST(Bodies, BadCallsAndSavedStates) {
