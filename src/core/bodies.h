@@ -14,7 +14,9 @@
 // - 3D particles are projected out of the solid (pbf_collide), so they take its motion.
 // The force on the body: buoyancy rho0 g A_i (S_i + d_i - y_bottom) over its particles (the head
 // S + d is the surface the water would have without the body: Archimedes for any kappa), and the
-// reaction of the horizontal push, m_i g grad d_i; the torque of both about the body's centre.
+// reaction of the horizontal push, m_i g grad d_i; the reaction of its walls' pushes on 2D
+// particles and of its projections of 3D particles (-m dv / dt); the torque of each about the
+// body's centre.
 #pragma once
 #include "vec.h"
 
@@ -88,6 +90,12 @@ struct BodyShare {
   Vec3 force, torque;
   float volume;  // displaced water (m^3): area times the head above the bottom
 };
+SWSPH_HD BodyShare& operator+=(BodyShare& a, const BodyShare& b) {
+  a.force += b.force;
+  a.torque += b.torque;
+  a.volume += b.volume;
+  return a;
+}
 
 // The pressure head the bodies put on a 2D particle at xz with surface height S.
 SWSPH_HD float body_head(const BodySet& b, float kappa, Vec2 x, float S) {
@@ -124,13 +132,16 @@ SWSPH_HD int body_contact_2d(const BodySet& b, float r, float ground, bool slip,
 }
 
 // A 3D particle at p (radius r) projected out of the solids of the bodies: out of the nearest
-// side or through the top or bottom face, whichever is nearer.
-SWSPH_HD Vec3 body_collide_3d(const BodySet& b, float r, Vec3 p) {
+// side or through the top or bottom face, whichever is nearer. hit(k, dp, q) is called for each
+// body k that moved it, by dp, to q.
+template <class Hit>
+SWSPH_HD Vec3 body_collide_3d(const BodySet& b, float r, Vec3 p, const Hit& hit) {
   for (int k = 0; k < b.count; ++k) {
     const float lo = b.bottom(k) - r, hi = b.top(k) + r;
     if (p.y <= lo || p.y >= hi) continue;
     Vec2 o, n;
     if (!b.footprint_contact(k, Vec2{p.x, p.z}, r, &o, &n)) continue;
+    const Vec3 from = p;
     const float side = length(Vec2{o.x - p.x, o.z - p.z});
     const float up = hi - p.y, down = p.y - lo;
     if (side <= up && side <= down) {
@@ -141,8 +152,18 @@ SWSPH_HD Vec3 body_collide_3d(const BodySet& b, float r, Vec3 p) {
     } else {
       p.y = lo;
     }
+    hit(k, p - from, p);
   }
   return p;
+}
+
+// The force and torque on body k of a 3D particle of mass m that it moved by dp to q in a PBF
+// step of dt. PBF's velocity is (p - x) / dt, so the move changes the particle's velocity by
+// dp / dt within the step: its momentum by m dp / dt, a force m dp / dt^2; the body takes the
+// opposite, at q.
+SWSPH_HD BodyShare body_impact_share(const BodySet& b, int k, float m, float dt, Vec3 q, Vec3 dp) {
+  const Vec3 F = (-m / (dt * dt)) * dp;
+  return {F, cross(q - b.center[k], F), 0.0f};
 }
 
 // The force and torque on body k of a 2D particle of mass m at x whose velocity the body's wall

@@ -152,8 +152,13 @@ SWSPH_HD Vec3 pbf_external_accel(const SimConst& c) { return {c.ext_accel.x, -c.
 // step: a particle that was above an obstacle's top lands on it, else it is pushed out of the
 // nearer side or top. If `contact` is given, the outward normals of the constraints that are
 // active at the result (within `tol` of their limit) are added to it (for restitution).
+// body_hit(k, dp, q) is called for each push of a body k (bodies.h, body_collide_3d).
+struct NoBodyHits {
+  SWSPH_HD void operator()(int, Vec3, Vec3) const {}
+};
+template <class BodyHit = NoBodyHits>
 SWSPH_HD Vec3 pbf_collide(const SimConst& c, Vec3 p, Vec3 x, Vec3* contact = nullptr,
-                          float tol = 0.0f) {
+                          float tol = 0.0f, const BodyHit& body_hit = BodyHit{}) {
   const float r = c.radius_3d;
   const Vec3 lo{c.domain_min.x + r, c.domain_min.y + r, c.domain_min.z + r};
   const Vec3 hi{c.domain_max.x - r, c.domain_max.y - r, c.domain_max.z - r};
@@ -176,7 +181,7 @@ SWSPH_HD Vec3 pbf_collide(const SimConst& c, Vec3 p, Vec3 x, Vec3* contact = nul
         p.z = out.z;
       }
     }
-    if (c.bodies && c.bodies->count > 0) p = body_collide_3d(*c.bodies, r, p);
+    if (c.bodies && c.bodies->count > 0) p = body_collide_3d(*c.bodies, r, p, body_hit);
     const Vec2 q{p.x, p.z};
     const float H = c.terrain.height(q);
     if (p.y < H + 4.0f * r) {  // near the ground only (slopes up to ~3.9); skips the gradient

@@ -34,8 +34,8 @@ bool runs(const StepPlan& p, int stage) {
       return p.pbf;
     case kGhosts:
       return p.ghosts;
-    case kBodies2D:
-      return p.layer_2d && p.bodies;
+    case kBodies2D:  // also without a 2D layer: it starts the bodies' sums of the step
+      return p.bodies;
   }
   return false;
 }

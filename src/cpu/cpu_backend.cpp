@@ -296,20 +296,6 @@ struct ListNeighbors2D {
     }
   }
 };
-int thread_index() {
-#ifdef _OPENMP
-  return omp_get_thread_num();
-#else
-  return 0;
-#endif
-}
-int thread_count() {
-#ifdef _OPENMP
-  return omp_get_max_threads();
-#else
-  return 1;
-#endif
-}
 }  // namespace
 
 void CpuBackend::density_2d() {
@@ -373,46 +359,40 @@ void CpuBackend::bodies_2d() {
     apply_body_head(c_, f, i, body_head_gradient(c_, nb, f, i, BackendSum{}));
   }
   body_totals_.assign(size_t(bodies_.count), BodyShare{});
-  for (int k = 0; k < bodies_.count; ++k) {
-    BodyShare& t = body_totals_[size_t(k)];
-    for (int i = 0; i < n; ++i) {
-      const BodyShare s = body_share(bodies_, k, c_.params.rest_density, c_.params.gravity, f.x[i],
-                                     f.s[i].y, f.body_head[i], f.m[i] * f.inv_rho[i], f.body_push[i]);
-      t.force += s.force;
-      t.torque += s.torque;
-      t.volume += s.volume;
-    }
-  }
+  for (int k = 0; k < bodies_.count; ++k)
+    for (int i = 0; i < n; ++i)
+      body_totals_[size_t(k)] += body_share(bodies_, k, c_.params.rest_density, c_.params.gravity,
+                                            f.x[i], f.s[i].y, f.body_head[i],
+                                            f.m[i] * f.inv_rho[i], f.body_push[i]);
+}
+
+void CpuBackend::clear_body_sums() {
+  body_sums_.resize(size_t(thread_count()));
+  for (std::vector<BodyShare>& p : body_sums_) p.assign(size_t(bodies_.count), BodyShare{});
+}
+
+void CpuBackend::add_body_sums() {
+  if (body_totals_.size() != size_t(bodies_.count)) return;  // no body stage ran yet
+  for (const std::vector<BodyShare>& p : body_sums_)
+    for (size_t k = 0; k < p.size(); ++k) body_totals_[k] += p[k];
 }
 
 void CpuBackend::integrate_2d() {
   const Fluid2D f = fluid2d();
   const int n = f.n;
-  // the bodies' walls' pushes, summed per thread in particle order, then over the threads in order
-  // (per-thread sums kept between steps: no allocation on the step's path)
-  const int nb = bodies_.count;
-  std::vector<std::vector<BodyShare>>& pushes = body_pushes_;
-  pushes.resize(size_t(thread_count()));
-  for (std::vector<BodyShare>& p : pushes) p.assign(size_t(nb), BodyShare{});
+  // the bodies' walls' pushes (bodies.h)
+  clear_body_sums();
 #pragma omp parallel
   {
-    std::vector<BodyShare>& mine = pushes[size_t(thread_index())];
+    std::vector<BodyShare>& mine = body_sums_[size_t(thread_index())];
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
       Vec2 du;
       const int k = ::swsph::integrate_2d(c_, f.x[i], f.u[i], f.a[i], f.h[i], &du);
-      if (k < 0) continue;
-      const BodyShare s = body_contact_share(bodies_, k, f.m[i], c_.params.dt, f.x[i], du);
-      mine[size_t(k)].force += s.force;
-      mine[size_t(k)].torque += s.torque;
+      if (k >= 0) mine[size_t(k)] += body_contact_share(bodies_, k, f.m[i], c_.params.dt, f.x[i], du);
     }
   }
-  if (body_totals_.size() == size_t(nb))
-    for (const std::vector<BodyShare>& p : pushes)
-      for (int k = 0; k < nb; ++k) {
-        body_totals_[size_t(k)].force += p[size_t(k)].force;
-        body_totals_[size_t(k)].torque += p[size_t(k)].torque;
-      }
+  add_body_sums();
   if (c_.sources_2d.count == 0) return;
   // sources and sinks at the new positions (sources.h); the counters summed in particle order
   const Source2DSet& s = c_.sources_2d;

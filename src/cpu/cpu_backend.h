@@ -8,7 +8,27 @@
 #include "../core/host_grid.h"
 #include "../core/shallow_water.h"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 namespace swsph {
+
+// The calling thread's number in an OpenMP team, and the most threads a team has.
+inline int thread_index() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+inline int thread_count() {
+#ifdef _OPENMP
+  return omp_get_max_threads();
+#else
+  return 1;
+#endif
+}
 
 class CpuBackend final : public Backend {
  public:
@@ -98,7 +118,12 @@ class CpuBackend final : public Backend {
   // bodies (bodies.h): the set the steps see and what each got in the last body stage
   BodySet bodies_{};
   std::vector<BodyShare> body_totals_;
-  std::vector<std::vector<BodyShare>> body_pushes_;  // integrate_2d's wall pushes, per thread
+  // A loop's shares of the bodies (integrate_2d's wall pushes, the PBF collisions' impacts),
+  // summed per thread in particle order (body_sums_[thread][body]), then over the threads in
+  // order into body_totals_; kept between steps (no allocation on the step's path).
+  std::vector<std::vector<BodyShare>> body_sums_;
+  void clear_body_sums();
+  void add_body_sums();
   // timers
   std::vector<double> seconds_ = std::vector<double>(kNumStages, 0.0);
   std::chrono::steady_clock::time_point t0_[kNumStages];

@@ -16,6 +16,17 @@ constexpr int kParallelMin = 8192;
 // fewer particles.
 constexpr int kParallelMinNeighbors = 1024;
 
+// The bodies' projections of 3D particles, added to one thread's sums (bodies.h: the body takes
+// the opposite of the particle's change of momentum).
+struct ImpactSums {
+  const BodySet& bodies;
+  float m, dt;
+  BodyShare* sums;  // the thread's, one a body
+  void operator()(int k, Vec3 dp, Vec3 q) const {
+    sums[k] += body_impact_share(bodies, k, m, dt, q, dp);
+  }
+};
+
 // a[k] = a[order[k]] for k < n, through a scratch array
 template <class T>
 void gather_3d(std::vector<T>& a, const int* order, int n) {
@@ -38,11 +49,17 @@ void CpuBackend::pbf_predict() {
   const int n = f.n;
   const Vec3 a = pbf_external_accel(c_);
   const float dt = c_.params.dt;
-#pragma omp parallel for schedule(static) if (n >= kParallelMin)
-  for (int i = 0; i < n; ++i) {
-    f.v[i] += dt * a;
-    f.p[i] = pbf_collide(c_, f.x[i] + dt * f.v[i], f.x[i]);
+  clear_body_sums();
+#pragma omp parallel if (n >= kParallelMin)
+  {
+    const ImpactSums hits{bodies_, c_.mass_3d, dt, body_sums_[size_t(thread_index())].data()};
+#pragma omp for schedule(static)
+    for (int i = 0; i < n; ++i) {
+      f.v[i] += dt * a;
+      f.p[i] = pbf_collide(c_, f.x[i] + dt * f.v[i], f.x[i], nullptr, 0.0f, hits);
+    }
   }
+  add_body_sums();
 }
 
 void CpuBackend::build_grid_3d() {
@@ -129,6 +146,7 @@ void CpuBackend::pbf_iterate() {
   float* rho = f.rho;
   float* gfac = nb_gfac3_.data();
   const int* start = nb_start3_.data();
+  clear_body_sums();
 #pragma omp parallel if (n >= kParallelMinNeighbors)
   {
 #pragma omp for schedule(static)
@@ -141,9 +159,11 @@ void CpuBackend::pbf_iterate() {
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i)
       dp[i] = pbf_correction(c_, p, lambda, bgrad[i], i, nb, gfac + start[i], BackendSum{});
+    const ImpactSums hits{bodies_, c_.mass_3d, c_.params.dt, body_sums_[size_t(thread_index())].data()};
 #pragma omp for schedule(static)
-    for (int i = 0; i < n; ++i) p[i] = pbf_collide(c_, p[i] + dp[i], x[i]);
+    for (int i = 0; i < n; ++i) p[i] = pbf_collide(c_, p[i] + dp[i], x[i], nullptr, 0.0f, hits);
   }
+  add_body_sums();
 }
 
 void CpuBackend::pbf_finalize() {

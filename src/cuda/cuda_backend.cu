@@ -116,15 +116,8 @@ __global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f, Devic
   const int k = ::swsph::integrate_2d(c, x, u, f.a[i], f.h[i], &du);
   f.x[i] = x;
   f.u[i] = u;
-  if (k >= 0) {  // a body's wall pushed it: the body takes the opposite (atomics: the reported
-                 // force's last bits depend on the order, the particles do not)
-    const BodyShare s = body_contact_share(*c.bodies, k, f.m[i], c.params.dt, x, du);
-    atomicAdd(&bodies_out[k].force.x, s.force.x);
-    atomicAdd(&bodies_out[k].force.z, s.force.z);
-    atomicAdd(&bodies_out[k].torque.x, s.torque.x);
-    atomicAdd(&bodies_out[k].torque.y, s.torque.y);
-    atomicAdd(&bodies_out[k].torque.z, s.torque.z);
-  }
+  if (k >= 0)  // a body's wall pushed it: the body takes the opposite
+    cuda::atomic_add_share(&bodies_out[k], body_contact_share(*c.bodies, k, f.m[i], c.params.dt, x, du));
   if (c.sources_2d.count == 0) return;
   // sources and sinks at the new position (sources.h); the counters by atomics (their last bits
   // depend on the order, the particles' masses do not)
@@ -642,34 +635,17 @@ __global__ void k_body_forces(const SimConst* __restrict__ cp, Fluid2D f, BodySh
   if (k >= b.count) return;  // the whole block
   BodyShare acc{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 0.0f};
   for (int i = blockIdx.x * kBodyBlock + threadIdx.x; i < f.n; i += kBodyBlocks * kBodyBlock) {
-    const BodyShare s = body_share(b, k, c.params.rest_density, c.params.gravity, f.x[i],
-                                   f.s[i].y, f.body_head[i], f.m[i] * f.inv_rho[i], f.body_push[i]);
-    acc.force += s.force;
-    acc.torque += s.torque;
-    acc.volume += s.volume;
+    acc += body_share(b, k, c.params.rest_density, c.params.gravity, f.x[i], f.s[i].y,
+                      f.body_head[i], f.m[i] * f.inv_rho[i], f.body_push[i]);
   }
   __shared__ BodyShare part[kBodyBlock];
   part[threadIdx.x] = acc;
   __syncthreads();
   for (int w = kBodyBlock / 2; w > 0; w /= 2) {
-    if (int(threadIdx.x) < w) {
-      BodyShare& a = part[threadIdx.x];
-      const BodyShare& o = part[threadIdx.x + w];
-      a.force += o.force;
-      a.torque += o.torque;
-      a.volume += o.volume;
-    }
+    if (int(threadIdx.x) < w) part[threadIdx.x] += part[threadIdx.x + w];
     __syncthreads();
   }
-  if (threadIdx.x != 0) return;
-  const BodyShare& s = part[0];
-  atomicAdd(&out[k].force.x, s.force.x);
-  atomicAdd(&out[k].force.y, s.force.y);
-  atomicAdd(&out[k].force.z, s.force.z);
-  atomicAdd(&out[k].torque.x, s.torque.x);
-  atomicAdd(&out[k].torque.y, s.torque.y);
-  atomicAdd(&out[k].torque.z, s.torque.z);
-  atomicAdd(&out[k].volume, s.volume);
+  if (threadIdx.x == 0) cuda::atomic_add_share(&out[k], part[0]);
 }
 }  // namespace
 
@@ -682,11 +658,12 @@ void CudaBackend::set_bodies(const BodySet& b) {
 }
 
 void CudaBackend::bodies_2d() {
+  // the step's totals start here (the 2D walls and the 3D collisions add to them later)
+  SWSPH_CUDA(cudaMemsetAsync(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare), stream_));
   if (n2_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
   SWSPH_LAUNCH(k_body_head, n2_, c_d_.get(), f);
   SWSPH_LAUNCH_GROUP(k_body_gradient, n2_, c_d_.get(), grid2d_view(), f);
-  SWSPH_CUDA(cudaMemsetAsync(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare), stream_));
   k_body_forces<<<dim3(kBodyBlocks, kMaxBodies), kBodyBlock, 0, stream_>>>(c_d_.get(), f,
                                                                           body_out_d_.get());
   check_launch("launch of k_body_forces");

@@ -2,6 +2,7 @@
 #pragma once
 #include <cuda_runtime.h>
 
+#include "../core/bodies.h"
 #include "../core/grid.h"
 
 namespace swsph {
@@ -31,6 +32,28 @@ __device__ __forceinline__ void mark_cell_range(const unsigned* keys, int k, int
   if (k == 0 || keys[k - 1] != key) cs[key] = k;
   if (k == n - 1 || keys[k + 1] != key) ce[key] = k + 1;
 }
+
+// Adds a share to a body's totals (atomics: the totals' last bits depend on the order of the
+// additions, the particles do not).
+__device__ __forceinline__ void atomic_add_share(BodyShare* out, const BodyShare& s) {
+  atomicAdd(&out->force.x, s.force.x);
+  atomicAdd(&out->force.y, s.force.y);
+  atomicAdd(&out->force.z, s.force.z);
+  atomicAdd(&out->torque.x, s.torque.x);
+  atomicAdd(&out->torque.y, s.torque.y);
+  atomicAdd(&out->torque.z, s.torque.z);
+  if (s.volume != 0.0f) atomicAdd(&out->volume, s.volume);
+}
+
+// The bodies' projections of a 3D particle (pbf_collide's body_hit), added to their totals.
+struct ImpactAtomics {
+  const BodySet& bodies;
+  float m, dt;
+  BodyShare* out;  // one a body
+  __device__ void operator()(int k, Vec3 dp, Vec3 q) const {
+    atomic_add_share(&out[k], body_impact_share(bodies, k, m, dt, q, dp));
+  }
+};
 
 }  // namespace cuda
 }  // namespace swsph

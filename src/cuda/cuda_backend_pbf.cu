@@ -88,7 +88,7 @@ struct ListNeighbors {
 __device__ __forceinline__ int live3(const DeviceCounters* kc) { return kc->live.n3; }
 
 __global__ void k_pbf_predict(const SimConst* __restrict__ cp, Fluid3D f,
-                              const DeviceCounters* __restrict__ kc) {
+                              const DeviceCounters* __restrict__ kc, BodyShare* bodies_out) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
@@ -96,7 +96,8 @@ __global__ void k_pbf_predict(const SimConst* __restrict__ cp, Fluid3D f,
   const Vec3 x = f.x[i];
   const Vec3 v = f.v[i] + c.params.dt * a;
   f.v[i] = v;
-  f.p[i] = pbf_collide(c, x + c.params.dt * v, x);
+  const cuda::ImpactAtomics hits{*c.bodies, c.mass_3d, c.params.dt, bodies_out};
+  f.p[i] = pbf_collide(c, x + c.params.dt * v, x, nullptr, 0.0f, hits);
 }
 
 // Cell keys of the live particles' predicted positions; free slots get key nc (sorted last).
@@ -171,14 +172,15 @@ __global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f,
 // dp_i then p_i = collide(p_i + dp_i)), and the host swaps the p and dp views afterwards.
 __global__ void k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                               const DeviceCounters* __restrict__ kc,
-                              const Vec3* __restrict__ bgrad) {
+                              const Vec3* __restrict__ bgrad, BodyShare* bodies_out) {
   const cuda::GroupIndex t = cuda::group_index<G>();
   const int i = t.item;
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
   const Vec3 dp = pbf_correction(c, f.p, f.lambda, bgrad[i], i, list_nb(la, t), nullptr,
                                  cuda::GroupSum<G>{t.mask});
-  if (t.lane == 0) f.dp[i] = pbf_collide(c, f.p[i] + dp, f.x[i]);
+  const cuda::ImpactAtomics hits{*c.bodies, c.mass_3d, c.params.dt, bodies_out};
+  if (t.lane == 0) f.dp[i] = pbf_collide(c, f.p[i] + dp, f.x[i], nullptr, 0.0f, hits);
 }
 
 __global__ void k_pbf_velocity(const SimConst* __restrict__ cp, Fluid3D f,
@@ -238,7 +240,7 @@ void CudaBackend::set_buffer_state(int s) {
 
 void CudaBackend::pbf_predict() {
   if (cap3_ == 0) return;
-  SWSPH_LAUNCH3(k_pbf_predict, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
+  SWSPH_LAUNCH3(k_pbf_predict, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get(), body_out_d_.get());
 }
 
 void CudaBackend::build_grid_3d() {
@@ -270,7 +272,7 @@ void CudaBackend::pbf_iterate() {
                        counters_d_.get(), bgrad3_.get());
   list_ready_ = true;
   SWSPH_LAUNCH_GROUP(k_pbf_correct, cap3_, c_d_.get(), f3_[cur3_], la, counters_d_.get(),
-                     bgrad3_.get());
+                     bgrad3_.get(), body_out_d_.get());
   swap_p_dp(cur3_);
 }
 
