@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "swsph/solver.hpp"
+#include "lid_tank.h"
 #include "test_util.h"
 
 using namespace swsph;
@@ -158,25 +159,14 @@ TEST(Bodies, ThreeDWaterDoesNotEnterABody) {
   EXPECT_GT(on_top, 20);
 }
 
-// 3D water dropped onto a lid (a box reaching past the walls of a 0.5 m square tank, its top
-// 0.25 m up, its centre off the tank's centre) comes to rest on it; the lid takes the
-// reaction of every projection (-m dv / dt, bodies.h). Momentum: over the run the lid's impulse
-// is the water's weight times the time less the momentum it keeps; at rest the lid carries the
-// water's weight, and the torque about its centre is that of the weight at the tank's centre.
+// 3D water dropped onto a lid (tests/lid_tank.h: a box reaching past the walls of a 0.5 m square
+// tank, its centre off the tank's centre) comes to rest on it; the lid takes the reaction of
+// every projection (-m dv / dt, bodies.h). Momentum: over the run the lid's impulse is the
+// water's weight times the time less the momentum it keeps; at rest the lid carries the water's
+// weight, and the torque about its centre is that of the weight at the tank's centre.
 TEST(Bodies, ThreeDWaterRestsItsWeightOnALid) {
-  Scene s;
-  s.name = "bodies_lid";
-  s.domain_min = {0.0f, 0.0f, 0.0f};
-  s.domain_max = {0.5f, 1.0f, 0.5f};
-  s.params.spacing_2d = 0.1f;
-  s.params.spacing_3d = 0.04f;
-  Water3D w;
-  w.shape = Water3D::Shape::Block;
-  w.min = {0.0f, 0.35f, 0.0f};  // 10 cm above the lid
-  w.max = {0.5f, 0.55f, 0.5f};
-  s.water_3d.push_back(w);
-  Solver sv(s, "cpu");
-  const Body lid = box(0.35f, 0.2f, 0.2f, 0.4f, 0.05f, 0.4f);  // top at 0.25
+  Solver sv(swsph_test::lid_tank(), "cpu");
+  const Body lid = swsph_test::lid_body();
   sv.add_body(lid);
   const float dt = sv.params().dt, g = sv.params().gravity;
   const double weight = double(sv.counters().n3d) * sv.params().mass_3d() * g;
@@ -198,7 +188,7 @@ TEST(Bodies, ThreeDWaterRestsItsWeightOnALid) {
   for (float v : snap.vy3) py += double(v) * sv.params().mass_3d();
   const double expected_impulse = -(weight * sv.time() + py);
   // the weight acts at the tank's centre (0.25, 0.25): r = centre - lid centre
-  const double rx = 0.25 - 0.35, rz = 0.25 - 0.2;
+  const double rx = 0.25 - lid.position[0], rz = 0.25 - lid.position[2];
   std::printf("3D water on a lid: impulse %.3f N s (weight x time less the momentum kept %.3f), "
               "force at rest %.2f N (weight %.2f), torque x %.3f (%.3f), z %.3f (%.3f) N m, "
               "sideways at most %.2f N\n",

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "../lid_tank.h"
 #include "../splash_basin.h"
 #include "../test_util.h"
 #include "core/setup.h"
@@ -474,6 +475,37 @@ TEST(CudaBodies, FollowTheCpuBitwise) {
   std::printf("bodies on both backends: largest force difference %.2e (relative to the buoyancy)\n", worst);
   EXPECT_LT(worst, 1e-4);
   EXPECT_GT(cpu.body_force(0).displaced_volume, 0.0f);
+}
+
+// 3D water dropped onto a lid (tests/lid_tank.h, no 2D layer) on both backends, graph replay
+// on: the particles to the bit, the lid's force and torque from the collisions (bodies.h,
+// body_impact_share) within float rounding of the CPU's each step (the GPU adds the impacts by
+// atomics, in no fixed order), and the impulse over the run alike.
+TEST(CudaBodies, ThreeDImpactsFollowTheCpu) {
+  REQUIRE_GPU();
+  const Scene s = swsph_test::lid_tank();
+  Solver cpu(s, "cpu"), gpu(s, "cuda");
+  cpu.add_body(swsph_test::lid_body());
+  gpu.add_body(swsph_test::lid_body());
+  const double weight = double(cpu.counters().n3d) * s.params.mass_3d() * s.params.gravity;
+  double worst = 0.0, impulse_cpu = 0.0, impulse_gpu = 0.0;
+  for (int n = 0; n < 150; ++n) {
+    cpu.step();
+    gpu.step();
+    const BodyForce a = cpu.body_force(0), b = gpu.body_force(0);
+    impulse_cpu += double(a.force[1]) * s.params.dt;
+    impulse_gpu += double(b.force[1]) * s.params.dt;
+    for (int d = 0; d < 3; ++d) {
+      worst = std::max(worst, std::fabs(double(a.force[d] - b.force[d])) / weight);
+      worst = std::max(worst, std::fabs(double(a.torque[d] - b.torque[d])) / (0.5 * weight));
+    }
+  }
+  swsph_test::expect_same_particles(cpu.snapshot(), gpu.snapshot());
+  std::printf("3D impacts on both backends: largest force or torque difference %.2e (of the "
+              "weight), impulse %.4f / %.4f N s\n", worst, impulse_cpu, impulse_gpu);
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_NEAR(impulse_gpu, impulse_cpu, 1e-5 * std::fabs(impulse_cpu));
+  EXPECT_LT(impulse_cpu, -0.5 * weight * cpu.time());  // the lid did carry the water
 }
 
 // Water queries on the device equal the host's (the same per-point function over a grid of the
