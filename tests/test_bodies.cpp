@@ -1,6 +1,8 @@
 // Bodies (src/core/bodies.h): a floating box settles at its Archimedes draft and its heave rings
 // down at the period of its draft; a grounded box moving through the layer pushes water ahead and
-// takes a drag; 3D water does not enter a body; bad calls change nothing; saved with the state.
+// takes a drag; 3D water does not enter a body, and a lid carries the weight of the 3D water on
+// it; a box pushed faster than the long waves leaves a wedge at the Mach angle; bad calls change
+// nothing; saved with the state.
 #include <gtest/gtest.h>
 
 #include <algorithm>
