@@ -41,7 +41,8 @@ struct Counters {
 };
 
 // What the water did to a body in the last step (Solver::body_force): force (N) and torque about
-// its centre (N m), and the water it displaced (m^3; buoyancy = rho0 g displaced_volume).
+// its centre (N m), from the 2D layer (buoyancy, its push, its walls' contacts) and from the 3D
+// particles it stopped; and the 2D water it displaced (m^3; buoyancy = rho0 g displaced_volume).
 struct BodyForce {
   float force[3] = {0, 0, 0};
   float torque[3] = {0, 0, 0};

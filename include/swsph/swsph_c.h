@@ -155,8 +155,8 @@ SWSPH_API swsph_status swsph_set_emitter(swsph_solver* s, int32_t index, const f
                                          int32_t enabled);
 /* Bodies (swsph::Body): shape 0 box, 1 cylinder; half_extents (a cylinder's radius, half height,
  * unused), position of the centre, velocity: 3 floats each; yaw and yaw_rate about y. The force
- * (3 floats, N), torque about the centre (3 floats, N m) and displaced volume (m^3) the water put
- * on body `index` in the last step; torque and volume may be NULL. */
+ * (3 floats, N), torque about the centre (3 floats, N m) the water (2D and 3D) put on body
+ * `index` in the last step and the 2D water it displaced (m^3); torque and volume may be NULL. */
 SWSPH_API swsph_status swsph_add_body(swsph_solver* s, int32_t shape, const float half_extents[3],
                                       const float position[3], float yaw, const float velocity[3],
                                       float yaw_rate, int32_t* index);

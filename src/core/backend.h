@@ -91,9 +91,10 @@ class Backend {
   // Rendering support (§5)
   virtual void ghosts() = 0;            // eq. 15 into the ghost array
   // Bodies (bodies.h): the set the next steps see (poses and velocities change between steps;
-  // no captured step is invalidated), the body stage (the head, eq. 5's -g grad head, the
-  // shares of each body) and the force, torque and displaced volume each body got in the last
-  // body stage (out: count entries).
+  // no captured step is invalidated), the body stage (it starts the step's sums: the head,
+  // eq. 5's -g grad head, the shares of each body; integrate_2d's walls and the 3D collisions
+  // of pbf_predict and pbf_iterate add theirs later) and the force, torque and displaced volume
+  // each body got in the last step (out: count entries).
   virtual void set_bodies(const BodySet& b) = 0;
   virtual void bodies_2d() = 0;
   virtual void body_forces(BodyShare* out, int count) const = 0;

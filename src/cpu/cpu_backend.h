@@ -115,7 +115,7 @@ class CpuBackend final : public Backend {
   // terrain height map samples (SimConst::terrain.map points here)
   std::vector<float> height_map_;
   LiveCounters counters_{};
-  // bodies (bodies.h): the set the steps see and what each got in the last body stage
+  // bodies (bodies.h): the set the steps see and what each got in the last step
   BodySet bodies_{};
   std::vector<BodyShare> body_totals_;
   // A loop's shares of the bodies (integrate_2d's wall pushes, the PBF collisions' impacts),

@@ -228,7 +228,7 @@ class CudaBackend final : public Backend {
   DeviceArray<Vec3> emit_x_, emit_v_;  // an emission's particles (grown on demand)
   DeviceArray<BodySet> bodies_d_;      // the bodies the kernels see (SimConst::bodies)
   BodySet bodies_host_{};              // its host copy (the source of the last upload)
-  DeviceArray<BodyShare> body_out_d_;  // each body's totals of the last body stage
+  DeviceArray<BodyShare> body_out_d_;  // each body's totals of the last step
   // water queries: their own grid of the current 2D positions (allocated by the first query)
   mutable DeviceArray<unsigned> q_keys_[2];
   mutable DeviceArray<int> q_order_[2], q_cs_, q_ce_;
