@@ -56,9 +56,10 @@ TEST(CApi, SolverStepsAndCopiesPositions) {
 // string is MAJOR.MINOR.PATCH. (Whether a program and the library it loads agree is what
 // swsph_abi_matches() checks; the installed-library consumer test runs it across the boundary.)
 TEST(CApi, FixedWidthLayoutsAndVersion) {
-  EXPECT_EQ(sizeof(swsph_counts), 10 * sizeof(int64_t) + 2 * sizeof(double));
+  EXPECT_EQ(sizeof(swsph_counts), 12 * sizeof(int64_t) + 2 * sizeof(double));
   EXPECT_EQ(offsetof(swsph_counts, ghosts_dropped), 7 * sizeof(int64_t));
   EXPECT_EQ(offsetof(swsph_counts, mass_added_2d), 10 * sizeof(int64_t));
+  EXPECT_EQ(offsetof(swsph_counts, landed), 10 * sizeof(int64_t) + 2 * sizeof(double));
   EXPECT_EQ(sizeof(swsph_options), 2 * sizeof(void*) + 2 * sizeof(int32_t));
   const std::string v = swsph_version();
   EXPECT_EQ(std::count(v.begin(), v.end(), '.'), 2) << v;

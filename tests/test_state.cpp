@@ -87,8 +87,12 @@ TEST(ParticleState, AStateThatDoesNotFitIsRefusedByName) {
     swsph_test::expect_error([&] { a.b.write_state(bad); }, words);
   };
   ParticleState two = st;
-  two.resize(st.n2 + 1, st.n3);
-  refused(two, "2D particles");
+  two.resize(int(a.b.capacity_2d()) + 1, st.n3);
+  two.counters.n2 = two.n2;
+  refused(two, "2D capacity");
+  ParticleState n2off = st;
+  n2off.counters.n2 += 1;
+  refused(n2off, "counters");
   ParticleState many = st;
   many.resize(st.n2, s.params.max_particles_3d + 1);
   many.counters.n3 = many.n3;

@@ -16,9 +16,10 @@ using namespace swsph;
 std::string data_names(unsigned bits) {
   static const char* names[] = {"2D position", "2D velocity", "2D mass", "2D depth",
                                 "2D surface", "2D acceleration", "2D order", "next 2D order",
-                                "boundary mass", "3D state", "spawn counts", "ghosts"};
+                                "boundary mass", "3D state", "spawn counts", "ghosts",
+                                "appended 2D particles"};
   std::string s;
-  for (int k = 0; k < 12; ++k)
+  for (int k = 0; k < 13; ++k)
     if (bits & (1u << k)) s += std::string(s.empty() ? "" : ", ") + names[k];
   return s;
 }

@@ -64,8 +64,10 @@ void run_stage(Backend& b, const StepPlan& p, int stage) {
 constexpr unsigned k2DState = kData2DPosition | kData2DVelocity | kData2DMass | kData2DDepth |
                               kData2DSurface;
 const StageAccess kAccess[kNumStages] = {
-    /* grid_2d: reorders the 2D state, from the side branch's sort where it ran */
-    {k2DState | kData2DOrder | kData2DNextOrder, k2DState | kData2DOrder | kData2DNextOrder},
+    /* grid_2d: reorders the 2D state (with the particles landed last step), from the side
+       branch's sort where it ran */
+    {k2DState | kData2DAppended | kData2DOrder | kData2DNextOrder,
+     k2DState | kData2DOrder | kData2DNextOrder},
     /* boundary_2d */ {kData2DPosition | kData2DMass | kData2DDepth | kData2DOrder, kDataBoundaryMass},
     /* density_2d */
     {kData2DPosition | kData2DMass | kData2DDepth | kData2DSurface | kDataBoundaryMass | kData2DOrder,
@@ -85,7 +87,7 @@ const StageAccess kAccess[kNumStages] = {
     /* finalize_3d */ {kData3D | kDataSpawnCounts, kData3D},
     /* delete_couple: and the 2D particles it lands, where the 2D count can grow */
     {kData2DSurface | kData2DOrder | kData2DMass | kData2DVelocity | kData3D | kDataSpawnCounts,
-     k2DState | kData3D | kDataSpawnCounts},
+     kData2DMass | kData2DVelocity | kData2DAppended | kData3D | kDataSpawnCounts},
     /* ghosts */ {kData2DSurface, kDataGhosts},
     /* bodies_2d: the head and its push (scratch of the acceleration group), added to a */
     {kData2DPosition | kData2DMass | kData2DDepth | kData2DSurface | kData2DAccel | kData2DOrder,
@@ -93,13 +95,14 @@ const StageAccess kAccess[kNumStages] = {
 };
 
 // What delete_couple writes only where it lands 3D particles as 2D ones.
-constexpr unsigned kLandingWrites = kData2DPosition | kData2DDepth | kData2DSurface;
+constexpr unsigned kLandingWrites = kData2DAppended;
 
 const SideWork kSideWork[kNumSideWork] = {
     {kSideGhosts, kDensity2D, kAccess[kGhosts], false,
      "the ghosts read only the surface points of this step's 2D particles, which density_2d "
      "writes last in a step (landed particles come after them)"},
-    {kSideNextSort2D, kIntegrate2D, {kData2DPosition | kData2DOrder, kData2DNextOrder}, true,
+    {kSideNextSort2D, kIntegrate2D,
+     {kData2DPosition | kData2DAppended | kData2DOrder, kData2DNextOrder}, true,
      "the next step's 2D sort keys need only the positions, which integrate_2d writes last "
      "where no dry landing adds 2D particles after it"},
 };

@@ -40,6 +40,7 @@ enum DataGroup : unsigned {
   kData3D = 1u << 9,            // every 3D field, the 3D grid and neighbour lists
   kDataSpawnCounts = 1u << 10,  // n3, next id and the counters (spawns, deletions, sources)
   kDataGhosts = 1u << 11,       // ghost positions, n_ghosts, ghosts dropped
+  kData2DAppended = 1u << 12,   // 2D particles after the step's, written by dry landing
 };
 struct StageAccess {
   unsigned reads, writes;
