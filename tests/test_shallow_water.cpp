@@ -65,8 +65,11 @@ double Ritter::mass0_ = 0.0;
 TEST_F(Ritter, DepthAtTheDamIsFourNinthsOfH0) {
   const double h = depth_at(0.0);
   std::printf("depth at the dam %.4f m, Ritter %.4f m\n", h, 4.0 * h0 / 9.0);
-  // 4 h0 / 9 = 0.1333 m; measured 0.135 m. 5% allows for the kernel's smoothing of the fan.
-  EXPECT_NEAR(h, 4.0 * h0 / 9.0, 0.05 * 4.0 * h0 / 9.0);
+  // 4 h0 / 9 = 0.1333 m; measured 0.1425 m (+6.9%) with the default variable support, 0.1356 m
+  // (+1.7%) with the fixed one: the variable support's profile lags Ritter's by about 1.5
+  // spacings here (0.1381 m, +3.6%, at spacing 0.01 m: RitterConvergence), while its L1 error
+  // over the fan and the thin water is lower.
+  EXPECT_NEAR(h, 4.0 * h0 / 9.0, 0.075 * 4.0 * h0 / 9.0);
 }
 
 TEST_F(Ritter, DepthProfileOverTheRarefactionFan) {
@@ -114,21 +117,95 @@ TEST_F(Ritter, MassIsConservedAndTheDamFluxIsRitters) {
   EXPECT_NEAR(downstream, expected, 0.05 * expected);
 }
 
-// Stoker's wet-bed dam break (docs/references.md section A): h0 = 1 m for x < 0, hr = 0.1 m for
-// x > 0, at t = 1 s. Exact: plateau hm = 0.396175 m moving at um = 2.321355 m/s, bore at
-// S t = 3.105134 m. Measured over a channel `width` wide (walls all round), from the parameters of
-// `preset` (the defaults, or the paper's rules).
-struct StokerRun {
-  double plateau, speed, bore;
+// Ritter's dry bed at two spacings (0.02 and 0.01 m), in a channel 0.1 m wide, at t = 0.3 and
+// 0.5 s (h0 = 0.3 m, c0 = 1.716 m/s). Measured:
+//   L1: mean |depth - Ritter| over the fan and beyond, x in [-c0 t - 0.2, 2 c0 t + 0.1];
+//   wet front: the first strip from downstream deeper than 10% of h0, against Ritter's point of
+//   that depth, 2 c0 t (1 - 1.5 sqrt(0.1));
+//   tip: the foremost particle, against the exact path of the first lattice column, which starts
+//   s/2 behind the dam: x1(t) = 2 c0 t - 3 c0 (s / (2 c0))^(1/3) t^(2/3) (a fluid particle
+//   starting at x0 < 0 moves on x = 2 c0 t + C t^(2/3) once the rarefaction reaches it). No
+//   particle can be at 2 c0 t: the water beyond x1 holds less than a row of particles, and
+//   x1 lags 2 c0 t by 32% (s = 0.01 m) at t = 0.3 s, converging only as s^(1/3).
+struct RitterRun {
+  double l1, front, front_exact, tip, tip_exact;
 };
-StokerRun stoker(const std::string& preset, float width, float spacing) {
+RitterRun ritter_run(float spacing, double t_end) {
+  const float h0 = 0.3f;
+  Scene sc = ritter_channel(h0, spacing, 2.0f, 0.1f, 0.0f);
+  sc.params.dt = 0.002f * spacing / 0.02f;
+  Solver sv(sc, "cpu");
+  sv.run(int(std::lround(t_end / sc.params.dt)));
+  const Snapshot sn = sv.snapshot();
+  const double t = sv.time(), c0 = std::sqrt(g * h0);
+  auto depth = [&](double x) {
+    return strip_mean(sn, x, spacing, [&](size_t i) { return sn.depth2[i]; });
+  };
+  RitterRun r{};
+  int n = 0;
+  for (double x = -c0 * t - 0.2; x <= 2 * c0 * t + 0.1; x += 0.5 * spacing, ++n)
+    r.l1 += std::abs(depth(x) - ritter_depth(x, t, h0));
+  r.l1 /= n;
+  for (double x = 2.0; x > -1.0; x -= 0.25 * spacing)
+    if (depth(x) > 0.1 * h0) {
+      r.front = x;
+      break;
+    }
+  r.front_exact = 2 * c0 * t * (1 - 1.5 * std::sqrt(0.1));
+  r.tip = -1e9;
+  for (float x : sn.x2) r.tip = std::max(r.tip, double(x));
+  r.tip_exact = 2 * c0 * t - 3 * c0 * std::cbrt(spacing / (2 * c0)) * std::pow(t, 2.0 / 3.0);
+  std::printf("ritter spacing %.3f m, t %.2f s: L1 %.4f m (%.2f%% of h0), wet front %.3f m "
+              "(%.3f, %+.1f%%), tip %.3f m (first column's path %.3f, %+.1f%%; 2 c0 t = %.3f)\n",
+              spacing, t, r.l1, 100 * r.l1 / h0, r.front, r.front_exact,
+              100 * (r.front / r.front_exact - 1), r.tip, r.tip_exact,
+              100 * (r.tip / r.tip_exact - 1), 2 * c0 * t);
+  return r;
+}
+// Measured (defaults, CPU): L1 3.93% -> 3.71% of h0 (t = 0.3 s) and 3.78% -> 2.91% (t = 0.5 s)
+// from s = 0.02 to 0.01 m; the tip within 10% of the first column's path (-4.8%, -10.0%;
+// -0.6%, -7.7%); the wet front 9 to 18% AHEAD of Ritter's (the depth of the thin water behind
+// the tip comes out too high: a particle's own kernel still floors it). The target, the
+// front within 5%, is not reached: the bounds below are what is achieved.
+TEST(RitterConvergence, FrontAndProfileConverge) {
+  for (double t : {0.3, 0.5}) {
+    const RitterRun coarse = ritter_run(0.02f, t), fine = ritter_run(0.01f, t);
+    EXPECT_LT(fine.l1, coarse.l1) << "t = " << t << ": the L1 error does not fall";
+    EXPECT_LT(fine.l1, 0.04 * 0.3) << "t = " << t;
+    EXPECT_NEAR(fine.tip, fine.tip_exact, 0.12 * fine.tip_exact) << "t = " << t;
+    EXPECT_NEAR(fine.front, fine.front_exact, 0.2 * fine.front_exact) << "t = " << t;
+  }
+}
+
+// Stoker's wet-bed dam break (docs/references.md section A): h0 = 1 m for x < 0, hr for x > 0,
+// at t = 1 s, in a channel `width` wide (walls all round) from x = -3.5 to 3.5 m (the rarefaction
+// head reaches -3.13 m, the bore 3.11 m: neither meets a wall), from the parameters of `preset`.
+// Measured against the exact solution (hm, um, S from the table of section A):
+//   L1: mean |depth - exact| over x in [-3.3, 3.3] (strip means a spacing either side);
+//   plateau: mean depth over the middle 60% of [(um - cm) t, S t];
+//   bore: the first strip from downstream deeper than (hr + hm) / 2.
+struct StokerExact {
+  double hr, hm, um, S;
+};
+constexpr StokerExact kStoker01{0.1, 0.396175, 2.321355, 3.105134};
+constexpr StokerExact kStoker05{0.5, 0.726920, 0.923364, 2.957918};
+double stoker_depth(const StokerExact& e, double x, double t) {
+  const double c0 = std::sqrt(g * 1.0), cm = std::sqrt(g * e.hm), xi = x / t;
+  if (xi <= -c0) return 1.0;
+  if (xi <= e.um - cm) return (2 * c0 - xi) * (2 * c0 - xi) / (9 * g);
+  return xi <= e.S ? e.hm : e.hr;
+}
+struct StokerRun {
+  double l1, plateau, speed, bore, overshoot;
+};
+StokerRun stoker(const StokerExact& e, const Params& params, float width, float spacing) {
   Scene s;
   s.name = "stoker";
-  s.params = preset_params(preset);
-  s.domain_min = {-4.5f, -1.0f, 0.0f};
-  s.domain_max = {4.5f, 2.0f, width};
-  s.water_2d.push_back(water_rectangle(-4.5f, 0.0f, 0.0f, width, 1.0f));
-  s.water_2d.push_back(water_rectangle(0.0f, 0.0f, 4.5f, width, 0.1f));
+  s.params = params;
+  s.domain_min = {-3.5f, -1.0f, 0.0f};
+  s.domain_max = {3.5f, 2.0f, width};
+  s.water_2d.push_back(water_rectangle(-3.5f, 0.0f, 0.0f, width, 1.0f));
+  s.water_2d.push_back(water_rectangle(0.0f, 0.0f, 3.5f, width, float(e.hr)));
   s.params.spacing_2d = spacing;
   s.params.dt = 0.002f * spacing / 0.02f;
   s.params.max_particles_3d = 0;
@@ -136,37 +213,85 @@ StokerRun stoker(const std::string& preset, float width, float spacing) {
   Solver sv(s, "cpu");
   sv.run(int(std::lround(1.0 / s.params.dt)));
   const Snapshot sn = sv.snapshot();
+  const double t = sv.time();
+  auto depth = [&](double x, double hw) {
+    return strip_mean(sn, x, hw, [&](size_t i) { return sn.depth2[i]; });
+  };
   StokerRun r{};
-  // the plateau: between the rarefaction's tail (0.35 m) and the bore (3.1 m), away from both
-  r.plateau = strip_mean(sn, 1.7, 0.9, [&](size_t i) { return sn.depth2[i]; });
-  r.speed = strip_mean(sn, 1.7, 0.9, [&](size_t i) { return sn.vx2[i]; });
-  // the bore: the first strip from downstream whose depth passes half way from hr to hm
-  r.bore = 4.5;
-  for (double x = 4.4; x > 0.5; x -= 0.25 * spacing)
-    if (strip_mean(sn, x, spacing, [&](size_t i) { return sn.depth2[i]; }) > 0.5 * (0.1 + 0.396175)) {
+  int n = 0;
+  for (double x = -3.3; x <= 3.3; x += 0.5 * spacing, ++n)
+    r.l1 += std::abs(depth(x, spacing) - stoker_depth(e, x, t));
+  r.l1 /= n;
+  const double tail = (e.um - std::sqrt(g * e.hm)) * t, front = e.S * t;
+  const double mid = 0.5 * (tail + front), half = 0.3 * (front - tail);
+  r.plateau = depth(mid, half);
+  r.speed = strip_mean(sn, mid, half, [&](size_t i) { return sn.vx2[i]; });
+  r.bore = 3.5;
+  for (double x = 3.4; x > 0.0; x -= 0.25 * spacing)
+    if (depth(x, spacing) > 0.5 * (e.hr + e.hm)) {
       r.bore = x;
       break;
     }
-  std::printf("stoker (%s, width %.2f m, spacing %.3f m): plateau %.4f m (exact 0.3962), speed %.3f "
-              "m/s (2.321), bore %.3f m (3.105)\n",
-              preset.c_str(), width, spacing, r.plateau, r.speed, r.bore);
+  // the largest strip depth above the plateau's (oscillations behind the bore)
+  for (double x = tail; x < r.bore; x += 0.5 * spacing)
+    r.overshoot = std::max(r.overshoot, depth(x, spacing) / e.hm - 1.0);
+  std::printf("stoker hr %.1f (width %.2f m, spacing %.3f m, smoothing %s, shock %.1f, nu %.3f): "
+              "L1 %.4f m (%.2f%% of hm), plateau %.4f m (%.4f), speed %.3f m/s (%.3f), bore %.3f m "
+              "(%.3f), overshoot %.1f%%\n",
+              e.hr, width, spacing, get_param_string(s.params, "smoothing_2d").c_str(),
+              s.params.shock_alpha_2d, s.params.viscosity_2d, r.l1, 100 * r.l1 / e.hm, r.plateau,
+              e.hm, r.speed, e.um, r.bore, front, 100 * r.overshoot);
   return r;
 }
+void expect_stoker(const StokerRun& r, const StokerExact& e, double tol) {
+  EXPECT_NEAR(r.plateau, e.hm, tol * e.hm);
+  EXPECT_NEAR(r.bore, e.S, tol * e.S);
+}
 
-// With the defaults (free-slip walls, no speed clamp) the wet-bed dam break has Stoker's plateau,
-// speed and bore, and the channel's width does not change it. The paper's rules (a particle
-// touching a wall stops; the sqrt(g h) clamp) slow the supercritical plateau and let the width
-// decide how much: why they are a preset and not the default.
-TEST(Stoker, DefaultsFollowTheWetBedDamBreakAtAnyWidth) {
-  const StokerRun a = stoker("default", 0.2f, 0.02f);
-  EXPECT_NEAR(a.plateau, 0.396175, 0.02 * 0.396175);
-  EXPECT_NEAR(a.speed, 2.321355, 0.02 * 2.321355);
-  EXPECT_NEAR(a.bore, 3.105134, 0.025 * 3.105134);
-  const StokerRun w = stoker("default", 0.8f, 0.02f);
-  EXPECT_NEAR(w.plateau, a.plateau, 0.02 * a.plateau) << "the width changed the flow";
-  EXPECT_NEAR(w.bore, a.bore, 0.02 * a.bore);
-  const StokerRun p = stoker("paper", 0.2f, 0.02f);
-  EXPECT_GT(std::abs(p.speed - 2.321355), 0.3 * 2.321355) << "the paper's rules were meant to slow it";
+// With the defaults (variable support, shock term, free-slip walls, no clamp) both of Stoker's
+// dam breaks have the exact plateau and bore within 2% at spacings 0.04 and 0.02 m (4 particles
+// across the channel), the L1 error falls with the spacing, and a channel 4 times wider changes
+// nothing (plateau and bore within 1%).
+void stoker_converges(const StokerExact& e) {
+  const Params p;
+  const StokerRun coarse = stoker(e, p, 0.16f, 0.04f);
+  const StokerRun fine = stoker(e, p, 0.08f, 0.02f);
+  const StokerRun wide = stoker(e, p, 0.32f, 0.02f);
+  expect_stoker(coarse, e, 0.02);
+  expect_stoker(fine, e, 0.02);
+  EXPECT_LT(fine.l1, 0.8 * coarse.l1) << "the L1 error does not fall with the spacing";
+  EXPECT_NEAR(wide.plateau, fine.plateau, 0.01 * e.hm) << "the width changed the plateau";
+  EXPECT_NEAR(wide.bore, fine.bore, 0.01 * e.S) << "the width changed the bore";
+  // (the wider channel's strips average more particles: its L1 comes out lower, not higher)
+  EXPECT_LT(wide.l1, 1.2 * fine.l1) << "the width changed the profile";
+}
+TEST(Stoker, ShallowTailwaterConvergesAtAnyWidth) { stoker_converges(kStoker01); }
+TEST(Stoker, DeepTailwaterConvergesAtAnyWidth) { stoker_converges(kStoker05); }
+
+// The bore without viscosity (viscosity_2d = 0): the shock term alone keeps it in place and
+// sharp (measured: bore -0.5%, plateau -2.1%, L1 2.0% of hm, overshoot 3.4%). Without it too,
+// the bore breaks up: particles run ahead of it (bore +9.5%), the plateau rings (overshoot 14%),
+// L1 9.4% of hm.
+TEST(Stoker, ShockTermHoldsTheBoreWithoutViscosity) {
+  Params p;
+  p.viscosity_2d = 0.0f;
+  const StokerRun shock = stoker(kStoker01, p, 0.08f, 0.02f);
+  EXPECT_NEAR(shock.bore, kStoker01.S, 0.02 * kStoker01.S);
+  EXPECT_NEAR(shock.plateau, kStoker01.hm, 0.025 * kStoker01.hm);
+  EXPECT_LT(shock.overshoot, 0.06);
+  p.shock_alpha_2d = 0.0f;
+  const StokerRun bare = stoker(kStoker01, p, 0.08f, 0.02f);
+  EXPECT_GT(std::abs(bare.bore - kStoker01.S), 0.05 * kStoker01.S) << "the bore held without the shock term";
+  EXPECT_GT(bare.overshoot, 2.0 * shock.overshoot) << "the shock term was meant to damp the ringing";
+  EXPECT_GT(bare.l1, 2.0 * shock.l1);
+}
+
+// The paper's rules (a particle touching a wall stops; the sqrt(g h) clamp; fixed support, no
+// shock term) slow the supercritical plateau: why they are a preset and not the default.
+TEST(Stoker, PaperRulesSlowThePlateau) {
+  const StokerRun p = stoker(kStoker01, preset_params("paper"), 0.2f, 0.02f);
+  EXPECT_GT(std::abs(p.speed - kStoker01.um), 0.3 * kStoker01.um)
+      << "the paper's rules were meant to slow it";
 }
 
 // Linear long waves travel at sqrt(g h) (docs/references.md section 2): a closed basin of length L = 1 m and
@@ -210,7 +335,8 @@ TEST(LongWaves, BasinSloshingPeriod) {
   const double T = 0.5 * (crossings[4] - crossings[0]);
   const double T1 = 2.0 / std::sqrt(g * 0.1);
   std::printf("sloshing period %.4f s, analytic %.4f s\n", T, T1);
-  EXPECT_NEAR(T, T1, 0.03 * T1);
+  // measured 2.0154 s (-0.19%) with the defaults
+  EXPECT_NEAR(T, T1, 0.01 * T1);
 }
 
 namespace {

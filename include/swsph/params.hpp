@@ -12,6 +12,9 @@ namespace swsph {
 enum class WallContact { Stop, Slip };   // "stop": paper (velocity set to 0); "slip": normal part only
 enum class MassMode { Conserve, Paper };  // spawning/deletion moves mass (conserve) or creates/destroys it
 enum class PbfGradient { Poly6, Spiky };  // kernel gradient of the PBF density constraint
+// 2D kernel support: fixed (R = kernel_ratio_2d spacing_2d, the paper) or following each
+// particle's own density (docs/equations.md, "Variable smoothing length")
+enum class Smoothing2D { Fixed, Variable };
 
 struct Params {
   // --- time and physics ---
@@ -28,6 +31,9 @@ struct Params {
   float speed_limit_2d = 0.0f;       // multiple of sqrt(g h) the speed is clamped to; 0 = off
                                      // (the paper's preset: 1)
   WallContact wall_contact = WallContact::Slip;  // the paper's preset: Stop
+  Smoothing2D smoothing_2d = Smoothing2D::Variable;  // the paper's preset: Fixed
+  float smoothing_max_2d = 2.0f;     // largest variable support / the fixed support
+  float shock_alpha_2d = 1.0f;       // compression-only dissipation coefficient (paper preset: 0)
 
   // --- 3D Position Based Fluids (docs/paper.md §2) ---
   float spacing_3d = 0.05f;          // m, rest spacing of 3D particles

@@ -33,6 +33,8 @@ enum FieldRole : int { kState = 0, kScratch = 1 };
   X(float, inv_rho, kScratch, "1 / rho, set by the density pass (read by eq. 5's viscosity)") \
   X(float, h, kState, "depth (eq. 3)")                                                  \
   X(float, h_prev, kScratch, "depth one step before (eq. 6), set by the density pass")  \
+  X(float, support, kScratch, "kernel support R_i (variable smoothing length): the boundary pass's guess, then the density pass's") \
+  X(float, gradh, kScratch, "grad-h factor Omega_i of the variable support, set by the density pass") \
   X(Vec3, s, kState, "surface point (x, h + H(x), z)")                                  \
   X(Vec3, s_prev, kScratch, "surface point one step before (eq. 15), set by the density pass") \
   X(float, body_head, kScratch, "pressure head of the bodies on the particle (m, bodies.h)")  \

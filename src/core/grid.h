@@ -37,6 +37,7 @@ struct GridGeom2D {
   float cell;
   int nx, nz;  // the domain's cells along x and z
   int tx, tz;  // the table's buckets along x and z (make_grid_2d)
+  int max_rings;  // the most rings of cells a walk may take around its own (neighbor_rings)
   SWSPH_HD int num_buckets() const { return tx * tz; }
   SWSPH_HD int cx(float x) const { return cell_coord(x, origin.x, cell, nx); }
   SWSPH_HD int cz(float z) const { return cell_coord(z, origin.z, cell, nz); }
@@ -62,8 +63,11 @@ struct GridGeom3D {
 // Geometry with the table chosen: every axis capped at the same number of buckets T, the largest
 // T whose table holds at most max_buckets (and T >= 3), so a table over a wide, shallow domain
 // keeps the whole depth and wraps along the long axes only. A domain of at most max_buckets cells
-// gets the dense table (tx = nx, ...).
-GridGeom2D make_grid_2d(Vec2 origin, float cell, int nx, int nz, long long max_buckets);
+// gets the dense table (tx = nx, ...). A 2D walk may search up to max_rings rings of cells (a
+// radius up to max_rings cells: the variable smoothing length), so each 2D axis keeps at least
+// 2 max_rings + 1 buckets (or all of its cells) and the cells of one block never share a bucket.
+GridGeom2D make_grid_2d(Vec2 origin, float cell, int nx, int nz, long long max_buckets,
+                        int max_rings = 1);
 GridGeom3D make_grid_3d(Vec3 origin, float cell, int nx, int ny, int nz, long long max_buckets);
 
 // A built grid: geometry plus the cell ranges of the particle arrays it indexes.
@@ -94,6 +98,21 @@ SWSPH_HD CellBlock2D neighbor_block(const GridGeom2D& g, Vec2 p) {
   const int cx = g.cx(p.x), cz = g.cz(p.z);
   return {cx > 0 ? cx - 1 : 0, cx < g.nx - 1 ? cx + 1 : g.nx - 1, cz > 0 ? cz - 1 : 0,
           cz < g.nz - 1 ? cz + 1 : g.nz - 1};
+}
+// The rings of cells around a point's own that hold every point within R of it: ceil(R / cell),
+// at least 1, at most the grid's max_rings.
+SWSPH_HD int neighbor_rings(const GridGeom2D& g, float R) {
+  if (!(R > g.cell)) return 1;
+  const float k = ceilf(R / g.cell);
+  return k < float(g.max_rings) ? int(k) : g.max_rings;
+}
+// The block of n rings around a point's cell, clamped to the grid (n = 1: neighbor_block). Its
+// cells are visited in the same z, x order, so the points of a smaller block that a larger one
+// also holds come in the same order.
+SWSPH_HD CellBlock2D neighbor_block(const GridGeom2D& g, Vec2 p, int n) {
+  const int cx = g.cx(p.x), cz = g.cz(p.z);
+  return {cx > n ? cx - n : 0, cx < g.nx - 1 - n ? cx + n : g.nx - 1, cz > n ? cz - n : 0,
+          cz < g.nz - 1 - n ? cz + n : g.nz - 1};
 }
 SWSPH_HD CellBlock3D neighbor_block(const GridGeom3D& g, Vec3 p) {
   const int cx = g.cx(p.x), cy = g.cy(p.y), cz = g.cz(p.z);
@@ -150,6 +169,25 @@ SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, fl
       const Vec2 d = p - detail::xz_of(pos[j]);
       const float r2 = length2(d);
       if (r2 < R2 && !detail::keep_going(f, j, d, r2)) return false;
+    }
+    return true;
+  });
+}
+
+// The same within the rings that cover a radius Rs >= R, for the points that also pass
+// hit(j, r2): R is the search radius, hit the pair's own test (the variable smoothing length's
+// r < max(R_i, R_j)). The hits and their order do not depend on Rs (the larger blocks add cells,
+// never reorder them), so any bound on the pairs' radii gives the same sums.
+template <class P, class Hit, class F>
+SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, float Rs, Hit&& hit,
+                                F&& f) {
+  const float R2 = Rs * Rs;
+  for_each_cell(grid.g, neighbor_block(grid.g, p, neighbor_rings(grid.g, Rs)), [&](int c) {
+    const int end = grid.cell_end[c];
+    for (int j = grid.cell_start[c]; j < end; ++j) {
+      const Vec2 d = p - detail::xz_of(pos[j]);
+      const float r2 = length2(d);
+      if (r2 < R2 && hit(j, r2) && !detail::keep_going(f, j, d, r2)) return false;
     }
     return true;
   });

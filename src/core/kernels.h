@@ -135,6 +135,15 @@ struct WendlandKernel {
     const float a = 1.0f - q;
     return grad_norm * (a * a * a);
   }
+  // dW/dR at fixed r (the variable smoothing length's Newton step and grad-h factor):
+  // W = C(R) w(q) with C ~ R^-D, so dW/dR = -(D W + C q w'(q)) / R, w'(q) = -20 q (1-q)^3.
+  SWSPH_HD float dW_dR(float r) const {
+    const float q = r * inv_R;
+    if (q >= 1.0f) return 0.0f;
+    const float a = 1.0f - q, a3 = a * a * a;
+    const float w = norm * a3 * a * (1.0f + 4.0f * q);
+    return -(float(D) * w - 20.0f * norm * q * q * a3) * inv_R;
+  }
 };
 template <int D>
 SWSPH_HD float wendland_W(float r, float R) {

@@ -74,6 +74,24 @@ const std::vector<Entry>& entries() {
       };
       t.push_back(e);
     }
+    {
+      Entry e;
+      e.info = {"smoothing_2d", "", ParamInfo::Type::Choice, 1, 0, 1, {"fixed", "variable"},
+                "2D kernel support: variable (each particle's R_i = R0 sqrt(A_i / A0) follows its "
+                "density, with the grad-h terms; docs/equations.md) or fixed R0 = kernel_ratio_2d "
+                "spacing_2d (preset paper)"};
+      e.get_choice = [](const Params& p) { return p.smoothing_2d == Smoothing2D::Fixed ? 0 : 1; };
+      e.set_choice = [](Params& p, int v) {
+        p.smoothing_2d = v == 0 ? Smoothing2D::Fixed : Smoothing2D::Variable;
+      };
+      t.push_back(e);
+    }
+    t.push_back(real("smoothing_max_2d", "1", &P::smoothing_max_2d, 1.0, 4.0,
+                     "largest variable 2D support radius, in units of kernel_ratio_2d spacing_2d "
+                     "(thin layers and fronts; the boundary layers and the search follow it)"));
+    t.push_back(real("shock_alpha_2d", "1", &P::shock_alpha_2d, 0.0, 10.0,
+                     "2D shock capturing: coefficient alpha of the dissipation between approaching "
+                     "particles, signal speed sqrt(g h_i) + sqrt(g h_j) (0 = off; preset paper: 0)"));
 
     t.push_back(real("spacing_3d", "m", &P::spacing_3d, 1e-4, 100.0,
                      "rest spacing of 3D particles; a 3D particle's mass is rho0 spacing_3d^3"));
@@ -192,7 +210,7 @@ std::string range_text(const ParamInfo& i) {
 // other would create or lose its mass).
 const char* const kRunTimeParams[] = {
     "dt", "gravity", "ext_accel_x", "ext_accel_z", "viscosity_2d", "speed_limit_2d",
-    "wall_contact", "pbf_iterations", "pbf_gradient", "pbf_relaxation", "scorr_k", "scorr_n",
+    "wall_contact", "shock_alpha_2d", "pbf_iterations", "pbf_gradient", "pbf_relaxation", "scorr_k", "scorr_n",
     "scorr_dq", "xsph_c", "vorticity_eps", "collision_restitution", "collision_friction",
     "alpha_height", "gamma_3d", "gamma_top", "gamma_steep", "k_top", "k_steep",
     "delete_radius_ratio", "k_ghost", "gamma_ghost_ratio", "ssm_grid_px", "ssm_radius_ratio",
@@ -218,6 +236,8 @@ Params preset_params(const std::string& name) {
   if (name == "paper") {
     p.wall_contact = WallContact::Stop;
     p.speed_limit_2d = 1.0f;
+    p.smoothing_2d = Smoothing2D::Fixed;
+    p.shock_alpha_2d = 0.0f;
     return p;
   }
   throw Error("unknown preset '" + name + "' (expected default, paper)");

@@ -33,7 +33,10 @@ float lattice_density_3d(float s, float R, float mass) {
 
 namespace {
 
-int boundary_layers(const SimConst& c) { return int(std::ceil(c.support_2d / c.params.spacing_2d)); }
+// Layers of boundary particles outside the walls: enough for the largest support.
+int boundary_layers(const SimConst& c) {
+  return int(std::ceil(c.support_max_2d / c.params.spacing_2d));
+}
 
 TerrainView make_terrain_view(const TerrainDesc& t) {
   TerrainView v{};
@@ -98,6 +101,10 @@ SimConst make_sim_const(const Scene& s) {
   c.radius_2d = p.radius_2d();
   c.boundary_area = p.spacing_2d * p.spacing_2d / lattice_factor_2d(p.spacing_2d, c.support_2d);
   c.mass_per_depth = p.rest_density * c.boundary_area;
+  const bool variable = p.smoothing_2d == Smoothing2D::Variable;
+  c.support_min_2d = variable ? kSupportMinRatio2D * c.support_2d : c.support_2d;
+  c.support_max_2d = variable ? p.smoothing_max_2d * c.support_2d : c.support_2d;
+  c.support_area_2d = c.support_2d * c.support_2d / c.boundary_area;
 
   c.support_3d = p.support_3d();
   c.radius_3d = 0.5f * p.spacing_3d;
@@ -177,8 +184,11 @@ SimConst make_sim_const(const Scene& s) {
                                                 : std::max(auto_floor, (long long)(2.0 * lattice2));
   const long long buckets3 = p.grid_buckets > 0 ? p.grid_buckets
                                                 : std::max(auto_floor, 2ll * p.max_particles_3d);
+  // cells of R0: a walk takes as many rings as its radius needs (the variable support's up to
+  // ceil(smoothing_max_2d))
+  const int rings2 = int(std::ceil(c.support_max_2d / cell2 - 1e-4f));
   c.grid2d = make_grid_2d({c.domain_min.x - margin, c.domain_min.z - margin}, cell2, int(nx2),
-                          int(nz2), buckets2);
+                          int(nz2), buckets2, std::max(1, rings2));
   c.grid3d = make_grid_3d(c.domain_min, cell3, int(nx3), int(ny3), int(nz3), buckets3);
   return c;
 }

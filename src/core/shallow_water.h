@@ -17,6 +17,9 @@ using SwKernel = WendlandKernel<2>;
 // The CPU backend also replays a list it recorded in the density pass (same neighbours, same
 // order, so the same sums to the last bit); a CUDA group thread's visitor calls back only for
 // its own ranks (reduce.h).
+// nb.within(p, Rs, hit, f) calls f(j, d, r2) only for the particles within Rs of p that pass
+// hit(j, r2), ranked among those (the variable smoothing length's pairs: hit tests the pair's own
+// radius, Rs bounds every pair's radius). R then plays no part.
 struct GridNeighbors2D {
   GridView2D grid;
   const Vec2* x;
@@ -25,6 +28,14 @@ struct GridNeighbors2D {
   SWSPH_HD void operator()(Vec2 p, F&& f) const {
     for_each_neighbor(grid, x, p, R, f);
   }
+  template <class Hit, class F>
+  SWSPH_HD void within(Vec2 p, float Rs, Hit&& hit, F&& f) const {
+    for_each_neighbor(grid, x, p, Rs, hit, f);
+  }
+};
+// hit for a walk whose radius is the pair's: every particle within it
+struct AnyPair {
+  SWSPH_HD bool operator()(int, float) const { return true; }
 };
 
 // Boundary mass: Shepard average of the neighbouring fluid depth, h_b = sum V_j h_j W / sum V_j W
@@ -46,6 +57,91 @@ SWSPH_HD float boundary_mass(const SimConst& c, const FluidNb& fluid_nb, const F
   });
   const BoundaryMassSums s = acc.total();
   return s.den > 0.0f ? c.params.rest_density * (s.num / s.den) * c.boundary_area : 0.0f;
+}
+
+// ---- variable smoothing length (docs/equations.md, "Variable smoothing length") ----
+// The support a particle of mass m has at 2D density rho: R = R0 sqrt(A / A0), A = m / rho the
+// area it stands for, A0 the lattice's (Rodriguez-Paz & Bonet 2005; Vacondio et al. 2012), within
+// [support_min_2d, support_max_2d]; R0 before any density.
+SWSPH_HD float support_of(const SimConst& c, float m, float rho) {
+  if (!(rho > 0.0f)) return c.support_2d;
+  const float R = sqrtf(c.support_area_2d * m / rho);
+  return fminf(fmaxf(R, c.support_min_2d), c.support_max_2d);  // (NaN: the lower bound)
+}
+
+// Boundary mass with the variable support: each fluid particle spreads its depth over its own
+// support, h_b = sum V_j h_j W(r, R_j) / sum V_j W(r, R_j) over fluid j with r < R_j (Rs: a bound
+// of the R_j), then m_b = rho0 h_b A_b. R_j is the boundary pass's guess (f.support).
+template <class FluidNb, class Sum>
+SWSPH_HD float boundary_mass_variable(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
+                                      Vec2 xb, float Rs, const Sum& sum) {
+  auto acc = sum.start(BoundaryMassSums{0.0f, 0.0f});
+  int k = 0;
+  fluid_nb.within(
+      xb, Rs, [&](int j, float r2) { return r2 < f.support[j] * f.support[j]; },
+      [&](int j, Vec2, float r2) {
+        BoundaryMassSums& a = acc.at(k++);
+        const float w = wendland_W<2>(sqrtf(r2), f.support[j]) * f.m[j] / f.rho[j];
+        a.num += w * f.h[j];
+        a.den += w;
+      });
+  const BoundaryMassSums s = acc.total();
+  return s.den > 0.0f ? c.params.rest_density * (s.num / s.den) * c.boundary_area : 0.0f;
+}
+
+// The density and support of particle i, solved together: rho_i(R) = sum_j m_j W(r_ij, R) over
+// fluid and boundary particles within R, and R = sqrt(support_area_2d m_i / rho), by Newton steps
+// on F(R) = rho_i(R) - support_area_2d m_i / R^2 from the guess f.support[i] (the last density's
+// support). kSupportNewtonSteps steps, then the density at the last R: that density and R are
+// what the particle has (so rho_i is exactly the kernel sum at R_i). The grad-h factor
+// Omega_i = 1 - (dR/drho) sum_j m_j dW/dR = 1 + R sum_j m_j dW/dR / (2 rho) (dR/drho = -R/(2 rho)
+// in 2D), 1 where R sits on a bound (R no longer follows rho), and at least kGradhMin.
+constexpr int kSupportNewtonSteps = 1;
+constexpr float kGradhMin = 0.25f;
+struct DensitySupportSums {
+  float rho, drho;
+};
+struct DensitySupport {
+  float rho, R, omega;
+};
+template <class FluidNb, class BoundaryNb, class Sum>
+SWSPH_HD DensitySupport density_support_2d(const SimConst& c, const FluidNb& fluid_nb,
+                                           const Fluid2D& f, const BoundaryNb& bnd_nb,
+                                           const Boundary2D& b, int i, const Sum& sum) {
+  const Vec2 xi = f.x[i];
+  const float area_m = c.support_area_2d * f.m[i];
+  float R = f.support[i];
+  DensitySupportSums s{0.0f, 0.0f};
+  for (int step = 0;; ++step) {
+    const SwKernel K(R);
+    auto acc = sum.start(DensitySupportSums{0.0f, 0.0f});
+    int k = 0;
+    fluid_nb.within(xi, R, AnyPair{}, [&](int j, Vec2, float r2) {
+      DensitySupportSums& a = acc.at(k++);
+      const float r = sqrtf(r2);
+      a.rho += f.m[j] * K.W(r);
+      a.drho += f.m[j] * K.dW_dR(r);
+    });
+    k = 0;
+    bnd_nb.within(xi, R, AnyPair{}, [&](int j, Vec2, float r2) {
+      DensitySupportSums& a = acc.at(k++);
+      const float r = sqrtf(r2);
+      a.rho += b.m[j] * K.W(r);
+      a.drho += b.m[j] * K.dW_dR(r);
+    });
+    s = acc.total();
+    if (step == kSupportNewtonSteps) break;
+    const float rho_R = area_m / (R * R);  // the density R stands for
+    const float F = s.rho - rho_R, dF = s.drho + 2.0f * rho_R / R;
+    // Newton where F is increasing, else the fixed-point step R = sqrt(area m / rho); at most a
+    // factor 2 either way, within the bounds
+    float Rn = dF > 0.0f ? R - F / dF : sqrtf(area_m / fmaxf(s.rho, 1e-30f));
+    Rn = fminf(fmaxf(Rn, 0.5f * R), 2.0f * R);
+    R = fminf(fmaxf(Rn, c.support_min_2d), c.support_max_2d);
+  }
+  const bool bound = R <= c.support_min_2d || R >= c.support_max_2d;
+  const float omega = bound || !(s.rho > 0.0f) ? 1.0f : 1.0f + R * s.drho / (2.0f * s.rho);
+  return {s.rho, R, fmaxf(omega, kGradhMin)};
 }
 
 // 2D density rho_i = sum_j m_j W2D(x_i - x_j) over fluid and boundary particles (docs/paper.md §1).
@@ -79,6 +175,13 @@ SWSPH_HD void store_density_2d(const SimConst& c, const Fluid2D& f, int i, float
   f.inv_rho[i] = 1.0f / rho;
   f.h[i] = h;
   f.s[i] = surface_point(c, f.x[i], h);
+}
+// The same with the variable support: also R_i and Omega_i.
+SWSPH_HD void store_density_support_2d(const SimConst& c, const Fluid2D& f, int i,
+                                       const DensitySupport& d) {
+  store_density_2d(c, f, i, d.rho);
+  f.support[i] = d.R;
+  f.gradh[i] = d.omega;
 }
 
 // Acceleration, eq. 5 with rho0 in the denominator:
@@ -119,19 +222,85 @@ SWSPH_HD Vec2 acceleration_2d(const SimConst& c, const FluidNb& fluid_nb, const 
   return (-c.params.gravity / c.params.rest_density) * s.grad_rho - c.params.gravity * gH + c.params.viscosity_2d * s.lap_u + c.ext_accel;
 }
 
+// The acceleration with the variable support (or the shock term), the grad-h form of eq. 5
+// (Price 2012; Vacondio et al. 2012), for the equivalent 2D gas p = g rho^2 / (2 rho0):
+//   a_i = -(g / (2 rho0)) sum_j m_j (grad W(r_ij, R_i) / Omega_i + grad W(r_ij, R_j) / Omega_j)
+//         - (g / rho0) sum_b m_b grad W(r_ib, R_i) / Omega_i         (boundary particles)
+//         - sum_j m_j Pi_ij gbar_ij x_ij + nu sum_j 2 V_ij gbar_ij (u_i - u_j)
+//         - g grad H(x_i) + a_ext,
+// over fluid j with r_ij < max(R_i, R_j) (Rs bounds every R_j), gbar_ij x_ij the mean of the two
+// grad W / Omega. Shock capturing (Monaghan 1997, signal-speed form): between approaching
+// particles (w_ij = u_ij . x_ij / r_ij < 0)
+//   Pi_ij = -alpha v_sig w_ij / (rho_i + rho_j),  v_sig = sqrt(g h_i) + sqrt(g h_j),
+// alpha = shock_alpha_2d, i.e. alpha v_sig |w| / (2 rho_bar); 0 apart. Every fluid pair term is
+// antisymmetric in i, j (m_i times it), so momentum is conserved. With the fixed support R_i = R_j
+// = R0 and Omega = 1: acceleration_2d plus the shock term.
+template <class FluidNb, class BoundaryNb, class Sum>
+SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
+                                    const BoundaryNb& bnd_nb, const Boundary2D& b, int i, float Rs,
+                                    const Sum& sum) {
+  const bool var = variable_smoothing(c);
+  const Vec2 xi = f.x[i], ui = f.u[i];
+  const float Ri = var ? f.support[i] : c.support_2d, inv_Oi = var ? 1.0f / f.gradh[i] : 1.0f;
+  const float inv_rhoi = f.inv_rho[i], rhoi = f.rho[i];
+  const float g = c.params.gravity, kp = -0.5f * g / c.params.rest_density;
+  const float alpha = c.params.shock_alpha_2d, nu = c.params.viscosity_2d;
+  const float ci = sqrtf(g * fmaxf(f.h[i], 0.0f));
+  const SwKernel Ki(Ri);
+  auto acc = sum.start(Vec2{0.0f, 0.0f});
+  int k = 0;
+  fluid_nb.within(
+      xi, Rs,
+      [&](int j, float r2) {
+        const float Rj = var ? f.support[j] : Ri;
+        return r2 < Ri * Ri || r2 < Rj * Rj;
+      },
+      [&](int j, Vec2 d, float r2) {
+        Vec2& a = acc.at(k++);
+        const float r = sqrtf(r2);
+        const float gi = Ki.gradf(r) * inv_Oi;
+        const float gj = var ? wendland_gradf<2>(r, f.support[j]) / f.gradh[j] : gi;
+        const float gbar = 0.5f * (gi + gj);
+        const float mj = f.m[j];
+        float coef = kp * mj * (gi + gj);
+        const Vec2 du = ui - f.u[j];
+        const float w = dot(du, d);
+        if (alpha > 0.0f && w < 0.0f && r > 0.0f) {
+          const float vsig = ci + sqrtf(g * fmaxf(f.h[j], 0.0f));
+          const float pi_ij = -alpha * vsig * (w / r) / (rhoi + f.rho[j]);
+          coef -= mj * pi_ij * gbar;
+        }
+        const float vij = 0.5f * mj * (inv_rhoi + f.inv_rho[j]);
+        a += coef * d + (nu * 2.0f * vij * gbar) * du;
+      });
+  k = 0;
+  bnd_nb.within(xi, Ri, AnyPair{}, [&](int j, Vec2 d, float r2) {
+    acc.at(k++) += (2.0f * kp * b.m[j] * Ki.gradf(sqrtf(r2)) * inv_Oi) * d;
+  });
+  const Vec2 gH = c.terrain.gradient(xi);
+  return acc.total() - g * gH + c.ext_accel;
+}
+
 // The gradient of the bodies' pressure head at particle i (bodies.h), in the difference form
 // grad d_i = sum_j V_j (d_j - d_i) grad W_ij, V_j = m_j / rho_j, over fluid neighbours (zero for
 // a uniform head, so the still water around a body feels nothing).
+// With the variable support, over the neighbours within the particle's own R_i.
 template <class FluidNb, class Sum>
 SWSPH_HD Vec2 body_head_gradient(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
                                  int i, const Sum& sum) {
-  const SwKernel K(c.support_2d);
+  const bool var = variable_smoothing(c);
+  const float R = var ? f.support[i] : c.support_2d;
+  const SwKernel K(R);
   const float di = f.body_head[i];
   auto acc = sum.start(Vec2{0.0f, 0.0f});
   int k = 0;
-  fluid_nb(f.x[i], [&](int j, Vec2 d, float r2) {
+  auto term = [&](int j, Vec2 d, float r2) {
     acc.at(k++) += (f.m[j] * f.inv_rho[j] * (f.body_head[j] - di) * K.gradf(sqrtf(r2))) * d;
-  });
+  };
+  if (var)
+    fluid_nb.within(f.x[i], R, [&](int, float r2) { return r2 < R * R; }, term);
+  else
+    fluid_nb(f.x[i], term);
   return acc.total();
 }
 

@@ -12,12 +12,22 @@
 
 namespace swsph {
 
+// The smallest variable 2D support, in units of R0: the support grows where the water thins
+// out, never shrinks below the lattice's. (Shrinking it where the water is compressed, as behind
+// a bore, leaves the kernel a few rows of a lattice squeezed along the flow only: Stoker's
+// plateau came out 5% low; docs/equations.md.)
+constexpr float kSupportMinRatio2D = 1.0f;
+
 struct SimConst {
   Params params;  // every parameter, as the scene set it (params.hpp, `swsph params`)
 
   // derived from the parameters (Params' member functions, docs/equations.md, docs/pbf.md)
   Vec2 ext_accel;        // (ext_accel_x, ext_accel_z)
-  float support_2d;      // 2D kernel support radius R = kernel_ratio_2d spacing_2d
+  float support_2d;      // 2D kernel support radius R0 = kernel_ratio_2d spacing_2d (the fixed one,
+                         // and the variable one's at the lattice's rest density)
+  float support_min_2d;  // bounds of the variable support R_i (docs/equations.md): R0 and
+  float support_max_2d;  // smoothing_max_2d R0 (both R0 with the fixed support)
+  float support_area_2d; // R0^2 / A0, A0 = boundary_area: R_i = sqrt(support_area_2d m_i / rho_i)
   float radius_2d;       // 2D particle radius r2D = radius_ratio_2d spacing_2d
   float boundary_area;   // area a boundary particle stands for
   float mass_per_depth;  // mass of a 2D particle standing for 1 m of water = rest_density boundary_area
@@ -46,6 +56,9 @@ struct SimConst {
 // The choices of the parameter table, as the formulas test them.
 SWSPH_HD bool conserves_mass(const SimConst& c) { return c.params.mass_mode == MassMode::Conserve; }
 SWSPH_HD bool walls_slip(const SimConst& c) { return c.params.wall_contact == WallContact::Slip; }
+SWSPH_HD bool variable_smoothing(const SimConst& c) {
+  return c.params.smoothing_2d == Smoothing2D::Variable;
+}
 SWSPH_HD bool pbf_spiky_gradient(const SimConst& c) {
   return c.params.pbf_gradient == PbfGradient::Spiky;
 }

@@ -110,6 +110,14 @@ uint64_t scene_fingerprint(const Scene& s) {
   for (const ParamInfo& p : params_table()) {
     const bool added_in_v3 = p.name == "grid_buckets" || p.name == "body_stiffness";
     if (added_in_v3 && get_param(s.params, p.name) == get_param(defaults, p.name)) continue;
+    // The variable smoothing length and the shock term came later still, as defaults: they count
+    // only where they change what earlier builds ran (the fixed support, no shock term), so a
+    // file of an earlier build restores where the physics is the same (the paper preset) and is
+    // refused where it is not.
+    const bool fixed = s.params.smoothing_2d == Smoothing2D::Fixed;
+    if (p.name == "smoothing_2d" && fixed) continue;
+    if (p.name == "smoothing_max_2d" && fixed) continue;
+    if (p.name == "shock_alpha_2d" && s.params.shock_alpha_2d == 0.0f) continue;
     f.bytes(p.name.data(), p.name.size());
     f.add(get_param(s.params, p.name));
   }

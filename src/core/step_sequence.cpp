@@ -66,7 +66,8 @@ constexpr unsigned k2DState = kData2DPosition | kData2DVelocity | kData2DMass | 
 const StageAccess kAccess[kNumStages] = {
     /* grid_2d: reorders the 2D state, from the side branch's sort where it ran */
     {k2DState | kData2DOrder | kData2DNextOrder, k2DState | kData2DOrder | kData2DNextOrder},
-    /* boundary_2d */ {kData2DPosition | kData2DMass | kData2DDepth | kData2DOrder, kDataBoundaryMass},
+    /* boundary_2d: with the variable support, also every particle's support guess */
+    {kData2DPosition | kData2DMass | kData2DDepth | kData2DOrder, kDataBoundaryMass | kData2DDepth},
     /* density_2d */
     {kData2DPosition | kData2DMass | kData2DDepth | kData2DSurface | kDataBoundaryMass | kData2DOrder,
      kData2DDepth | kData2DSurface},

@@ -31,7 +31,7 @@ enum DataGroup : unsigned {
   kData2DPosition = 1u << 0,    // 2D x
   kData2DVelocity = 1u << 1,    // 2D u
   kData2DMass = 1u << 2,        // 2D m
-  kData2DDepth = 1u << 3,       // 2D rho, inv_rho, h, h_prev
+  kData2DDepth = 1u << 3,       // 2D rho, inv_rho, h, h_prev, support, gradh
   kData2DSurface = 1u << 4,     // 2D s, s_prev
   kData2DAccel = 1u << 5,       // 2D a
   kData2DOrder = 1u << 6,       // the 2D arrays' order and the 2D grid's cell ranges

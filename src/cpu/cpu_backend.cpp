@@ -207,13 +207,16 @@ namespace {
 // tested four at a time with SSE2. The test computes exactly length2(p - x_j) (the same float
 // subtractions, products and sum, no contraction), so the hits, their order and their (d, r^2)
 // are those of for_each_neighbor, to the bit: only the rejection of non-neighbours is faster.
+// The walk over a block of cells for the points within R that pass hit(j, r2) (grid.h's
+// for_each_neighbor with a pair test).
 #ifdef __SSE2__
-template <class F>
-void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, float R, F&& f) {
+template <class Hit, class F>
+void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, float R,
+                           const CellBlock2D& block, Hit&& hit, F&& f) {
   static_assert(sizeof(Vec2) == 2 * sizeof(float), "Vec2 is two packed floats");
   const float R2 = R * R;
   const __m128 px = _mm_set1_ps(p.x), pz = _mm_set1_ps(p.z), rr = _mm_set1_ps(R2);
-  for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
+  for_each_cell(grid.g, block, [&](int c) {
     int j = grid.cell_start[c];
     const int end = grid.cell_end[c];
     for (; j + 4 <= end; j += 4) {
@@ -230,20 +233,28 @@ void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, floa
       while (hits) {
         const int t = __builtin_ctz(unsigned(hits));
         hits &= hits - 1;
-        f(j + t, Vec2{ax[t], az[t]}, ar[t]);
+        if (hit(j + t, ar[t])) f(j + t, Vec2{ax[t], az[t]}, ar[t]);
       }
     }
     for (; j < end; ++j) {
       const Vec2 d = p - pos[j];
       const float r2 = length2(d);
-      if (r2 < R2) f(j, d, r2);
+      if (r2 < R2 && hit(j, r2)) f(j, d, r2);
     }
   });
 }
 #else
-template <class F>
-void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, float R, F&& f) {
-  for_each_neighbor(grid, pos, p, R, f);  // no SSE2 (not x86-64): the shared walk
+template <class Hit, class F>
+void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, float R,
+                           const CellBlock2D& block, Hit&& hit, F&& f) {
+  // no SSE2 (not x86-64): the shared walk's test
+  for_each_cell(grid.g, block, [&](int c) {
+    for (int j = grid.cell_start[c]; j < grid.cell_end[c]; ++j) {
+      const Vec2 d = p - pos[j];
+      const float r2 = length2(d);
+      if (r2 < R * R && hit(j, r2)) f(j, d, r2);
+    }
+  });
 }
 #endif
 // The 2D neighbour visitor of the CPU stages (shallow_water.h's GridNeighbors2D, faster).
@@ -253,7 +264,12 @@ struct CpuNeighbors2D {
   float R;
   template <class F>
   void operator()(Vec2 p, F&& f) const {
-    for_each_neighbor_sse(grid, x, p, R, f);
+    for_each_neighbor_sse(grid, x, p, R, neighbor_block(grid.g, p), AnyPair{}, f);
+  }
+  template <class Hit, class F>
+  void within(Vec2 p, float Rs, Hit&& hit, F&& f) const {
+    for_each_neighbor_sse(grid, x, p, Rs, neighbor_block(grid.g, p, neighbor_rings(grid.g, Rs)),
+                          hit, f);
   }
 };
 
@@ -264,6 +280,20 @@ void CpuBackend::boundary_mass_2d() {
   const GridView2D g = grid2d_view();
   const int nb = int(xb_.size());
   const CpuNeighbors2D nbr{g, f.x, c_.support_2d};
+  if (variable_smoothing(c_)) {
+    // every particle's support guess from its last density, then the masses over those supports
+    const int n = f.n;
+    float rs = c_.support_min_2d;
+#pragma omp parallel for schedule(static) reduction(max : rs) if (n >= kParallelMin)
+    for (int i = 0; i < n; ++i) {
+      f.support[i] = support_of(c_, f.m[i], f.rho[i]);
+      rs = std::max(rs, f.support[i]);
+    }
+#pragma omp parallel for schedule(static)
+    for (int b = 0; b < nb; ++b)
+      mb_[size_t(b)] = boundary_mass_variable(c_, nbr, f, xb_[size_t(b)], rs, BackendSum{});
+    return;
+  }
 #pragma omp parallel for schedule(static)
   for (int b = 0; b < nb; ++b)
     mb_[size_t(b)] = boundary_mass(c_, nbr, f, xb_[size_t(b)], BackendSum{});
@@ -281,6 +311,13 @@ struct RecordingNeighbors2D {
       f(j, d, r2);
     });
   }
+  template <class Hit, class F>
+  void within(Vec2 p, float Rs, Hit&& hit, F&& f) const {
+    grid.within(p, Rs, hit, [&](int j, Vec2 d, float r2) {
+      out->push_back(j);
+      f(j, d, r2);
+    });
+  }
 };
 // Replays a recorded list: the same neighbours in the same order, with d and r^2 recomputed
 // from the same positions, so the sums equal the grid walk's to the last bit.
@@ -293,6 +330,15 @@ struct ListNeighbors2D {
     for (int k = 0; k < count; ++k) {
       const Vec2 d = p - x[j[k]];
       f(j[k], d, length2(d));
+    }
+  }
+  // (the list's walk held every pair the replay's hit passes: its radius was at least Rs)
+  template <class Hit, class F>
+  void within(Vec2 p, float, Hit&& hit, F&& f) const {
+    for (int k = 0; k < count; ++k) {
+      const Vec2 d = p - x[j[k]];
+      const float r2 = length2(d);
+      if (hit(j[k], r2)) f(j[k], d, r2);
     }
   }
 };
@@ -317,6 +363,19 @@ void CpuBackend::density_2d() {
   const Boundary2D b = boundary2d();
   const GridView2D g = grid2d_view(), gb = boundary_grid_view();
   const int n = f.n;
+  if (variable_smoothing(c_)) {
+    // density and support solved together (its walks' radii change: no list is kept; forces_2d
+    // records its own); the largest support bounds the force pass's pairs
+    const CpuNeighbors2D nb{g, f.x, c_.support_2d}, bnb{gb, b.x, c_.support_2d};
+    float rs = c_.support_min_2d;
+#pragma omp parallel for schedule(dynamic, 512) reduction(max : rs)
+    for (int i = 0; i < n; ++i) {
+      store_density_support_2d(c_, f, i, density_support_2d(c_, nb, f, bnb, b, i, BackendSum{}));
+      rs = std::max(rs, f.support[i]);
+    }
+    support_bound_ = rs;
+    return;
+  }
   // The fluid neighbour lists of this pass are kept for forces_2d (positions do not move in
   // between): one list buffer per thread, each particle's slice recorded by (thread, begin, count).
   nb_lists_.resize(size_t(thread_count()));
@@ -350,6 +409,43 @@ void CpuBackend::forces_2d() {
   const Boundary2D b = boundary2d();
   const CpuNeighbors2D bnb{boundary_grid_view(), b.x, c_.support_2d};
   const int n = f.n;
+  if (variable_smoothing(c_)) {
+    // the pairs within max(R_i, R_j), walked on the grid and kept (as the density pass keeps its
+    // lists with the fixed support) for bodies_2d
+    const CpuNeighbors2D g{grid2d_view(), f.x, c_.support_2d};
+    const float rs = std::min(support_bound_, c_.support_max_2d);
+    nb_lists_.resize(size_t(thread_count()));
+    nb_thread_.resize(size_t(n));
+    nb_begin_.resize(size_t(n));
+    nb_count_.resize(size_t(n));
+#pragma omp parallel
+    {
+      const int t = thread_index();
+      std::vector<int> list;
+      list.swap(nb_lists_[size_t(t)]);
+      list.clear();
+      const RecordingNeighbors2D nb{g, &list};
+#pragma omp for schedule(dynamic, 512)
+      for (int i = 0; i < n; ++i) {
+        const size_t begin = list.size();
+        f.a[i] = acceleration_2d_gradh(c_, nb, f, bnb, b, i, rs, BackendSum{});
+        nb_thread_[size_t(i)] = t;
+        nb_begin_[size_t(i)] = int(begin);
+        nb_count_[size_t(i)] = int(list.size() - begin);
+      }
+      list.swap(nb_lists_[size_t(t)]);
+    }
+    return;
+  }
+  if (c_.params.shock_alpha_2d > 0.0f) {  // the fixed support with the shock term
+#pragma omp parallel for schedule(dynamic, 512)
+    for (int i = 0; i < n; ++i) {
+      const std::vector<int>& list = nb_lists_[size_t(nb_thread_[size_t(i)])];
+      const ListNeighbors2D nb{list.data() + nb_begin_[size_t(i)], nb_count_[size_t(i)], f.x};
+      f.a[i] = acceleration_2d_gradh(c_, nb, f, bnb, b, i, c_.support_2d, BackendSum{});
+    }
+    return;
+  }
 #pragma omp parallel for schedule(dynamic, 512)
   for (int i = 0; i < n; ++i) {
     const std::vector<int>& list = nb_lists_[size_t(nb_thread_[size_t(i)])];

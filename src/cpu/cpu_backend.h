@@ -67,6 +67,9 @@ class CpuBackend final : public Backend {
   // fluid neighbour lists recorded by density_2d, replayed by forces_2d (one buffer per thread)
   std::vector<std::vector<int>> nb_lists_;
   std::vector<int> nb_thread_, nb_begin_, nb_count_;
+  // the largest support of the last density pass (variable smoothing length): bounds the force
+  // pass's pairs (the largest possible until a density pass has run)
+  float support_bound_ = 1e30f;
   // boundary (sorted by cell at setup)
   std::vector<Vec2> xb_;
   std::vector<float> mb_;

@@ -77,8 +77,36 @@ __global__ void k_boundary_mass(const SimConst* __restrict__ cp, GridView2D g, F
   const SimConst& c = *cp;
   const Fluid2D f = fv;
   const cuda::GroupNeighbors2D<G> nb{g, f.x, c.support_2d, t};
-  const float m = boundary_mass(c, nb, f, b.x[t.item], cuda::GroupSum<G>{t.mask});
+  // (the variable support's: over the supports' bound, which gives the sums of any other bound)
+  const float m = variable_smoothing(c)
+                      ? boundary_mass_variable(c, nb, f, b.x[t.item], c.support_max_2d,
+                                               cuda::GroupSum<G>{t.mask})
+                      : boundary_mass(c, nb, f, b.x[t.item], cuda::GroupSum<G>{t.mask});
   if (t.lane == 0) b.m[t.item] = m;
+}
+
+// The variable support's guess for every particle from its last density (shallow_water.h).
+__global__ void k_support_guess(const SimConst* __restrict__ cp, Fluid2D f) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i < f.n) f.support[i] = support_of(*cp, f.m[i], f.rho[i]);
+}
+
+// Density and support solved together; the largest support into *bound (its float bits as an
+// int: supports are positive, so their bits order as they do), the force pass's bound.
+__global__ void k_density_support_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
+                                     GridView2D gb, Boundary2D bv, float* bound) {
+  const cuda::GroupIndex t = cuda::group_index<G>();
+  const Fluid2D f = fv;
+  const int i = t.item;
+  if (i >= f.n) return;
+  const SimConst& c = *cp;
+  const Boundary2D b = bv;
+  const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
+  const DensitySupport d = density_support_2d(c, fnb, f, bnb, b, i, cuda::GroupSum<G>{t.mask});
+  if (t.lane == 0) {
+    store_density_support_2d(c, f, i, d);
+    atomicMax(reinterpret_cast<int*>(bound), __float_as_int(d.R));
+  }
 }
 
 __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
@@ -104,6 +132,21 @@ __global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid
   const Boundary2D b = bv;
   const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
   const Vec2 a = acceleration_2d(c, fnb, f, bnb, b, t.item, cuda::GroupSum<G>{t.mask});
+  if (t.lane == 0) f.a[t.item] = a;
+}
+
+// The grad-h form (variable support, or the shock term): pairs within the largest support of
+// this step's density pass (*bound), or within R0 with the fixed support.
+__global__ void k_forces_2d_gradh(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
+                                  GridView2D gb, Boundary2D bv, const float* __restrict__ bound) {
+  const cuda::GroupIndex t = cuda::group_index<G>();
+  const Fluid2D f = fv;
+  if (t.item >= f.n) return;
+  const SimConst& c = *cp;
+  const Boundary2D b = bv;
+  const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
+  const float Rs = variable_smoothing(c) ? fminf(*bound, c.support_max_2d) : c.support_2d;
+  const Vec2 a = acceleration_2d_gradh(c, fnb, f, bnb, b, t.item, Rs, cuda::GroupSum<G>{t.mask});
   if (t.lane == 0) f.a[t.item] = a;
 }
 
@@ -293,9 +336,13 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   c_.terrain.map = height_map_.get();
   bodies_d_.allocate(1);
   body_out_d_.allocate(kMaxBodies);
+  support_bound_d_.allocate(1);
   bodies_host_ = BodySet{};
   SWSPH_CUDA(cudaMemset(bodies_d_.get(), 0, sizeof(BodySet)));
   SWSPH_CUDA(cudaMemset(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare)));
+  // (the largest possible until a density pass has run)
+  SWSPH_CUDA(cudaMemcpy(support_bound_d_.get(), &c_.support_max_2d, sizeof(float),
+                        cudaMemcpyHostToDevice));
   c_.bodies = bodies_d_.get();
   c_d_.allocate(1);
   SWSPH_CUDA(cudaMemcpy(c_d_.get(), &c_, sizeof(SimConst), cudaMemcpyHostToDevice));
@@ -593,6 +640,8 @@ void CudaBackend::build_grid_2d() {
 }
 
 void CudaBackend::boundary_mass_2d() {
+  if (variable_smoothing(c_) && n2_ > 0)
+    SWSPH_LAUNCH(k_support_guess, n2_, c_d_.get(), f2_[cur2_]);
   if (nb_ == 0) return;
   SWSPH_LAUNCH_GROUP(k_boundary_mass, nb_, c_d_.get(), grid2d_view(), f2_[cur2_],
                      boundary_view());
@@ -600,12 +649,23 @@ void CudaBackend::boundary_mass_2d() {
 
 void CudaBackend::density_2d() {
   if (n2_ == 0) return;
+  if (variable_smoothing(c_)) {
+    SWSPH_CUDA(cudaMemsetAsync(support_bound_d_.get(), 0, sizeof(float), stream_));
+    SWSPH_LAUNCH_GROUP(k_density_support_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                       boundary_grid_view(), boundary_view(), support_bound_d_.get());
+    return;
+  }
   SWSPH_LAUNCH_GROUP(k_density_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                      boundary_grid_view(), boundary_view());
 }
 
 void CudaBackend::forces_2d() {
   if (n2_ == 0) return;
+  if (variable_smoothing(c_) || c_.params.shock_alpha_2d > 0.0f) {
+    SWSPH_LAUNCH_GROUP(k_forces_2d_gradh, n2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                       boundary_grid_view(), boundary_view(), support_bound_d_.get());
+    return;
+  }
   SWSPH_LAUNCH_GROUP(k_forces_2d, n2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                      boundary_grid_view(), boundary_view());
 }

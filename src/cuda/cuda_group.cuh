@@ -110,6 +110,26 @@ struct GroupNeighbors2D {
           });
     });
   }
+  // f for this lane's ranks among the particles within Rs of p that pass hit(j, r^2)
+  // (shallow_water.h's GridNeighbors2D::within)
+  template <class Hit, class F>
+  __device__ __forceinline__ void within(Vec2 p, float Rs, Hit&& hit, F&& f) const {
+    const float R2 = Rs * Rs;
+    GroupRanker<G> rank{t.lane, t.mask};
+    const CellBlock2D block = neighbor_block(grid.g, p, neighbor_rings(grid.g, Rs));
+    for_each_cell(grid.g, block, [&](int c) {
+      rank.range(
+          grid.cell_start[c], grid.cell_end[c],
+          [&](int j) {
+            const float r2 = length2(p - x[j]);
+            return r2 < R2 && hit(j, r2);
+          },
+          [&](int j, int) {
+            const Vec2 d = p - x[j];
+            f(j, d, length2(d));
+          });
+    });
+  }
 };
 
 }  // namespace cuda

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "../splash_basin.h"
+#include "../sw_fixtures.h"
 #include "../test_util.h"
 #include "core/setup.h"
 #include "core/step_sequence.h"
@@ -209,6 +210,10 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
     field("density_2d", false, "rho");
     field("density_2d", false, "h_prev");
     field("density_2d", false, "s_prev");
+    if (variable_smoothing(c)) {  // the variable support (written only then)
+      field("density_2d", false, "support");
+      field("density_2d", false, "gradh");
+    }
     sync(); cpu.forces_2d(); gpu.forces_2d();
     snap(); field("forces_2d", false, "a");
 
@@ -352,6 +357,26 @@ TEST(CudaParity, EveryStageMatchesCpuBumpyTerrain) {
 TEST(CudaParity, DamBreak2DStages) {
   REQUIRE_GPU();
   stage_parity(load_scene(swsph_test::scene_path("dam_break_2d.json")), 20, 4, "dam break 2D");
+}
+
+// The variable smoothing length and the shock term (shallow_water.h) where they matter most: a
+// dam break onto a dry bed, whose thinning front takes the supports to their bound (the walks
+// then search 2 rings of cells) and whose particles approach at the dam. Every stage from the
+// CPU's inputs (support and grad-h factor included), and a free run within 1e-3; then the fixed
+// support with the shock term, and a 64-bucket table (far cells share buckets, each axis keeps
+// the 5 buckets two rings need).
+TEST(CudaParity, VariableSupportAndShockStages) {
+  REQUIRE_GPU();
+  Scene s = swsph_test::ritter_channel(0.3f, 0.02f, 2.0f, 0.3f, 0.0f);
+  s.params.dt = 0.002f;
+  ASSERT_EQ(s.params.smoothing_2d, Smoothing2D::Variable);
+  stage_parity(s, 150, 4, "dry-bed dam break, variable support");
+  stage_parity(s, 150, 6, "dry-bed dam break, variable support", false, 1e-3);
+  s.params.grid_buckets = 64;
+  stage_parity(s, 150, 4, "dry-bed dam break, variable support, 64-bucket tables");
+  s.params.grid_buckets = 0;
+  s.params.smoothing_2d = Smoothing2D::Fixed;
+  stage_parity(s, 150, 4, "dry-bed dam break, fixed support and shock term");
 }
 
 // Tables smaller than the domain (grid.h): with grid_buckets = 64 the 2D grid has 8 x 8 buckets
