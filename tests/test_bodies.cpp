@@ -47,9 +47,17 @@ Body box(float x, float y, float z, float hx, float hy, float hz) {
 // water's). It settles with half its height under the far surface (within 3%), and rings down
 // (the waves it sends out come back from the walls of this 3 m pool, so slowly) at about
 // 2 pi sqrt(d / g), d its draft.
+//
+// The 2D layer's shock term (shallow_water.h, on by default) is off here: with it the box settles
+// 6% higher (draft 0.0937 m for 0.1000; measured with either support) and its heave is damped to
+// two up-crossings in 4 s. The term acts between approaching particles only, so the jitter of the
+// water at the body's edges, which a still pool would not have, comes out as a net pressure: an
+// open problem of the default, not of the body.
 TEST(Bodies, FloatingBoxSettlesAtHalfItsHeight) {
   const float size = 3.0f, depth = 0.4f;
-  Solver sv(pool(size, depth, 0.04f), "cpu");
+  Scene scene = pool(size, depth, 0.04f);
+  scene.params.shock_alpha_2d = 0.0f;
+  Solver sv(scene, "cpu");
   const float hy = 0.1f, mass = 500.0f * 0.6f * 2.0f * hy * 0.6f;
   Body b = box(1.5f, depth + hy, 1.5f, 0.3f, hy, 0.3f);
   const int k = sv.add_body(b);

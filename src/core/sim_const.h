@@ -12,11 +12,12 @@
 
 namespace swsph {
 
-// The smallest variable 2D support, in units of R0: the support grows where the water thins
-// out, never shrinks below the lattice's. (Shrinking it where the water is compressed, as behind
-// a bore, leaves the kernel a few rows of a lattice squeezed along the flow only: Stoker's
-// plateau came out 5% low; docs/equations.md.)
-constexpr float kSupportMinRatio2D = 1.0f;
+// The smallest variable 2D support, in units of R0: the support grows freely where the water
+// thins out and shrinks at most to 0.9 R0 where it is compressed. (Shrinking it further, as behind
+// a bore, leaves the kernel a few rows of a lattice squeezed along the flow only: Stoker's plateau
+// came out 5% low at 0.25 R0, 2.4% at 0.8 R0, 1.35% at 0.9 R0. A bound at R0 itself puts still
+// water on the bound's kink: a flat lake then drifts by 5e-4 of its depth; docs/equations.md.)
+constexpr float kSupportMinRatio2D = 0.9f;
 
 struct SimConst {
   Params params;  // every parameter, as the scene set it (params.hpp, `swsph params`)

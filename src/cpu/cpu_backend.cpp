@@ -356,6 +356,39 @@ int thread_count() {
   return 1;
 #endif
 }
+// pass(i, nb) for every particle i, in parallel, nb a grid visitor that records the neighbours it
+// visits: one list buffer per thread, each particle's slice recorded by (thread, begin, count),
+// for the later passes of the step to replay.
+struct NeighborLists {
+  std::vector<std::vector<int>>& lists;
+  std::vector<int>&thread_of, &begin_of, &count_of;
+};
+template <class Pass>
+void record_lists(int n, const CpuNeighbors2D& grid, NeighborLists out, Pass&& pass) {
+  out.lists.resize(size_t(thread_count()));
+  out.thread_of.resize(size_t(n));
+  out.begin_of.resize(size_t(n));
+  out.count_of.resize(size_t(n));
+#pragma omp parallel
+  {
+    const int t = thread_index();
+    // a thread-local vector while filling: the vectors' headers in `lists` share cache lines
+    std::vector<int> list;
+    list.swap(out.lists[size_t(t)]);
+    list.clear();
+    const RecordingNeighbors2D nb{grid, &list};
+    // dynamic: the neighbour counts follow the depth, and deep water piles up in places
+#pragma omp for schedule(dynamic, 512)
+    for (int i = 0; i < n; ++i) {
+      const size_t begin = list.size();
+      pass(i, nb);
+      out.thread_of[size_t(i)] = t;
+      out.begin_of[size_t(i)] = int(begin);
+      out.count_of[size_t(i)] = int(list.size() - begin);
+    }
+    list.swap(out.lists[size_t(t)]);
+  }
+}
 }  // namespace
 
 void CpuBackend::density_2d() {
@@ -377,32 +410,15 @@ void CpuBackend::density_2d() {
     return;
   }
   // The fluid neighbour lists of this pass are kept for forces_2d (positions do not move in
-  // between): one list buffer per thread, each particle's slice recorded by (thread, begin, count).
-  nb_lists_.resize(size_t(thread_count()));
-  nb_thread_.resize(size_t(n));
-  nb_begin_.resize(size_t(n));
-  nb_count_.resize(size_t(n));
-#pragma omp parallel
-  {
-    const int t = thread_index();
-    // a thread-local vector while filling: the vectors' headers in nb_lists_ share cache lines
-    std::vector<int> list;
-    list.swap(nb_lists_[size_t(t)]);
-    list.clear();
-    const RecordingNeighbors2D nb{CpuNeighbors2D{g, f.x, c_.support_2d}, &list};
-    const CpuNeighbors2D bnb{gb, b.x, c_.support_2d};
-    // dynamic: the neighbour counts follow the depth, and deep water piles up in places
-#pragma omp for schedule(dynamic, 512)
-    for (int i = 0; i < n; ++i) {
-      const size_t begin = list.size();
-      store_density_2d(c_, f, i, ::swsph::density_2d(c_, nb, f, bnb, b, f.x[i], BackendSum{}));
-      nb_thread_[size_t(i)] = t;
-      nb_begin_[size_t(i)] = int(begin);
-      nb_count_[size_t(i)] = int(list.size() - begin);
-    }
-    list.swap(nb_lists_[size_t(t)]);
-  }
+  // between).
+  const CpuNeighbors2D bnb{gb, b.x, c_.support_2d};
+  const NeighborLists lists{nb_lists_, nb_thread_, nb_begin_, nb_count_};
+  record_lists(n, CpuNeighbors2D{g, f.x, c_.support_2d}, lists,
+               [&](int i, const RecordingNeighbors2D& nb) {
+                 store_density_2d(c_, f, i, ::swsph::density_2d(c_, nb, f, bnb, b, f.x[i], BackendSum{}));
+               });
 }
+
 
 void CpuBackend::forces_2d() {
   const Fluid2D f = fluid2d();
@@ -412,29 +428,12 @@ void CpuBackend::forces_2d() {
   if (variable_smoothing(c_)) {
     // the pairs within max(R_i, R_j), walked on the grid and kept (as the density pass keeps its
     // lists with the fixed support) for bodies_2d
-    const CpuNeighbors2D g{grid2d_view(), f.x, c_.support_2d};
     const float rs = std::min(support_bound_, c_.support_max_2d);
-    nb_lists_.resize(size_t(thread_count()));
-    nb_thread_.resize(size_t(n));
-    nb_begin_.resize(size_t(n));
-    nb_count_.resize(size_t(n));
-#pragma omp parallel
-    {
-      const int t = thread_index();
-      std::vector<int> list;
-      list.swap(nb_lists_[size_t(t)]);
-      list.clear();
-      const RecordingNeighbors2D nb{g, &list};
-#pragma omp for schedule(dynamic, 512)
-      for (int i = 0; i < n; ++i) {
-        const size_t begin = list.size();
-        f.a[i] = acceleration_2d_gradh(c_, nb, f, bnb, b, i, rs, BackendSum{});
-        nb_thread_[size_t(i)] = t;
-        nb_begin_[size_t(i)] = int(begin);
-        nb_count_[size_t(i)] = int(list.size() - begin);
-      }
-      list.swap(nb_lists_[size_t(t)]);
-    }
+    const NeighborLists lists{nb_lists_, nb_thread_, nb_begin_, nb_count_};
+    record_lists(n, CpuNeighbors2D{grid2d_view(), f.x, c_.support_2d}, lists,
+                 [&](int i, const RecordingNeighbors2D& nb) {
+                   f.a[i] = acceleration_2d_gradh(c_, nb, f, bnb, b, i, rs, BackendSum{});
+                 });
     return;
   }
   if (c_.params.shock_alpha_2d > 0.0f) {  // the fixed support with the shock term

@@ -99,16 +99,7 @@ struct GroupNeighbors2D {
   GroupIndex t;
   template <class F>
   __device__ __forceinline__ void operator()(Vec2 p, F&& f) const {
-    const float R2 = R * R;
-    GroupRanker<G> rank{t.lane, t.mask};
-    for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
-      rank.range(
-          grid.cell_start[c], grid.cell_end[c], [&](int j) { return length2(p - x[j]) < R2; },
-          [&](int j, int) {
-            const Vec2 d = p - x[j];
-            f(j, d, length2(d));
-          });
-    });
+    within(p, R, [](int, float) { return true; }, f);  // (R <= the cell: the 3 x 3 block)
   }
   // f for this lane's ranks among the particles within Rs of p that pass hit(j, r^2)
   // (shallow_water.h's GridNeighbors2D::within)
