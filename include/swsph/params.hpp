@@ -115,7 +115,9 @@ SWSPH_API std::vector<std::string> run_time_params();
 // own "params". "default" is Params{}; "paper" is the paper's rules where they differ from the
 // defaults: wall_contact "stop" (a 2D particle touching a wall stops) and speed_limit_2d 1 (the
 // sqrt(g h) clamp), which the defaults leave off because they change the flow with the channel's
-// width and forbid supercritical flow (docs/equations.md, "Walls and the speed clamp").
+// width and forbid supercritical flow (docs/equations.md, "Walls and the speed clamp"); and the
+// fixed 2D support without the shock term (smoothing_2d "fixed", shock_alpha_2d 0), where the
+// defaults let the support follow the density and hold bores by the shock term.
 SWSPH_API Params preset_params(const std::string& name);
 SWSPH_API std::vector<std::string> preset_names();
 // Checks relations between parameters (gamma_top <= gamma_steep, ...). Throws swsph::Error.
