@@ -99,11 +99,22 @@ struct GroupNeighbors2D {
   GroupIndex t;
   template <class F>
   __device__ __forceinline__ void operator()(Vec2 p, F&& f) const {
-    const float R2 = R * R;
+    within(p, R, [](int, float) { return true; }, f);  // (R <= the cell: the 3 x 3 block)
+  }
+  // f for this lane's ranks among the particles within Rs of p that pass hit(j, r^2)
+  // (shallow_water.h's GridNeighbors2D::within)
+  template <class Hit, class F>
+  __device__ __forceinline__ void within(Vec2 p, float Rs, Hit&& hit, F&& f) const {
+    const float R2 = Rs * Rs;
     GroupRanker<G> rank{t.lane, t.mask};
-    for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
+    const CellBlock2D block = neighbor_block(grid.g, p, neighbor_rings(grid.g, Rs));
+    for_each_cell(grid.g, block, [&](int c) {
       rank.range(
-          grid.cell_start[c], grid.cell_end[c], [&](int j) { return length2(p - x[j]) < R2; },
+          grid.cell_start[c], grid.cell_end[c],
+          [&](int j) {
+            const float r2 = length2(p - x[j]);
+            return r2 < R2 && hit(j, r2);
+          },
           [&](int j, int) {
             const Vec2 d = p - x[j];
             f(j, d, length2(d));
