@@ -101,7 +101,10 @@ def test_run_time_parameters():
     with pytest.raises(swsph.Error, match="cannot change while the solver runs"):
         s.set_param("spacing_2d", 0.1)
     s.step(25)  # the wind pushes the layer along z at 0.5 m/s^2: after 0.05 s, 0.025 m/s
-    assert s.particles_2d()["velocity"][:, 2].mean() == pytest.approx(0.025, rel=0.2)
+    # away from the walls across z (at z = -0.2 and 0.2 m), which the push drives water against
+    p = s.particles_2d()
+    inner = np.abs(p["position"][:, 2]) < 0.1
+    assert p["velocity"][inner, 2].mean() == pytest.approx(0.025, rel=0.2)
 
 
 def test_sources_and_emitters():
