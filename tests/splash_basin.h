@@ -36,6 +36,7 @@ inline swsph::Scene splash_basin(bool bumps) {
   p.spacing_2d = 0.025f;
   p.spacing_3d = 0.025f;
   p.max_particles_3d = 30000;
+  p.spawn_thresholds = SpawnThresholds::Paper;
   p.gamma_3d = 1.5f;
   p.gamma_top = 0.02f;
   p.gamma_steep = 0.05f;

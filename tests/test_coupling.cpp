@@ -35,10 +35,11 @@ Scene pool(float size, float depth, float spacing, int capacity) {
   return s;
 }
 
-// Table 1, scene 1 column, and the paper's dt.
+// Table 1, scene 1 column, and the paper's dt (the paper's threshold form).
 SimConst table1_const() {
   SimConst c = make_sim_const(pool(1.0f, 0.2f, 0.05f, 100));
   c.params.dt = 0.005f;
+  c.params.spawn_thresholds = SpawnThresholds::Paper;
   c.params.alpha_height = 0.3f;
   c.params.gamma_3d = 3.0f;
   c.params.gamma_top = 0.10f;
@@ -102,19 +103,21 @@ void expect_vec3_near(Vec3 got, double ex, double ey, double ez, double tol) {
 
 TEST(Spawn, ClassificationAtAndAroundThresholds) {
   SimConst c = table1_const();  // gamma_top 0.10, gamma_steep 0.15
-  EXPECT_EQ(classify_spawn(c, 0.0f), kSpawnTop);
-  EXPECT_EQ(classify_spawn(c, c.params.gamma_top), kSpawnTop);  // hdiff <= gamma_top
-  EXPECT_EQ(classify_spawn(c, std::nextafter(c.params.gamma_top, 1.0f)), kSpawnSplash);
-  EXPECT_EQ(classify_spawn(c, 0.125f), kSpawnSplash);
-  EXPECT_EQ(classify_spawn(c, std::nextafter(c.params.gamma_steep, 0.0f)), kSpawnSplash);
-  EXPECT_EQ(classify_spawn(c, c.params.gamma_steep), kSpawnSteep);  // gamma_steep <= hdiff
-  EXPECT_EQ(classify_spawn(c, 1.0f), kSpawnSteep);
+  SpawnLimits t = spawn_limits(c, 0.2f);
+  EXPECT_EQ(classify_spawn(t, 0.0f), kSpawnTop);
+  EXPECT_EQ(classify_spawn(t, c.params.gamma_top), kSpawnTop);  // hdiff <= gamma_top
+  EXPECT_EQ(classify_spawn(t, std::nextafter(c.params.gamma_top, 1.0f)), kSpawnSplash);
+  EXPECT_EQ(classify_spawn(t, 0.125f), kSpawnSplash);
+  EXPECT_EQ(classify_spawn(t, std::nextafter(c.params.gamma_steep, 0.0f)), kSpawnSplash);
+  EXPECT_EQ(classify_spawn(t, c.params.gamma_steep), kSpawnSteep);  // gamma_steep <= hdiff
+  EXPECT_EQ(classify_spawn(t, 1.0f), kSpawnSteep);
   // Equal thresholds: no Splash band; the value itself is Top (tested first).
   c.params.gamma_top = c.params.gamma_steep = 0.15f;
-  EXPECT_EQ(classify_spawn(c, 0.15f), kSpawnTop);
-  EXPECT_EQ(classify_spawn(c, std::nextafter(0.15f, 1.0f)), kSpawnSteep);
+  t = spawn_limits(c, 0.2f);
+  EXPECT_EQ(classify_spawn(t, 0.15f), kSpawnTop);
+  EXPECT_EQ(classify_spawn(t, std::nextafter(0.15f, 1.0f)), kSpawnSteep);
   // alpha_splash runs from 0 at gamma_top to 1 at gamma_steep
-  SimConst d = table1_const();
+  const SpawnLimits d = spawn_limits(table1_const(), 0.2f);
   EXPECT_FLOAT_EQ(splash_weight(d, 0.10f), 0.0f);
   EXPECT_NEAR(splash_weight(d, 0.125f), 0.5f, 1e-6);
   EXPECT_FLOAT_EQ(splash_weight(d, 0.15f), 1.0f);
@@ -122,12 +125,46 @@ TEST(Spawn, ClassificationAtAndAroundThresholds) {
 
 TEST(Spawn, RiseRateTestIsStrict) {
   const SimConst c = table1_const();  // gamma_3d = 3 m/s, dt = 0.005
-  EXPECT_FALSE(rises_fast(c, 3.0f));
-  EXPECT_TRUE(rises_fast(c, std::nextafter(3.0f, 4.0f)));
+  const SpawnLimits t = spawn_limits(c, 0.2f);
+  EXPECT_FALSE(rises_fast(t, 3.0f));
+  EXPECT_TRUE(rises_fast(t, std::nextafter(3.0f, 4.0f)));
   EXPECT_FLOAT_EQ(rise_rate(c, 0.22f, 0.2f), (0.22f - 0.2f) / 0.005f);
   // a falling or still surface never spawns
-  EXPECT_FALSE(rises_fast(c, rise_rate(c, 0.2f, 0.2f)));
-  EXPECT_FALSE(rises_fast(c, rise_rate(c, 0.1f, 0.2f)));
+  EXPECT_FALSE(rises_fast(t, rise_rate(c, 0.2f, 0.2f)));
+  EXPECT_FALSE(rises_fast(t, rise_rate(c, 0.1f, 0.2f)));
+}
+
+// The paper's form takes Table 1's numbers as they are, at any depth; the scaled form is
+// gamma_3d_ratio sqrt(g h) and gamma_top_ratio, gamma_steep_ratio times the 2D support radius.
+TEST(Spawn, ThresholdsOfBothForms) {
+  SimConst c = table1_const();
+  for (float h : {0.0f, 0.2f, 3.0f}) {
+    const SpawnLimits t = spawn_limits(c, h);
+    EXPECT_EQ(t.rise, 3.0f);
+    EXPECT_EQ(t.top, 0.10f);
+    EXPECT_EQ(t.steep, 0.15f);
+  }
+  c.params.spawn_thresholds = SpawnThresholds::Scaled;
+  c.params.gamma_3d_ratio = 0.8f;
+  c.params.gamma_top_ratio = 0.2f;
+  c.params.gamma_steep_ratio = 0.5f;
+  const double R = 4.0 * 0.05;  // the pool's support: 4 spacings of 0.05 m
+  ASSERT_FLOAT_EQ(c.support_2d, float(R));
+  for (double h : {0.05, 0.5, 2.0}) {
+    const SpawnLimits t = spawn_limits(c, float(h));
+    EXPECT_NEAR(t.rise, 0.8 * std::sqrt(9.81 * h), 1e-6 * t.rise);
+    EXPECT_NEAR(t.top, 0.2 * R, 1e-7);
+    EXPECT_NEAR(t.steep, 0.5 * R, 1e-7);
+  }
+  EXPECT_EQ(spawn_limits(c, -1.0f).rise, 0.0f);  // no depth: any rise spawns
+  // a rise of 1.1 sqrt(g h) spawns at ratio 1 and not at ratio 1.2, at every depth
+  for (float h : {0.01f, 0.3f, 5.0f}) {
+    const float rate = 1.1f * std::sqrt(9.81f * h);
+    c.params.gamma_3d_ratio = 1.0f;
+    EXPECT_TRUE(rises_fast(spawn_limits(c, h), rate)) << h;
+    c.params.gamma_3d_ratio = 1.2f;
+    EXPECT_FALSE(rises_fast(spawn_limits(c, h), rate)) << h;
+  }
 }
 
 // Each kind on a hand-built neighbourhood: eq. 7 to 13 evaluated by hand.
@@ -339,6 +376,7 @@ double mass_2d(const Snapshot& s) {
 
 TEST(SpawnStage, CapacityRefusesAndCountsInOrder) {
   Scene s = pool(1.0f, 0.2f, 0.05f, 10000);
+  s.params.spawn_thresholds = SpawnThresholds::Paper;
   s.params.gamma_3d = 1.0f;
   const SimConst c_big = make_sim_const(s);
   s.params.max_particles_3d = 25;
@@ -384,6 +422,7 @@ TEST(SpawnStage, CapacityRefusesAndCountsInOrder) {
 
 TEST(SpawnStage, PaperModeAddsWater) {
   Scene s = pool(1.0f, 0.2f, 0.05f, 10000);
+  s.params.spawn_thresholds = SpawnThresholds::Paper;
   s.params.gamma_3d = 1.0f;
   s.params.mass_mode = MassMode::Paper;
   const SimConst c = make_sim_const(s);
@@ -498,6 +537,7 @@ Scene drop_on_pool(int capacity) {
   Scene s = pool(3.0f, 0.5f, 0.1f, capacity);
   s.params.spacing_3d = 0.05f;
   s.params.delete_radius_ratio = 0.5f;
+  s.params.spawn_thresholds = SpawnThresholds::Paper;
   s.params.gamma_3d = 1.5f;
   s.params.gamma_top = 0.15f;
   s.params.gamma_steep = 0.2f;
@@ -573,4 +613,84 @@ TEST(Run, CapacityReachedRunsToTheEnd) {
   for (size_t k = 0; k < sn.x3.size(); ++k)
     ASSERT_TRUE(std::isfinite(sn.x3[k]) && std::isfinite(sn.y3[k]) && std::isfinite(sn.z3[k]));
   for (size_t i = 0; i < sn.x2.size(); ++i) ASSERT_TRUE(std::isfinite(sn.y2[i]));
+}
+
+// ---- the scaled spawn thresholds (docs/hybrid.md §1) ----
+
+namespace {
+// A dam of 0.4 m over a 0.1 m pool in a 1.6 m x 0.8 m basin, released: the bore spawns where it
+// runs up the far wall. Every length times L, the time step times sqrt(L) (Froude similarity:
+// the flow of the big basin is the small one's, seen L times larger and sqrt(L) times slower),
+// and with them the 2D viscosity (m^2/s, times L^1.5) and the vorticity confinement (m/s, times
+// sqrt(L)).
+Scene dam_basin(float L, SpawnThresholds form) {
+  Scene s;
+  s.name = "dam_basin";
+  s.domain_min = {0.0f, -0.2f * L, 0.0f};
+  s.domain_max = {1.6f * L, 1.5f * L, 0.8f * L};
+  s.water_2d = {swsph_test::water_rectangle(0.0f, 0.0f, 0.4f * L, 0.8f * L, 0.4f * L),
+                swsph_test::water_rectangle(0.0f, 0.0f, 1.6f * L, 0.8f * L, 0.1f * L)};
+  Params& p = s.params;
+  p.spacing_2d *= 0.5f * L;  // 0.025 m at L = 1
+  p.spacing_3d *= 0.5f * L;
+  p.dt *= std::sqrt(L);
+  p.viscosity_2d *= L * std::sqrt(L);
+  p.vorticity_eps *= std::sqrt(L);
+  p.ghosts = false;
+  p.spawn_thresholds = form;  // "paper": Table 1's scene-1 numbers, the defaults
+  return s;
+}
+
+struct SpawnPattern {
+  long spawned = 0;
+  double cx = 0, cz = 0, cy = 0;  // mean position of the 3D particles, in units of L
+  std::vector<long> per_x;        // the 3D particles in each tenth of the basin's length
+};
+
+SpawnPattern spawn_pattern(float L, SpawnThresholds form, int steps) {
+  Solver sv(dam_basin(L, form), "cpu");
+  SpawnPattern r;
+  r.per_x.assign(10, 0);
+  long n = 0;
+  for (int k = 0; k < steps; ++k) {
+    sv.step();
+    const Snapshot sn = sv.snapshot();
+    for (size_t i = 0; i < sn.x3.size(); ++i) {
+      r.cx += sn.x3[i] / L;
+      r.cy += sn.y3[i] / L;
+      r.cz += sn.z3[i] / L;
+      ++r.per_x[size_t(std::min(9, int(10.0f * sn.x3[i] / (1.6f * L))))];
+    }
+    n += long(sn.x3.size());
+  }
+  r.spawned = sv.counters().spawned;
+  if (n > 0) r.cx /= double(n), r.cy /= double(n), r.cz /= double(n);
+  return r;
+}
+}  // namespace
+
+// The same basin at 1x and 4x: with the scaled thresholds it spawns the same number of 3D
+// particles at the same places (in units of L); with the paper's thresholds in m/s and m it
+// does not (its rise rates are twice as fast at 4x, so the same gamma_3d passes far more).
+TEST(Run, ScaledThresholdsSpawnTheSamePatternAtAnyScale) {
+  const int steps = 300;
+  const SpawnPattern a = spawn_pattern(1.0f, SpawnThresholds::Scaled, steps);
+  const SpawnPattern b = spawn_pattern(4.0f, SpawnThresholds::Scaled, steps);
+  ASSERT_GT(a.spawned, 100) << "the bore was meant to spawn";
+  EXPECT_NEAR(double(b.spawned), double(a.spawned), 0.02 * double(a.spawned));
+  EXPECT_NEAR(b.cx, a.cx, 0.01);
+  EXPECT_NEAR(b.cy, a.cy, 0.01);
+  EXPECT_NEAR(b.cz, a.cz, 0.01);
+  long total = 0, differ = 0;
+  for (size_t k = 0; k < a.per_x.size(); ++k) {
+    total += a.per_x[k];
+    differ += std::abs(a.per_x[k] - b.per_x[k]);
+  }
+  EXPECT_LE(double(differ), 0.02 * double(total)) << "the particles are elsewhere along the basin";
+  // the paper's dimensional rule: far more spawns at 4x than at 1x
+  const SpawnPattern pa = spawn_pattern(1.0f, SpawnThresholds::Paper, steps);
+  const SpawnPattern pb = spawn_pattern(4.0f, SpawnThresholds::Paper, steps);
+  std::printf("spawned: scaled %ld (1x) %ld (4x), paper %ld (1x) %ld (4x)\n", a.spawned,
+              b.spawned, pa.spawned, pb.spawned);
+  EXPECT_GT(double(pb.spawned), 2.0 * double(pa.spawned) + 100.0);
 }

@@ -1,8 +1,11 @@
 // The paper's five scenes (docs/paper.md §6): each loads, holds Table 2's number of 2D particles within 1%,
-// carries Table 1's parameters, and a short run stays finite with conserved mass.
+// carries Table 1's parameters with the paper's threshold form, and a short run stays finite with
+// conserved mass. And the five with one shared set of scaled thresholds instead of Table 1.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "swsph/swsph.hpp"
@@ -33,6 +36,7 @@ TEST_P(PaperScene, MatchesTablesAndRunsFinite) {
   const PaperColumn& col = GetParam();
   const Scene s = load_scene(swsph_test::scene_path(col.file));
   EXPECT_FLOAT_EQ(s.params.dt, 0.005f);
+  EXPECT_EQ(s.params.spawn_thresholds, SpawnThresholds::Paper);
   EXPECT_FLOAT_EQ(s.params.alpha_height, col.alpha_height);
   EXPECT_FLOAT_EQ(s.params.gamma_3d, col.gamma_3d);
   EXPECT_FLOAT_EQ(s.params.gamma_top, col.gamma_top);
@@ -66,5 +70,58 @@ TEST_P(PaperScene, MatchesTablesAndRunsFinite) {
 
 INSTANTIATE_TEST_SUITE_P(Paper, PaperScene, ::testing::ValuesIn(kColumns),
                          [](const ::testing::TestParamInfo<PaperColumn>& i) {
+                           return "scene" + std::to_string(i.index + 1);
+                         });
+
+// One shared set for all five scenes: each without its Table 1 column, that is with the scaled
+// thresholds' defaults (gamma_3d_ratio, gamma_top_ratio, gamma_steep_ratio) and the default
+// alpha_height, k_top and k_steep (Table 1's scene-1 values). Each runs over the part of its run
+// that holds its largest 3D count (measured over the scenes' full runs: docs/hybrid.md §5), and
+// the largest count is compared with Table 2. Scenes 1, 3 and 4 land within 1.5x of it; scenes 2
+// and 5 at 2.23x and 2.05x: they rise faster where they spawn (their sizes were set with their
+// columns' gamma_3d of 5 and 4 m/s) and their columns throw the particles lower (k_steep 0.1 and
+// 0), which one shared set cannot follow (docs/hybrid.md §5 gives the measurements).
+namespace {
+struct SharedRun {
+  const char* file;
+  int steps;          // the part of the run that holds the largest count
+  double table2;      // Table 2's largest 3D count
+  double lo, hi;      // the measured count must lie in [lo, hi] x table2
+};
+const SharedRun kShared[] = {
+    {"paper_scene1.json", 380, 24774, 1 / 1.5, 1.5},  // the column again, near step 345
+    {"paper_scene2.json", 510, 12817, 1 / 1.5, 2.5},  // the centre's meeting, near step 488
+    {"paper_scene3.json", 150, 8000, 1 / 1.5, 1.5},   // the drops; their splashes stay smaller
+    {"paper_scene4.json", 200, 8000, 1 / 1.5, 1.5},
+    {"paper_scene5.json", 530, 4264, 1 / 1.5, 2.5},   // the flood against the box, near step 496
+};
+}  // namespace
+
+class PaperSceneShared : public ::testing::TestWithParam<SharedRun> {};
+
+TEST_P(PaperSceneShared, OneScaledSetKeepsTheLargest3DCount) {
+  const SharedRun& r = GetParam();
+  Scene s = load_scene(swsph_test::scene_path(r.file));
+  const Params d;
+  ASSERT_EQ(s.params.spawn_thresholds, SpawnThresholds::Paper);  // the scene's own: preset paper
+  s.params.spawn_thresholds = SpawnThresholds::Scaled;
+  s.params.alpha_height = d.alpha_height;
+  s.params.k_top = d.k_top;
+  s.params.k_steep = d.k_steep;
+  Solver sv(s, "cpu");
+  long peak = sv.counters().n3d;
+  for (int k = 0; k < r.steps; ++k) {
+    sv.step();
+    peak = std::max(peak, sv.counters().n3d);
+  }
+  std::printf("%s: largest 3D count %ld over %d steps (Table 2: %.0f, %.2fx)\n", r.file, peak,
+              r.steps, r.table2, double(peak) / r.table2);
+  EXPECT_EQ(sv.counters().refused_spawns, 0);
+  EXPECT_GE(double(peak), r.lo * r.table2);
+  EXPECT_LE(double(peak), r.hi * r.table2);
+}
+
+INSTANTIATE_TEST_SUITE_P(Paper, PaperSceneShared, ::testing::ValuesIn(kShared),
+                         [](const ::testing::TestParamInfo<SharedRun>& i) {
                            return "scene" + std::to_string(i.index + 1);
                          });

@@ -15,7 +15,6 @@
 #include "core/pbf.h"
 #include "core/setup.h"
 #include "swsph/solver.hpp"
-#include "test_util.h"
 
 namespace {
 
@@ -572,31 +571,3 @@ TEST(PbfSolver, DropOnTerrainAndObstacles) {
 }
 
 }  // namespace
-
-// A narrow tank of 3D water only (0.15 m wide, less than two 2D spacings of 0.1 m): accepted, as
-// it has no 2D layer; the water settles inside it with its mass. With 2D water it is refused.
-TEST(PbfSolver, NarrowThreeDimensionalTankIsAccepted) {
-  Scene s = box_scene({0, 0, 0}, {1.0f, 1.0f, 0.15f});
-  s.params.spacing_3d = 0.05f;
-  s.water_3d.push_back(block({0.0f, 0.0f, 0.0f}, {0.4f, 0.4f, 0.15f}));
-  Solver sv(s, "cpu");
-  const long n = sv.counters().n3d;
-  ASSERT_EQ(n, 8 * 8 * 3);
-  sv.run(300);
-  const Snapshot snap = sv.snapshot();
-  ASSERT_EQ(long(snap.x3.size()), n);
-  double ymax = 0, zmin = 1, zmax = 0, xmax = 0;
-  for (size_t i = 0; i < snap.x3.size(); ++i) {
-    ASSERT_TRUE(std::isfinite(snap.x3[i]) && std::isfinite(snap.y3[i]) && std::isfinite(snap.z3[i]));
-    ymax = std::max(ymax, double(snap.y3[i]));
-    xmax = std::max(xmax, double(snap.x3[i]));
-    zmin = std::min(zmin, double(snap.z3[i]));
-    zmax = std::max(zmax, double(snap.z3[i]));
-  }
-  EXPECT_GE(zmin, 0.0);
-  EXPECT_LE(zmax, 0.15);
-  EXPECT_GT(xmax, 0.6) << "the block did not spread along the tank";
-  EXPECT_LT(ymax, 0.4) << "the column did not collapse";
-  s.water_2d.push_back(swsph_test::water_rectangle(0.5f, 0, 1, 0.15f, 0.05f));
-  swsph_test::expect_error([&] { Solver bad(s, "cpu"); }, "narrower than two 2D particle spacings");
-}

@@ -6,6 +6,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -75,9 +77,35 @@ TEST(Scene, WrongType) {
 TEST(Scene, ValueOutOfRange) {
   expect_refused(edit("\"spacing_2d\": 0.05", "\"spacing_2d\": -1"), {"params.spacing_2d", "out of range"});
   expect_refused(edit("\"ghosts\": false", "\"pbf_iterations\": 0"), {"params.pbf_iterations", "out of range"});
-  expect_refused(edit("\"ghosts\": false", "\"gamma_top\": 0.5, \"gamma_steep\": 0.1"), {"gamma_top", "gamma_steep"});
+  expect_refused(edit("\"ghosts\": false", "\"spawn_thresholds\": \"paper\", \"gamma_top\": 0.5, \"gamma_steep\": 0.1"),
+                 {"gamma_top must not exceed gamma_steep"});
+  expect_refused(edit("\"ghosts\": false", "\"gamma_top_ratio\": 0.5, \"gamma_steep_ratio\": 0.1"),
+                 {"gamma_top_ratio must not exceed gamma_steep_ratio"});
   expect_refused(edit("\"radius\": 0.1", "\"radius\": 0"), {"water_3d[0].radius", "positive"});
   expect_refused(edit("\"mass_mode\": \"paper\"", "\"mass_mode\": \"lossy\""), {"params.mass_mode", "\"lossy\""});
+}
+// A threshold of the spawn form the scene does not use would be ignored: it is refused by name,
+// with the form that uses it.
+TEST(Scene, SpawnThresholdsOfTheOtherFormAreRefused) {
+  expect_refused(edit("\"ghosts\": false", "\"gamma_3d\": 2.0"),
+                 {"params.gamma_3d", "paper's spawn rule", "\"spawn_thresholds\": \"paper\""});
+  const std::string paper = std::string(kGood).replace(std::string(kGood).find("\"params\""), 0,
+                                                       "\"preset\": \"paper\", ");
+  auto paper_with = [&](const std::string& kv) {
+    std::string t = paper;
+    return t.replace(t.find("\"ghosts\": false"), 15, kv);
+  };
+  expect_refused(paper_with("\"gamma_steep_ratio\": 0.6"),
+                 {"params.gamma_steep_ratio", "scaled spawn rule", "use gamma_3d, gamma_top, gamma_steep"});
+  const Scene p = parse_scene(paper_with("\"gamma_3d\": 2.0"), "test.json");
+  EXPECT_EQ(p.params.spawn_thresholds, SpawnThresholds::Paper);
+  EXPECT_FLOAT_EQ(p.params.gamma_3d, 2.0f);
+  const Scene d = parse_scene(edit("\"ghosts\": false", "\"gamma_3d_ratio\": 1.5"), "test.json");
+  EXPECT_EQ(d.params.spawn_thresholds, SpawnThresholds::Scaled);
+  EXPECT_FLOAT_EQ(d.params.gamma_3d_ratio, 1.5f);
+  // the default preset's form is scaled, the paper's preset's is the paper's
+  EXPECT_EQ(preset_params("default").spawn_thresholds, SpawnThresholds::Scaled);
+  EXPECT_EQ(preset_params("paper").spawn_thresholds, SpawnThresholds::Paper);
 }
 TEST(Scene, NaNAndInfinity) {
   expect_refused(edit("\"depth\": 0.2", "\"depth\": NaN"), {"JSON syntax error"});
@@ -303,4 +331,51 @@ TEST(Solver, SizesAreRefusedBeforeAnythingIsFilled) {
   u.params.max_particles_3d = 1 << 28;
   const double ram = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGESIZE));
   if (ram < 40e9) expect_setup_refused(u, {"max_particles_3d", "GB"});
+}
+
+// A narrow tank of 3D water only, 0.15 m across against 2D spacings of 0.1 m (two spacings are
+// 0.2 m): it has no 2D layer, so it is accepted, builds and runs; its block of water collapses
+// and spreads along the tank, every particle kept inside the walls and none lost. With 2D water,
+// or a 2D source that would feed 2D water, the same tank is refused, naming the problem.
+TEST(Scene, NarrowTankOfThreeDimensionalWaterOnly) {
+  const std::string narrow = R"({
+    "domain": {"min": [0, 0, 0], "max": [1.0, 1.0, 0.15]},
+    "water_3d": [{"shape": "block", "min": [0, 0, 0], "max": [0.4, 0.4, 0.15]}],
+    "params": {"spacing_2d": 0.1, "spacing_3d": 0.05}
+  })";
+  const Scene s = parse_scene(narrow, "narrow.json");
+  Solver sv(s, "cpu");
+  const long n = sv.counters().n3d;
+  ASSERT_EQ(n, 8 * 8 * 3);
+  EXPECT_EQ(sv.counters().n2d, 0);
+  sv.run(300);
+  const Snapshot snap = sv.snapshot();
+  ASSERT_EQ(long(snap.x3.size()), n);
+  EXPECT_EQ(sv.counters().spawned + sv.counters().deleted, 0);
+  double ymax = 0, zmin = 1, zmax = 0, xmax = 0;
+  for (size_t i = 0; i < snap.x3.size(); ++i) {
+    ASSERT_TRUE(std::isfinite(snap.x3[i]) && std::isfinite(snap.y3[i]) && std::isfinite(snap.z3[i]));
+    ymax = std::max(ymax, double(snap.y3[i]));
+    xmax = std::max(xmax, double(snap.x3[i]));
+    zmin = std::min(zmin, double(snap.z3[i]));
+    zmax = std::max(zmax, double(snap.z3[i]));
+  }
+  EXPECT_GE(zmin, 0.0);
+  EXPECT_LE(zmax, 0.15);
+  EXPECT_GT(xmax, 0.6) << "the block did not spread along the tank";
+  EXPECT_LT(ymax, 0.4) << "the column did not collapse";
+
+  const std::string tail = "\"params\": {";
+  auto with = [&](const std::string& what) {
+    std::string t = narrow;
+    return t.insert(t.find(tail), what + ", ");
+  };
+  expect_refused(with(R"("water_2d": [{"shape": "rectangle", "min": [0.5, 0], "max": [1, 0.15], "depth": 0.05}])"),
+                 {"domain", "narrower than two 2D particle spacings", "spacing_2d = 0.1", "2D water"});
+  expect_refused(with(R"("sources_2d": [{"center": [0.7, 0.07], "radius": 0.05, "rate": 0.01}])"),
+                 {"domain", "narrower than two 2D particle spacings", "2D sources"});
+  // the same tank built in code is refused by the solver alike
+  Scene wet = s;
+  wet.water_2d.push_back(swsph_test::water_rectangle(0.5f, 0, 1, 0.15f, 0.05f));
+  swsph_test::expect_error([&] { Solver bad(wet, "cpu"); }, "narrower than two 2D particle spacings");
 }

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "core/setup.h"
+#include "core/state_file.h"
 #include "splash_basin.h"
 #include "test_util.h"
 #include "core/step_sequence.h"
@@ -162,6 +163,21 @@ TEST(SaveRestore, ABadFileIsRefusedByNameAndChangesNothing) {
   swsph_test::expect_error([&] { elsewhere.restore(path); }, "another scene");
   swsph_test::expect_error([&] { dst.restore(temp_path("no_such_state_file.bin")); }, "cannot open");
   std::remove(path.c_str());
+}
+
+// Files of earlier builds restore: the scene fingerprints they hold are those of this build.
+// The values are those of the build before the spawn threshold forms were added (the scaled
+// ratios count only away from their defaults, the form not at all).
+TEST(SaveRestore, FingerprintsOfEarlierBuildsAreKept) {
+  const Scene paper = load_scene(swsph_test::scene_path("paper_scene1.json"));
+  const Scene plain = load_scene(swsph_test::scene_path("dam_break_2d.json"));
+  EXPECT_EQ(scene_fingerprint(paper), 0xe3ae791cb3762b72ull);
+  EXPECT_EQ(scene_fingerprint(plain), 0x321111bf7693b8deull);
+  Scene other = plain;  // either form restores the files of earlier builds
+  other.params.spawn_thresholds = SpawnThresholds::Paper;
+  EXPECT_EQ(scene_fingerprint(other), scene_fingerprint(plain));
+  other.params.gamma_3d_ratio = 2.0f;  // away from its default it counts
+  EXPECT_NE(scene_fingerprint(other), scene_fingerprint(plain));
 }
 
 TEST(FieldTable, RolesDriveCopyAndReset) {

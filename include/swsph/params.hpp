@@ -12,6 +12,9 @@ namespace swsph {
 enum class WallContact { Stop, Slip };   // "stop": paper (velocity set to 0); "slip": normal part only
 enum class MassMode { Conserve, Paper };  // spawning/deletion moves mass (conserve) or creates/destroys it
 enum class PbfGradient { Poly6, Spiky };  // kernel gradient of the PBF density constraint
+// The form of the spawn thresholds (docs/hybrid.md §1): "scaled" (dimensionless, one set for any
+// scene size) or "paper" (the paper's gamma_3d in m/s and gamma_top, gamma_steep in m)
+enum class SpawnThresholds { Scaled, Paper };
 
 struct Params {
   // --- time and physics ---
@@ -46,11 +49,15 @@ struct Params {
   int grid_buckets = 0;              // most buckets of a neighbour grid's table (0: automatic)
   float body_stiffness = 5.0f;       // kappa of the bodies' pressure head (bodies.h)
 
-  // --- spawning (docs/paper.md §3, Table 1) ---
+  // --- spawning (docs/paper.md §3, Table 1; docs/hybrid.md §1) ---
   float alpha_height = 0.3f;
-  float gamma_3d = 3.0f;             // m/s, depth rise rate that spawns
-  float gamma_top = 0.10f;           // m
-  float gamma_steep = 0.15f;         // m
+  SpawnThresholds spawn_thresholds = SpawnThresholds::Scaled;  // the paper's preset: Paper
+  float gamma_3d = 3.0f;             // m/s, depth rise rate that spawns (form "paper")
+  float gamma_top = 0.10f;           // m (form "paper")
+  float gamma_steep = 0.15f;         // m (form "paper")
+  float gamma_3d_ratio = 1.5f;       // rise rate / sqrt(g h) that spawns (form "scaled")
+  float gamma_top_ratio = 0.25f;     // hdiff / 2D support radius (form "scaled")
+  float gamma_steep_ratio = 0.375f;  // hdiff / 2D support radius (form "scaled")
   float k_top = 0.3f;
   float k_steep = 0.2f;
   MassMode mass_mode = MassMode::Conserve;
@@ -109,7 +116,9 @@ SWSPH_API std::vector<std::string> run_time_params();
 // own "params". "default" is Params{}; "paper" is the paper's rules where they differ from the
 // defaults: wall_contact "stop" (a 2D particle touching a wall stops) and speed_limit_2d 1 (the
 // sqrt(g h) clamp), which the defaults leave off because they change the flow with the channel's
-// width and forbid supercritical flow (docs/equations.md, "Walls and the speed clamp").
+// width and forbid supercritical flow (docs/equations.md, "Walls and the speed clamp"); and
+// spawn_thresholds "paper" (gamma_3d, gamma_top, gamma_steep in m/s and m, set per scene), which
+// the defaults replace by the scaled form that one set serves at any scene size (docs/hybrid.md).
 SWSPH_API Params preset_params(const std::string& name);
 SWSPH_API std::vector<std::string> preset_names();
 // Checks relations between parameters (gamma_top <= gamma_steep, ...). Throws swsph::Error.

@@ -17,24 +17,41 @@ namespace swsph {
 
 enum SpawnKind : int { kSpawnTop = 0, kSpawnSplash = 1, kSpawnSteep = 2 };
 
-// Eq. 6: the depth's rise rate (h_i - hprev_i) / dt, and the spawn test rate > gamma_3d.
-SWSPH_HD float rise_rate(const SimConst& c, float h, float h_prev) { return (h - h_prev) / c.params.dt; }
-SWSPH_HD bool rises_fast(const SimConst& c, float rate) { return rate > c.params.gamma_3d; }
+// The three spawn thresholds of a 2D particle of depth h, in m/s and m (docs/hybrid.md §1):
+// rise for eq. 6, top and steep for the classification by hdiff and eq. 13's weight.
+// spawn_thresholds "paper": the paper's gamma_3d, gamma_top and gamma_steep as they are (Table 1,
+// set per scene). "scaled": gamma_3d_ratio sqrt(g h), gamma_top_ratio R2D and
+// gamma_steep_ratio R2D (R2D the 2D support radius), the same for any scene size: a scene scaled
+// by L in every length, with dt scaled by sqrt(L) (Froude similarity), has rise rates scaled by
+// sqrt(L) and hdiff by L, as are these thresholds, so it spawns at the same places.
+struct SpawnLimits {
+  float rise, top, steep;
+};
+SWSPH_HD SpawnLimits spawn_limits(const SimConst& c, float h) {
+  const Params& p = c.params;
+  if (p.spawn_thresholds == SpawnThresholds::Paper) return {p.gamma_3d, p.gamma_top, p.gamma_steep};
+  return {p.gamma_3d_ratio * sqrtf(p.gravity * fmaxf(h, 0.0f)), p.gamma_top_ratio * c.support_2d,
+          p.gamma_steep_ratio * c.support_2d};
+}
 
-// Classification by hdiff = max_j y_j - min_j y_j: Top for hdiff <= gamma_top, Steep for
-// hdiff >= gamma_steep, Splash strictly between. Where gamma_top = gamma_steep = hdiff both
-// rules hold; Top is tested first and wins.
-SWSPH_HD int classify_spawn(const SimConst& c, float hdiff) {
-  if (hdiff <= c.params.gamma_top) return kSpawnTop;
-  if (hdiff >= c.params.gamma_steep) return kSpawnSteep;
+// Eq. 6: the depth's rise rate (h_i - hprev_i) / dt, and the spawn test rate > the rise threshold.
+SWSPH_HD float rise_rate(const SimConst& c, float h, float h_prev) { return (h - h_prev) / c.params.dt; }
+SWSPH_HD bool rises_fast(const SpawnLimits& t, float rate) { return rate > t.rise; }
+
+// Classification by hdiff = max_j y_j - min_j y_j: Top for hdiff <= top, Steep for
+// hdiff >= steep, Splash strictly between. Where top = steep = hdiff both rules hold; Top is
+// tested first and wins.
+SWSPH_HD int classify_spawn(const SpawnLimits& t, float hdiff) {
+  if (hdiff <= t.top) return kSpawnTop;
+  if (hdiff >= t.steep) return kSpawnSteep;
   return kSpawnSplash;
 }
 
-// Eq. 13's interpolation weight alpha_splash = (hdiff - gamma_top) / (gamma_steep - gamma_top),
-// clamped to [0, 1] (it lies inside for a Splash particle, where gamma_top < gamma_steep).
-SWSPH_HD float splash_weight(const SimConst& c, float hdiff) {
-  const float w = c.params.gamma_steep - c.params.gamma_top;
-  return w > 0.0f ? clampf((hdiff - c.params.gamma_top) / w, 0.0f, 1.0f) : 1.0f;
+// Eq. 13's interpolation weight alpha_splash = (hdiff - top) / (steep - top), clamped to [0, 1]
+// (it lies inside for a Splash particle, where top < steep).
+SWSPH_HD float splash_weight(const SpawnLimits& t, float hdiff) {
+  const float w = t.steep - t.top;
+  return w > 0.0f ? clampf((hdiff - t.top) / w, 0.0f, 1.0f) : 1.0f;
 }
 
 // Eq. 9 and 10: Top particles rise vertically, u = (0, k_top rate, 0).
@@ -51,12 +68,12 @@ SWSPH_HD Vec3 velocity_steep(const SimConst& c, float rate, Vec2 a_xz, float h) 
 }
 
 // Initial velocity of each kind; Splash is eq. 13, u = a u_steep + (1 - a) u_top.
-SWSPH_HD Vec3 spawn_velocity(const SimConst& c, int kind, float hdiff, float rate, Vec2 a_xz,
-                             float h) {
+SWSPH_HD Vec3 spawn_velocity(const SimConst& c, const SpawnLimits& t, int kind, float hdiff,
+                             float rate, Vec2 a_xz, float h) {
   if (kind == kSpawnTop) return velocity_top(c, rate);
   const Vec3 us = velocity_steep(c, rate, a_xz, h);
   if (kind == kSpawnSteep) return us;
-  const float w = splash_weight(c, hdiff);
+  const float w = splash_weight(t, hdiff);
   return w * us + (1.0f - w) * velocity_top(c, rate);
 }
 
@@ -99,14 +116,15 @@ struct SpawnCandidate {
 SWSPH_HD bool spawn_candidate(const SimConst& c, const GridView2D& grid, const Fluid2D& f, int i,
                               SpawnCandidate* out) {
   const float rate = rise_rate(c, f.h[i], f.h_prev[i]);
-  if (!rises_fast(c, rate) || !has_mass_to_spawn(c, f.m[i])) return false;
+  const SpawnLimits t = spawn_limits(c, f.h[i]);
+  if (!rises_fast(t, rate) || !has_mass_to_spawn(c, f.m[i])) return false;
   const Vec3 si = f.s[i];
   const HeightRange r = neighbour_heights(c, grid, f.s, Vec2{si.x, si.z});
   const float hdiff = r.count > 0 ? r.max_y - r.min_y : 0.0f;
   const float max_y = r.count > 0 ? r.max_y : si.y;
-  out->kind = classify_spawn(c, hdiff);
+  out->kind = classify_spawn(t, hdiff);
   out->x = spawn_position(c, si, max_y);
-  out->v = spawn_velocity(c, out->kind, hdiff, rate, f.a[i], f.h[i]);
+  out->v = spawn_velocity(c, t, out->kind, hdiff, rate, f.a[i], f.h[i]);
   return true;
 }
 

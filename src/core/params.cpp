@@ -122,12 +122,36 @@ const std::vector<Entry>& entries() {
 
     t.push_back(real("alpha_height", "1", &P::alpha_height, 0.0, 1.0,
                      "spawn height blend alpha_height of eq. 8 (paper: 0 to 0.3)"));
+    {
+      Entry e;
+      e.info = {"spawn_thresholds", "", ParamInfo::Type::Choice, 0, 0, 1, {"scaled", "paper"},
+                "form of the spawn thresholds: scaled (gamma_3d_ratio, gamma_top_ratio, "
+                "gamma_steep_ratio: one set for any scene size) or paper (gamma_3d, gamma_top, "
+                "gamma_steep in m/s and m, set per scene; preset paper)"};
+      e.get_choice = [](const Params& p) {
+        return p.spawn_thresholds == SpawnThresholds::Scaled ? 0 : 1;
+      };
+      e.set_choice = [](Params& p, int v) {
+        p.spawn_thresholds = v == 0 ? SpawnThresholds::Scaled : SpawnThresholds::Paper;
+      };
+      t.push_back(e);
+    }
     t.push_back(real("gamma_3d", "m/s", &P::gamma_3d, 0.0, 1e6,
-                     "depth rise rate above which a 2D particle spawns (eq. 6)"));
+                     "spawn_thresholds paper: depth rise rate above which a 2D particle spawns "
+                     "(eq. 6)"));
     t.push_back(real("gamma_top", "m", &P::gamma_top, 0.0, 1e6,
-                     "hdiff at or below which a spawn is a Top particle"));
+                     "spawn_thresholds paper: hdiff at or below which a spawn is a Top particle"));
     t.push_back(real("gamma_steep", "m", &P::gamma_steep, 0.0, 1e6,
-                     "hdiff at or above which a spawn is a Steep particle"));
+                     "spawn_thresholds paper: hdiff at or above which a spawn is a Steep particle"));
+    t.push_back(real("gamma_3d_ratio", "1", &P::gamma_3d_ratio, 0.0, 1e3,
+                     "spawn_thresholds scaled: depth rise rate above which a 2D particle spawns, "
+                     "in units of sqrt(g h), h its depth (eq. 6)"));
+    t.push_back(real("gamma_top_ratio", "1", &P::gamma_top_ratio, 0.0, 1e3,
+                     "spawn_thresholds scaled: hdiff at or below which a spawn is a Top particle, "
+                     "in units of the 2D support radius"));
+    t.push_back(real("gamma_steep_ratio", "1", &P::gamma_steep_ratio, 0.0, 1e3,
+                     "spawn_thresholds scaled: hdiff at or above which a spawn is a Steep "
+                     "particle, in units of the 2D support radius"));
     t.push_back(real("k_top", "1", &P::k_top, 0.0, 100.0, "Top vertical speed coefficient (eq. 10)"));
     t.push_back(real("k_steep", "1", &P::k_steep, 0.0, 100.0,
                      "Steep vertical speed coefficient (eq. 12)"));
@@ -194,7 +218,8 @@ const char* const kRunTimeParams[] = {
     "dt", "gravity", "ext_accel_x", "ext_accel_z", "viscosity_2d", "speed_limit_2d",
     "wall_contact", "pbf_iterations", "pbf_gradient", "pbf_relaxation", "scorr_k", "scorr_n",
     "scorr_dq", "xsph_c", "vorticity_eps", "collision_restitution", "collision_friction",
-    "alpha_height", "gamma_3d", "gamma_top", "gamma_steep", "k_top", "k_steep",
+    "alpha_height", "spawn_thresholds", "gamma_3d", "gamma_top", "gamma_steep", "gamma_3d_ratio",
+    "gamma_top_ratio", "gamma_steep_ratio", "k_top", "k_steep",
     "delete_radius_ratio", "k_ghost", "gamma_ghost_ratio", "ssm_grid_px", "ssm_radius_ratio",
     "ssm_zmax_ratio", "ssm_filter_passes", "ssm_silhouette_passes", "body_stiffness"};
 
@@ -218,6 +243,7 @@ Params preset_params(const std::string& name) {
   if (name == "paper") {
     p.wall_contact = WallContact::Stop;
     p.speed_limit_2d = 1.0f;
+    p.spawn_thresholds = SpawnThresholds::Paper;
     return p;
   }
   throw Error("unknown preset '" + name + "' (expected default, paper)");
@@ -330,6 +356,9 @@ void validate(const Params& p) {
   }
   if (p.gamma_top > p.gamma_steep)
     throw Error("parameters 'gamma_top' and 'gamma_steep': gamma_top must not exceed gamma_steep");
+  if (p.gamma_top_ratio > p.gamma_steep_ratio)
+    throw Error("parameters 'gamma_top_ratio' and 'gamma_steep_ratio': gamma_top_ratio must not "
+                "exceed gamma_steep_ratio");
   if (p.grid_buckets > 0 && p.grid_buckets < 27)
     throw Error("parameter 'grid_buckets': " + std::to_string(p.grid_buckets) +
                 " is too few (0 for the automatic size, or at least 27: 3 buckets an axis)");

@@ -382,6 +382,20 @@ Scene parse_scene(const std::string& text, const std::string& origin) {
         throw Error(origin + ": params." + it.key() + ": " + e.what());
       }
     }
+    // a threshold of the form not in use would be ignored: refused by name
+    const bool paper = s.params.spawn_thresholds == SpawnThresholds::Paper;
+    for (const char* k : {"gamma_3d", "gamma_top", "gamma_steep", "gamma_3d_ratio",
+                          "gamma_top_ratio", "gamma_steep_ratio"}) {
+      const bool ratio = std::string(k).find("_ratio") != std::string::npos;
+      if (p.contains(k) && ratio == paper)
+        r.fail(std::string("params.") + k,
+               ratio ? "a threshold of the scaled spawn rule, unused with spawn_thresholds "
+                       "\"paper\" (the paper's preset): use gamma_3d, gamma_top, gamma_steep"
+                     : "a threshold of the paper's spawn rule (m/s, m), unused with "
+                       "spawn_thresholds \"scaled\" (the default): set \"spawn_thresholds\": "
+                       "\"paper\" to use it, or the dimensionless gamma_3d_ratio, "
+                       "gamma_top_ratio, gamma_steep_ratio");
+    }
   }
 
   const json& d = r.need(j, "", "domain");
@@ -558,12 +572,13 @@ void validate_scene(const Scene& s) {
     if (!(s.domain_max[size_t(a)] > s.domain_min[size_t(a)]))
       throw Error("domain.max: must exceed domain.min on every axis");
   // the 2D layer (its lattice and walls) needs two spacings across; a scene without 2D water
-  // does not
+  // and without 2D sources (which feed 2D water) has no 2D layer and does not
   const float s2 = s.params.spacing_2d;
-  if (!s.water_2d.empty() &&
+  if ((!s.water_2d.empty() || !s.sources_2d.empty()) &&
       ((s.domain_max[0] - s.domain_min[0]) < 2 * s2 || (s.domain_max[2] - s.domain_min[2]) < 2 * s2))
     throw Error("domain: narrower than two 2D particle spacings (spacing_2d = " +
-                std::to_string(s2) + ") and the scene has 2D water");
+                std::to_string(s2) + ") and the scene has " +
+                (s.water_2d.empty() ? "2D sources (sources_2d)" : "2D water (water_2d)"));
   if (s.water_2d.empty() && s.water_3d.empty() && s.emitters.empty())
     throw Error("no water: the scene needs at least one water_2d region, water_3d body or emitter");
   if (s.terrain.type == TerrainDesc::Type::HeightMap && (s.terrain.nx < 2 || s.terrain.nz < 2))

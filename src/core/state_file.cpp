@@ -105,10 +105,16 @@ struct Reader {
 uint64_t scene_fingerprint(const Scene& s) {
   Fnv f;
   // Parameters added with format version 3 count only where they differ from their defaults, so
-  // a scene keeps the fingerprint that files of earlier builds hold.
+  // a scene keeps the fingerprint that files of earlier builds hold. spawn_thresholds does not
+  // count at all: earlier builds had the paper's form only, which the paper's preset keeps and
+  // the default replaces, so files of earlier builds restore into scenes of either form; a file
+  // carries the form among its run-time parameters, and the restored solver takes it.
   static const Params defaults;
   for (const ParamInfo& p : params_table()) {
-    const bool added_in_v3 = p.name == "grid_buckets" || p.name == "body_stiffness";
+    if (p.name == "spawn_thresholds") continue;
+    const bool added_in_v3 = p.name == "grid_buckets" || p.name == "body_stiffness" ||
+                             p.name == "gamma_3d_ratio" || p.name == "gamma_top_ratio" ||
+                             p.name == "gamma_steep_ratio";
     if (added_in_v3 && get_param(s.params, p.name) == get_param(defaults, p.name)) continue;
     f.bytes(p.name.data(), p.name.size());
     f.add(get_param(s.params, p.name));
