@@ -349,6 +349,14 @@ TEST(CudaParity, EveryStageMatchesCpuBumpyTerrain) {
   stage_parity(splash_basin(true), 40, 4, "bumpy splash basin");
 }
 
+// The scaled spawn thresholds (spawn_limits, docs/hybrid.md §1): the same spawns on both.
+TEST(CudaParity, EveryStageMatchesCpuScaledSpawnThresholds) {
+  REQUIRE_GPU();
+  Scene s = splash_basin(false);
+  s.params.spawn_thresholds = SpawnThresholds::Scaled;
+  stage_parity(s, 40, 6, "flat splash basin, scaled spawn thresholds");
+}
+
 TEST(CudaParity, DamBreak2DStages) {
   REQUIRE_GPU();
   stage_parity(load_scene(swsph_test::scene_path("dam_break_2d.json")), 20, 4, "dam break 2D");
@@ -664,6 +672,7 @@ TEST(CudaState, RunTimeParametersFollowTheCpuAndTheGraph) {
     v->set_param("pbf_iterations", 6);
     v->set_param("viscosity_2d", 0.03);
     v->set_param("wall_contact", "slip");
+    v->set_param("spawn_thresholds", "scaled");
   }
   for (Solver* v : {&cpu, &graph, &stream, &unchanged}) v->run(20);
   EXPECT_TRUE(same_snapshot(graph.snapshot(), stream.snapshot()))
