@@ -15,6 +15,9 @@ enum class PbfGradient { Poly6, Spiky };  // kernel gradient of the PBF density 
 // 2D kernel support: fixed (R = kernel_ratio_2d spacing_2d, the paper) or following each
 // particle's own density (docs/equations.md, "Variable smoothing length")
 enum class Smoothing2D { Fixed, Variable };
+// The form of the spawn thresholds (docs/hybrid.md §1): "scaled" (dimensionless, one set for any
+// scene size) or "paper" (the paper's gamma_3d in m/s and gamma_top, gamma_steep in m)
+enum class SpawnThresholds { Scaled, Paper };
 
 struct Params {
   // --- time and physics ---
@@ -52,11 +55,15 @@ struct Params {
   int grid_buckets = 0;              // most buckets of a neighbour grid's table (0: automatic)
   float body_stiffness = 5.0f;       // kappa of the bodies' pressure head (bodies.h)
 
-  // --- spawning (docs/paper.md §3, Table 1) ---
+  // --- spawning (docs/paper.md §3, Table 1; docs/hybrid.md §1) ---
   float alpha_height = 0.3f;
-  float gamma_3d = 3.0f;             // m/s, depth rise rate that spawns
-  float gamma_top = 0.10f;           // m
-  float gamma_steep = 0.15f;         // m
+  SpawnThresholds spawn_thresholds = SpawnThresholds::Scaled;  // the paper's preset: Paper
+  float gamma_3d = 3.0f;             // m/s, depth rise rate that spawns (form "paper")
+  float gamma_top = 0.10f;           // m (form "paper")
+  float gamma_steep = 0.15f;         // m (form "paper")
+  float gamma_3d_ratio = 1.5f;       // rise rate / sqrt(g h) that spawns (form "scaled")
+  float gamma_top_ratio = 0.25f;     // hdiff / 2D support radius (form "scaled")
+  float gamma_steep_ratio = 0.375f;  // hdiff / 2D support radius (form "scaled")
   float k_top = 0.3f;
   float k_steep = 0.2f;
   MassMode mass_mode = MassMode::Conserve;
@@ -121,8 +128,10 @@ SWSPH_API std::vector<std::string> run_time_params();
 // sqrt(g h) clamp), which the defaults leave off because they change the flow with the channel's
 // width and forbid supercritical flow (docs/equations.md, "Walls and the speed clamp"); the
 // fixed 2D support without the shock term (smoothing_2d "fixed", shock_alpha_2d 0), where the
-// defaults let the support follow the density and hold bores by the shock term; and dry_landing
-// off (3D water that lands on dry ground stays 3D; docs/hybrid.md, "Dry landing").
+// defaults let the support follow the density and hold bores by the shock term; dry_landing
+// off (3D water that lands on dry ground stays 3D; docs/hybrid.md, "Dry landing"); and
+// spawn_thresholds "paper" (gamma_3d, gamma_top, gamma_steep in m/s and m, set per scene), which
+// the defaults replace by the scaled form that one set serves at any scene size (docs/hybrid.md).
 SWSPH_API Params preset_params(const std::string& name);
 SWSPH_API std::vector<std::string> preset_names();
 // Checks relations between parameters (gamma_top <= gamma_steep, ...). Throws swsph::Error.
