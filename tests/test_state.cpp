@@ -176,7 +176,14 @@ TEST(SaveRestore, FingerprintsOfEarlierBuildsAreKept) {
   const Scene paper = load_scene(swsph_test::scene_path("paper_scene1.json"));
   const Scene plain = load_scene(swsph_test::scene_path("dam_break_2d.json"));
   EXPECT_EQ(scene_fingerprint(paper), 0xe3ae791cb3762b72ull);
-  EXPECT_EQ(scene_fingerprint(plain), 0x321111bf7693b8deull);
+  // The default scene now runs other physics than earlier builds did (variable support, shock
+  // term, dry landing): their files are refused; with those set as they ran, they restore.
+  Scene earlier = plain;
+  earlier.params.smoothing_2d = Smoothing2D::Fixed;
+  earlier.params.shock_alpha_2d = 0.0f;
+  earlier.params.dry_landing = false;
+  EXPECT_EQ(scene_fingerprint(earlier), 0x321111bf7693b8deull);
+  EXPECT_NE(scene_fingerprint(plain), scene_fingerprint(earlier));
   Scene other = plain;  // either form restores the files of earlier builds
   other.params.spawn_thresholds = SpawnThresholds::Paper;
   EXPECT_EQ(scene_fingerprint(other), scene_fingerprint(plain));
