@@ -1,6 +1,7 @@
 #include "swsph/params.hpp"
 
 #include <cmath>
+#include <functional>
 #include <sstream>
 
 #include "swsph/error.hpp"
@@ -14,8 +15,8 @@ struct Entry {
   int Params::*i = nullptr;
   bool Params::*b = nullptr;
   // Choice parameters are read and written through these two.
-  int (*get_choice)(const Params&) = nullptr;
-  void (*set_choice)(Params&, int) = nullptr;
+  std::function<int(const Params&)> get_choice;
+  std::function<void(Params&, int)> set_choice;
 };
 
 Entry real(const char* name, const char* unit, float Params::*m, double lo, double hi,
@@ -42,6 +43,20 @@ Entry boolean(const char* name, bool Params::*m, const char* desc) {
   return e;
 }
 
+// A choice between two values of an enum member, named names[0] and names[1]; its default is
+// the index of Params{}'s value.
+template <class E>
+Entry choice(const char* name, E Params::*m, E first, E second,
+             std::vector<std::string> names, const char* desc) {
+  Entry e;
+  Params d;
+  e.info = {name, "", ParamInfo::Type::Choice, d.*m == first ? 0.0 : 1.0, 0, 1, std::move(names),
+            desc};
+  e.get_choice = [m, first](const Params& p) { return p.*m == first ? 0 : 1; };
+  e.set_choice = [m, first, second](Params& p, int v) { p.*m = v == 0 ? first : second; };
+  return e;
+}
+
 const std::vector<Entry>& entries() {
   static const std::vector<Entry> table = [] {
     std::vector<Entry> t;
@@ -63,29 +78,15 @@ const std::vector<Entry>& entries() {
                      "kinematic viscosity nu of the 2D layer (eq. 5)"));
     t.push_back(real("speed_limit_2d", "1", &P::speed_limit_2d, 0.0, 100.0,
                      "2D speed clamp as a multiple of sqrt(g h); 0 turns it off (preset paper: 1)"));
-    {
-      Entry e;
-      e.info = {"wall_contact", "", ParamInfo::Type::Choice, 1, 0, 1, {"stop", "slip"},
+    t.push_back(choice("wall_contact", &P::wall_contact, WallContact::Stop, WallContact::Slip,
+                       {"stop", "slip"},
                 "2D particle touching a wall or obstacle: slip (normal velocity removed) or stop "
-                "(velocity 0; preset paper)"};
-      e.get_choice = [](const Params& p) { return p.wall_contact == WallContact::Stop ? 0 : 1; };
-      e.set_choice = [](Params& p, int v) {
-        p.wall_contact = v == 0 ? WallContact::Stop : WallContact::Slip;
-      };
-      t.push_back(e);
-    }
-    {
-      Entry e;
-      e.info = {"smoothing_2d", "", ParamInfo::Type::Choice, 1, 0, 1, {"fixed", "variable"},
+                "(velocity 0; preset paper)"));
+    t.push_back(choice("smoothing_2d", &P::smoothing_2d, Smoothing2D::Fixed, Smoothing2D::Variable,
+                       {"fixed", "variable"},
                 "2D kernel support: variable (each particle's R_i = R0 sqrt(A_i / A0) follows its "
                 "density, with the grad-h terms; docs/equations.md) or fixed R0 = kernel_ratio_2d "
-                "spacing_2d (preset paper)"};
-      e.get_choice = [](const Params& p) { return p.smoothing_2d == Smoothing2D::Fixed ? 0 : 1; };
-      e.set_choice = [](Params& p, int v) {
-        p.smoothing_2d = v == 0 ? Smoothing2D::Fixed : Smoothing2D::Variable;
-      };
-      t.push_back(e);
-    }
+                "spacing_2d (preset paper)"));
     t.push_back(real("smoothing_max_2d", "1", &P::smoothing_max_2d, 1.0, 4.0,
                      "largest variable 2D support radius, in units of kernel_ratio_2d spacing_2d "
                      "(thin layers and fronts; the boundary layers and the search follow it)"));
@@ -99,17 +100,10 @@ const std::vector<Entry>& entries() {
                      "3D kernel support radius in units of spacing_3d"));
     t.push_back(integer("pbf_iterations", "1", &P::pbf_iterations, 1, 100,
                         "PBF constraint iterations per step"));
-    {
-      Entry e;
-      e.info = {"pbf_gradient", "", ParamInfo::Type::Choice, 1, 0, 1, {"poly6", "spiky"},
-                "kernel gradient in the PBF constraint: spiky (Macklin & Mueller) or poly6 (the "
-                "exact gradient of the density; lets particles clump, docs/pbf.md)"};
-      e.get_choice = [](const Params& p) { return p.pbf_gradient == PbfGradient::Poly6 ? 0 : 1; };
-      e.set_choice = [](Params& p, int v) {
-        p.pbf_gradient = v == 0 ? PbfGradient::Poly6 : PbfGradient::Spiky;
-      };
-      t.push_back(e);
-    }
+    t.push_back(choice("pbf_gradient", &P::pbf_gradient, PbfGradient::Poly6, PbfGradient::Spiky,
+                       {"poly6", "spiky"},
+                       "kernel gradient in the PBF constraint: spiky (Macklin & Mueller) or poly6 "
+                       "(the exact gradient of the density; lets particles clump, docs/pbf.md)"));
     t.push_back(real("pbf_relaxation", "1", &P::pbf_relaxation, 0.0, 100.0,
                      "constraint force mixing eps of the PBF lambda denominator, as a fraction "
                      "of the rest lattice's sum |grad C|^2 (docs/pbf.md)"));
@@ -140,20 +134,12 @@ const std::vector<Entry>& entries() {
 
     t.push_back(real("alpha_height", "1", &P::alpha_height, 0.0, 1.0,
                      "spawn height blend alpha_height of eq. 8 (paper: 0 to 0.3)"));
-    {
-      Entry e;
-      e.info = {"spawn_thresholds", "", ParamInfo::Type::Choice, 0, 0, 1, {"scaled", "paper"},
+    t.push_back(choice("spawn_thresholds", &P::spawn_thresholds, SpawnThresholds::Scaled,
+                       SpawnThresholds::Paper,
+                       {"scaled", "paper"},
                 "form of the spawn thresholds: scaled (gamma_3d_ratio, gamma_top_ratio, "
                 "gamma_steep_ratio: one set for any scene size) or paper (gamma_3d, gamma_top, "
-                "gamma_steep in m/s and m, set per scene; preset paper)"};
-      e.get_choice = [](const Params& p) {
-        return p.spawn_thresholds == SpawnThresholds::Scaled ? 0 : 1;
-      };
-      e.set_choice = [](Params& p, int v) {
-        p.spawn_thresholds = v == 0 ? SpawnThresholds::Scaled : SpawnThresholds::Paper;
-      };
-      t.push_back(e);
-    }
+                "gamma_steep in m/s and m, set per scene; preset paper)"));
     t.push_back(real("gamma_3d", "m/s", &P::gamma_3d, 0.0, 1e6,
                      "spawn_thresholds paper: depth rise rate above which a 2D particle spawns "
                      "(eq. 6)"));
@@ -173,17 +159,10 @@ const std::vector<Entry>& entries() {
     t.push_back(real("k_top", "1", &P::k_top, 0.0, 100.0, "Top vertical speed coefficient (eq. 10)"));
     t.push_back(real("k_steep", "1", &P::k_steep, 0.0, 100.0,
                      "Steep vertical speed coefficient (eq. 12)"));
-    {
-      Entry e;
-      e.info = {"mass_mode", "", ParamInfo::Type::Choice, 0, 0, 1, {"conserve", "paper"},
+    t.push_back(choice("mass_mode", &P::mass_mode, MassMode::Conserve, MassMode::Paper,
+                       {"conserve", "paper"},
                 "conserve: a spawn takes its mass from the 2D particle and deletion gives it back; "
-                "paper: spawning adds water and deletion removes it"};
-      e.get_choice = [](const Params& p) { return p.mass_mode == MassMode::Conserve ? 0 : 1; };
-      e.set_choice = [](Params& p, int v) {
-        p.mass_mode = v == 0 ? MassMode::Conserve : MassMode::Paper;
-      };
-      t.push_back(e);
-    }
+                "paper: spawning adds water and deletion removes it"));
     t.push_back(real("delete_radius_ratio", "1", &P::delete_radius_ratio, 0.1, 1.0,
                      "deletion neighbourhood radius l2D in units of the 2D support radius"));
     t.push_back(boolean("dry_landing", &P::dry_landing,
