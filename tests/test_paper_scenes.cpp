@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ostream>
 #include <string>
 
 #include "swsph/swsph.hpp"
@@ -28,6 +29,8 @@ const PaperColumn kColumns[] = {
     {"paper_scene4.json", 10800, 0.0f, 3.0f, 0.07f, 0.15f, 0.5f, 0.5f, true},
     {"paper_scene5.json", 24600, 0.3f, 4.0f, 0.10f, 0.20f, 0.1f, 0.0f, false},
 };
+// gtest prints a parameter by this (not as the struct's bytes)
+void PrintTo(const PaperColumn& c, std::ostream* os) { *os << c.file; }
 }  // namespace
 
 class PaperScene : public ::testing::TestWithParam<PaperColumn> {};
@@ -95,6 +98,8 @@ const SharedRun kShared[] = {
     {"paper_scene4.json", 200, 8000, 1 / 1.5, 1.5},
     {"paper_scene5.json", 530, 4264, 1 / 1.5, 2.5},   // the flood against the box, near step 496
 };
+// gtest prints a parameter by this (not as the struct's bytes)
+void PrintTo(const SharedRun& r, std::ostream* os) { *os << r.file; }
 }  // namespace
 
 class PaperSceneShared : public ::testing::TestWithParam<SharedRun> {};
