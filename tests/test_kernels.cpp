@@ -104,3 +104,29 @@ TEST(Kernels, ThreeDConstantsAreNotTheTwoDOnes) {
   // using the 3D normalisation in 2D (a pitfall of public code) would miss the unit integral
   EXPECT_GT(std::abs(radial_integral(2, [](float r) { return wendland_W<3>(r, R); }) - 1.0), 0.1);
 }
+
+// dW/dR of the Wendland C2 (the variable 2D support's Newton step and grad-h factor) against a
+// central difference of W in R, in double, across the support, in 2D and 3D.
+TEST(Kernels, WendlandDerivativeInTheSupportRadiusIsTheDifferenceQuotient) {
+  auto W2 = [](double r, double R) {
+    const double q = r / R;
+    if (q >= 1.0) return 0.0;
+    return 7.0 / (M_PI * R * R) * std::pow(1.0 - q, 4) * (1.0 + 4.0 * q);
+  };
+  auto W3 = [](double r, double R) {
+    const double q = r / R;
+    if (q >= 1.0) return 0.0;
+    return 21.0 / (2.0 * M_PI * R * R * R) * std::pow(1.0 - q, 4) * (1.0 + 4.0 * q);
+  };
+  const double R = 0.2, eps = 1e-6;
+  for (double q = 0.0; q < 0.99; q += 0.07) {
+    const double r = q * R;
+    const double d2 = (W2(r, R + eps) - W2(r, R - eps)) / (2.0 * eps);
+    const double d3 = (W3(r, R + eps) - W3(r, R - eps)) / (2.0 * eps);
+    const float g2 = WendlandKernel<2>(float(R)).dW_dR(float(r));
+    const float g3 = WendlandKernel<3>(float(R)).dW_dR(float(r));
+    EXPECT_NEAR(g2, d2, 1e-4 * std::fabs(W2(0, R) / R)) << "q = " << q;
+    EXPECT_NEAR(g3, d3, 1e-4 * std::fabs(W3(0, R) / R)) << "q = " << q;
+  }
+  EXPECT_EQ(WendlandKernel<2>(0.2f).dW_dR(0.2f), 0.0f);  // outside the support
+}

@@ -12,7 +12,9 @@
 extern "C" {
 #endif
 
-/* 4: dry landing: landed and refused_landings in swsph_counts (the 2D count can grow).
+/* 4: dry landing: landed and refused_landings in swsph_counts (the 2D count can grow); the
+ *    struct grew by 16 bytes, so a program built against an earlier version checks
+ *    swsph_abi_matches() before it calls swsph_get_counts.
  * 3: sources, sinks, emitters and bodies; the emitters' and sources' counters in swsph_counts.
  * 2: counts are int64_t; swsph_sizeof_*, swsph_version, swsph_create_from_json and _with_options,
  * single-array copies, device arrays, run-time parameters, save and restore added */

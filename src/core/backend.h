@@ -71,7 +71,10 @@ class Backend {
 
   // The public snapshot (kSnapshotParts of read_state) and counters, for every backend.
   void download(Snapshot& out) const;
-  Counters counters() const { return public_counters(live_counters(), count_2d(), count_boundary()); }
+  Counters counters() const {
+    const LiveCounters k = live_counters();
+    return public_counters(k, k.n2, count_boundary());
+  }
 
   // 2D shallow-water layer (docs/paper.md §1)
   virtual void build_grid_2d() = 0;     // sort 2D particles by cell, find cell ranges

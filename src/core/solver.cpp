@@ -255,6 +255,9 @@ void Solver::restore(const std::string& path) {
                            scene_.params.max_particles_3d, scene_.params.max_ghosts};
   const ParticleState s = read_state_file(in, fingerprint_, limits, &h, "restore: " + path);
   Params p = built_params_;  // the saved run-time parameters, checked before anything changes
+  // a file of an earlier build, whose spawn thresholds had the paper's form only, holds no form:
+  // it continues under the paper's, as it ran
+  p.spawn_thresholds = SpawnThresholds::Paper;
   for (const auto& [name, value] : h.run_time_params) {
     require_run_time(name);
     set_param_value(p, name, value);

@@ -28,6 +28,9 @@ void check_counts_fit(const std::string& what, long n2, long n_boundary, long n3
   if (n2 < 0 || n2 > lim.capacity_2d)
     refuse("holds " + std::to_string(n2) + " 2D particles, more than the solver's 2D capacity " +
            std::to_string(lim.capacity_2d) + " (max_particles_2d)");
+  if (lim.fixed_2d && n2 != lim.capacity_2d)
+    refuse("holds " + std::to_string(n2) + " 2D particles, the solver " +
+           std::to_string(lim.capacity_2d) + " (its 2D count cannot change)");
   if (n_boundary != lim.n_boundary)
     refuse("holds " + std::to_string(n_boundary) + " boundary masses, the solver has " +
            std::to_string(lim.n_boundary) + " boundary particles");

@@ -60,6 +60,7 @@ ParticleState initial_particle_state(const InitialState& s);
 // What a solver's backend holds: the counts a state must have and the capacities it must fit.
 struct StateLimits {
   long capacity_2d, n_boundary, capacity_3d, capacity_ghosts;
+  bool fixed_2d = false;  // the 2D count cannot grow (no room for landings): it must be capacity_2d
 };
 // Refuses (swsph::Error "WHAT: ..." naming the mismatch) counts that do not fit the limits: the
 // one check of write_state on both backends and of the state-file reader (before it allocates).

@@ -107,8 +107,9 @@ uint64_t scene_fingerprint(const Scene& s) {
   // Parameters added with format version 3 count only where they differ from their defaults, so
   // a scene keeps the fingerprint that files of earlier builds hold. spawn_thresholds does not
   // count at all: earlier builds had the paper's form only, which the paper's preset keeps and
-  // the default replaces, so files of earlier builds restore into scenes of either form; a file
-  // carries the form among its run-time parameters, and the restored solver takes it.
+  // the default replaces, so files of earlier builds restore into scenes of either form and
+  // continue under the paper's form (Solver::restore); a file of this build carries the form
+  // among its run-time parameters, and the restored solver takes it.
   static const Params defaults;
   for (const ParamInfo& p : params_table()) {
     if (p.name == "spawn_thresholds") continue;

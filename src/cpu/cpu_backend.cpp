@@ -89,6 +89,7 @@ void CpuBackend::upload(const InitialState& s, const SimConst& c) {
 
   n2_ = int(s.x2.size());
   cap2_ = s.capacity_2d;
+  grow2_ = cap2_ > n2_;
   f2_.resize(size_t(cap2_));
   xb_ = s.boundary;
   mb_.assign(xb_.size(), 0.0f);
@@ -144,7 +145,7 @@ void CpuBackend::read_state(ParticleState& o, const StateParts& parts) const {
 }
 
 void CpuBackend::write_state(const ParticleState& s) {
-  check_state_fits(s, {cap2_, long(xb_.size()), cap3_, long(ghosts_.size())});
+  check_state_fits(s, {cap2_, long(xb_.size()), cap3_, long(ghosts_.size()), !grow2_});
   body_totals_.clear();  // a restored state has no body stage of its own yet
   visit_fields_2d([&](FieldInfo, auto& to, const auto& from) {
     std::copy(from.begin(), from.end(), to.begin());

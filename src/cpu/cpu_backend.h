@@ -84,6 +84,7 @@ class CpuBackend final : public Backend {
   // 2D fluid: the arrays hold cap2_ entries, the first counters_.n2 live; n2_ are this step's
   // (a dry landing appends after the step's 2D stages)
   int n2_ = 0, cap2_ = 0;
+  bool grow2_ = false;  // the capacity leaves room for landings
   Fluid2DArrays<HostVector> f2_;
   HostGrid grid2_;
   // fluid neighbour lists recorded by density_2d, replayed by forces_2d (one buffer per thread)

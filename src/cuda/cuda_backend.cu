@@ -555,7 +555,7 @@ void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
 }
 
 void CudaBackend::write_state(const ParticleState& s) {
-  check_state_fits(s, {cap2_, nb_, cap3_, capg_});
+  check_state_fits(s, {cap2_, nb_, cap3_, capg_, !grow2_});
   join_side();
   // a restored state has no body stage of its own yet
   SWSPH_CUDA(cudaMemsetAsync(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare), stream_));

@@ -485,6 +485,17 @@ TEST(CudaLanding, FollowsTheCpuBitwise) {
                 60 * (k + 1), ca.landed, cb.landed, ca.n2d, cb.n2d, ca.n3d, cb.n3d);
   }
   EXPECT_GT(cpu.counters().landed, 0);
+  // room for 10 landings: the refused ones stay 3D particles, in the same slots on both
+  Scene small = s;
+  small.params.max_particles_2d = int(cpu.counters().n2d - cpu.counters().landed) + 10;
+  Solver cpu2(small, "cpu"), gpu2(small, "cuda");
+  cpu2.run(120);
+  gpu2.run(120);
+  EXPECT_EQ(cpu2.counters().landed, 10);
+  EXPECT_EQ(gpu2.counters().landed, 10);
+  EXPECT_EQ(cpu2.counters().refused_landings, gpu2.counters().refused_landings);
+  EXPECT_GT(gpu2.counters().refused_landings, 0);
+  swsph_test::expect_same_particles(cpu2.snapshot(), gpu2.snapshot());
 }
 
 // Bodies (src/core/bodies.h) on both backends, moved between steps with graph replay on: a
