@@ -103,7 +103,11 @@ SimConst make_sim_const(const Scene& s) {
   c.mass_per_depth = p.rest_density * c.boundary_area;
   const bool variable = p.smoothing_2d == Smoothing2D::Variable;
   c.support_min_2d = variable ? kSupportMinRatio2D * c.support_2d : c.support_2d;
-  c.support_max_2d = variable ? p.smoothing_max_2d * c.support_2d : c.support_2d;
+  // the walks take whole rings of R0 cells (below): a bound a hair above a whole number of cells
+  // is taken as that number, so that no pair within it lies beyond the rings walked
+  const float rings_max = std::ceil(p.smoothing_max_2d - 1e-4f);
+  c.support_max_2d =
+      variable ? std::min(p.smoothing_max_2d, rings_max) * c.support_2d : c.support_2d;
   c.support_area_2d = c.support_2d * c.support_2d / c.boundary_area;
 
   c.support_3d = p.support_3d();
