@@ -72,8 +72,7 @@ class Backend {
   // The public snapshot (kSnapshotParts of read_state) and counters, for every backend.
   void download(Snapshot& out) const;
   Counters counters() const {
-    const LiveCounters k = live_counters();
-    return public_counters(k, k.n2, count_boundary());
+    return public_counters(live_counters(), count_boundary());
   }
 
   // 2D shallow-water layer (docs/paper.md §1)

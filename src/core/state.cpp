@@ -149,9 +149,9 @@ void fill_snapshot(const ParticleState& s, Snapshot& o) {
   }
 }
 
-Counters public_counters(const LiveCounters& k, long n2, long n_boundary) {
+Counters public_counters(const LiveCounters& k, long n_boundary) {
   Counters c;
-  c.n2d = n2;
+  c.n2d = k.n2;
   c.n3d = k.n3;
   c.peak_n3d = k.peak_n3 > k.n3 ? k.peak_n3 : k.n3;  // a restored state starts its peak anew
   c.n_ghosts = k.n_ghosts;

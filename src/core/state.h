@@ -81,6 +81,6 @@ void copy_array_values(const ParticleState& s, ParticleArray a, int32_t* out);
 // The public snapshot of a state (the fields of kSnapshotParts).
 void fill_snapshot(const ParticleState& s, Snapshot& o);
 // Public counters from the live ones.
-Counters public_counters(const LiveCounters& k, long n2, long n_boundary);
+Counters public_counters(const LiveCounters& k, long n_boundary);
 
 }  // namespace swsph
