@@ -389,11 +389,30 @@ TEST(LakeAtRest, FlatTerrain) {
   EXPECT_LT(r.max_dev, 1e-4 * 0.2);
 }
 
+// Lake at rest in a basin whose sides are not whole numbers of spacings (2.03 x 1.97 m at
+// 0.04 m: 50.75 x 49.25 spacings). The starting lattice stretches its cells to fill the domain
+// (setup.h, lattice_2d), so the water along the far walls starts as deep as elsewhere and the
+// lake stays at rest as on a whole lattice. Measured after 1000 steps: 1.2e-5 m/s, 1.6e-7 m.
+// With the lattice at the plain spacing the last column stood up to a spacing short of the wall
+// lattice, the water along the far walls started shallow and sent waves across the lake:
+// 4.6e-2 m/s and 8.8e-3 m.
+TEST(LakeAtRest, DomainNotAWholeNumberOfSpacings) {
+  TerrainDesc flat;
+  const float level = 0.2f;
+  Scene s = lake(flat, level);
+  s.domain_max[0] = s.water_2d[0].max_x = 1.03f;
+  s.domain_max[2] = s.water_2d[0].max_z = 0.97f;
+  const LakeResult r = run_lake(s, level, 1000);
+  const double c = std::sqrt(g * 0.2);
+  EXPECT_LT(r.max_speed, 1e-4 * c);
+  EXPECT_LT(r.max_dev, 1e-4 * 0.2);
+}
+
 // Lake at rest on a sloped, bumpy terrain. The initial masses follow the local depth, but eq. 3
 // returns the kernel-smoothed depth, so the surface starts off flat by O(R^2 curvature) and the
 // lake relaxes; the viscosity damps the motion. After 1000 steps (5 s): speed under 1% of
-// sqrt(g h) and the surface flat to 2% of the mean depth (measured: 1.8e-3 m/s = 0.1% of
-// sqrt(g h), 7e-4 m = 0.25% of the depth).
+// sqrt(g h) and the surface flat to 2% of the mean depth (measured: 1.5e-3 m/s = 0.1% of
+// sqrt(g h), 1.4e-3 m = 0.45% of the depth, with the defaults' variable support).
 TEST(LakeAtRest, SlopedBumpyTerrain) {
   TerrainDesc t;
   t.type = TerrainDesc::Type::Bumps;

@@ -14,12 +14,26 @@
 
 namespace swsph {
 
-float lattice_factor_2d(float s, float R) {
+float lattice_factor_2d(float s, float R, float ax, float az) {
   const int k = int(std::ceil(R / s)) + 1;
   double sum = 0.0;
   for (int i = -k; i <= k; ++i)
-    for (int j = -k; j <= k; ++j) sum += SwKernel(R).W(s * std::sqrt(float(i * i + j * j)));
-  return float(sum * double(s) * double(s));
+    for (int j = -k; j <= k; ++j)
+      sum += SwKernel(R).W(s * std::sqrt(float(i * i) * ax * ax + float(j * j) * az * az));
+  return float(sum * double(s) * double(s) * double(ax) * double(az));
+}
+
+Lattice2D lattice_2d(const SimConst& c) {
+  const float s = c.params.spacing_2d;
+  auto axis = [s](float extent, int* n, float* stretch) {
+    *n = int(std::floor(extent / s + 1e-3f));
+    const bool whole = std::fabs(extent - float(*n) * s) <= 1e-3f * s;
+    *stretch = whole || *n == 0 ? 1.0f : extent / (float(*n) * s);
+  };
+  Lattice2D l{};
+  axis(c.domain_max.x - c.domain_min.x, &l.nx, &l.ax);
+  axis(c.domain_max.z - c.domain_min.z, &l.nz, &l.az);
+  return l;
 }
 
 float lattice_density_3d(float s, float R, float mass) {
@@ -36,6 +50,11 @@ namespace {
 // Layers of boundary particles outside the walls: enough for the largest support.
 int boundary_layers(const SimConst& c) {
   return int(std::ceil(c.support_max_2d / c.params.spacing_2d));
+}
+// The farthest a wall particle lies beyond the domain, plus a spacing (the 2D grid's margin).
+float boundary_margin(const SimConst& c) {
+  const Lattice2D l = lattice_2d(c);
+  return float(boundary_layers(c) + 1) * c.params.spacing_2d * std::max(l.ax, l.az);
 }
 
 TerrainView make_terrain_view(const TerrainDesc& t) {
@@ -99,7 +118,11 @@ SimConst make_sim_const(const Scene& s) {
 
   c.support_2d = p.support_2d();
   c.radius_2d = p.radius_2d();
-  c.boundary_area = p.spacing_2d * p.spacing_2d / lattice_factor_2d(p.spacing_2d, c.support_2d);
+  // the area a particle of the starting lattice stands for (its cells may be stretched a little
+  // along an axis to fill the domain: lattice_2d)
+  const Lattice2D lattice = lattice_2d(c);
+  c.boundary_area = p.spacing_2d * p.spacing_2d * lattice.ax * lattice.az /
+                    lattice_factor_2d(p.spacing_2d, c.support_2d, lattice.ax, lattice.az);
   c.mass_per_depth = p.rest_density * c.boundary_area;
   const bool variable = p.smoothing_2d == Smoothing2D::Variable;
   c.support_min_2d = variable ? kSupportMinRatio2D * c.support_2d : c.support_2d;
@@ -130,7 +153,7 @@ SimConst make_sim_const(const Scene& s) {
   c.obstacles = make_obstacles(s.obstacles);
 
   // 2D grid: the domain plus the boundary layers, cells of the support radius.
-  const float margin = float(boundary_layers(c) + 1) * c.params.spacing_2d;
+  const float margin = boundary_margin(c);
   const float cell2 = c.support_2d;
   // cell counts in double first: a large domain must be refused, not overflow an int
   auto cells_along = [](float lo, float hi, float cell) {
@@ -266,12 +289,11 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
   TerrainView terrain = c.terrain;
   if (!st.height_map.empty()) terrain.map = st.height_map.data();
 
-  const float s = c.params.spacing_2d;
-  const int L = boundary_layers(c);
-  const float ex = c.domain_max.x - c.domain_min.x, ez = c.domain_max.z - c.domain_min.z;
-  const int nx = int(std::floor(ex / s + 1e-3f)), nz = int(std::floor(ez / s + 1e-3f));
+  const Lattice2D lattice = lattice_2d(c);
+  const float sx = c.params.spacing_2d * lattice.ax, sz = c.params.spacing_2d * lattice.az;
+  const int L = boundary_layers(c), nx = lattice.nx, nz = lattice.nz;
   // lattice coordinate k along an axis: inside for 0 <= k < n, wall layers outside
-  auto coord = [&](int k, int n, float lo, float hi) {
+  auto coord = [&](int k, int n, float lo, float hi, float s) {
     if (k < 0) return lo + (float(k) + 0.5f) * s;
     if (k >= n) return hi + (float(k - n) + 0.5f) * s;
     return lo + (float(k) + 0.5f) * s;
@@ -280,8 +302,8 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
   CourantCheck courant;
   for (int j = -L; j < nz + L; ++j) {
     for (int i = -L; i < nx + L; ++i) {
-      const Vec2 p{coord(i, nx, c.domain_min.x, c.domain_max.x),
-                   coord(j, nz, c.domain_min.z, c.domain_max.z)};
+      const Vec2 p{coord(i, nx, c.domain_min.x, c.domain_max.x, sx),
+                   coord(j, nz, c.domain_min.z, c.domain_max.z, sz)};
       if (i < 0 || i >= nx || j < 0 || j >= nz) {
         st.boundary.push_back(p);
         continue;

@@ -6,10 +6,20 @@
 
 namespace swsph {
 
-// Lattice factor: the cubic-spline density sum over an infinite square lattice of spacing s with
-// unit masses, times s^2 (close to 1). A 2D particle of depth d gets mass rho0 d s^2 / factor, so
-// that eq. 3 returns d on the lattice.
-float lattice_factor_2d(float spacing, float R);
+// Lattice factor: the density sum of the 2D kernel over an infinite lattice of cells
+// (ax s) x (az s) with unit masses, times the cell's area (close to 1). A 2D particle of depth d
+// gets mass rho0 d (cell area) / factor, so that eq. 3 returns d on the lattice.
+float lattice_factor_2d(float spacing, float R, float ax = 1.0f, float az = 1.0f);
+
+// The starting 2D lattice: n columns along each horizontal axis, of spacing_2d stretched by a
+// (>= 1) so that they fill the domain's extent (a = 1 where the extent is a whole number of
+// spacings). Without the stretch the water along the far walls would start shallow: the gap of
+// up to a spacing between the last column and the wall lattice holds no particle.
+struct Lattice2D {
+  int nx, nz;
+  float ax, az;
+};
+Lattice2D lattice_2d(const SimConst& c);
 // poly6 density of a cubic lattice of spacing s with particle mass m (PBF rest density).
 float lattice_density_3d(float spacing, float R, float mass);
 
