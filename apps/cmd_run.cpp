@@ -136,14 +136,20 @@ int cmd_run(const Args& a) {
   if (frames) export_frame(0);
   if (mesher) render_frame(0);
   long done = 0;
+  // the simulation's time: from the end of the last export to the counters' read that ends a
+  // block of steps (it waits for the device, whose steps run asynchronously)
+  auto t0 = std::chrono::steady_clock::now();
   for (long k = 1; k <= steps && !g_stop_signal; ++k) {
-    const auto t0 = std::chrono::steady_clock::now();
     solver.step();
     done = k;
-    sim_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const bool block_end = k % every == 0 || k == steps || g_stop_signal;
+    if (block_end) {
+      max3d = std::max(max3d, solver.counters().n3d);
+      sim_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
     if (frames && k % every == 0) export_frame(k);
     if (mesher && k % every == 0) render_frame(k);
-    if (k % every == 0 || k == steps) max3d = std::max(max3d, solver.counters().n3d);
+    if (block_end) t0 = std::chrono::steady_clock::now();
     if (bar && (k % 10 == 0 || k == steps))
       progress(k, steps,
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count());

@@ -75,6 +75,9 @@ struct GridView2D {
   GridGeom2D g;
   const int* cell_start;
   const int* cell_end;
+  // per bucket, the largest support of the particles sorted into it (bucket_reach,
+  // shallow_water.h), where a walk's pairs reach as far as the other particle's support; or null
+  const float* reach = nullptr;
 };
 struct GridView3D {
   GridGeom3D g;
@@ -114,6 +117,18 @@ SWSPH_HD CellBlock2D neighbor_block(const GridGeom2D& g, Vec2 p, int n) {
   return {cx > n ? cx - n : 0, cx < g.nx - 1 - n ? cx + n : g.nx - 1, cz > n ? cz - n : 0,
           cz < g.nz - 1 - n ? cz + n : g.nz - 1};
 }
+// The block of the cells under [p - R, p + R] on each axis (widened by a hundredth of a cell
+// against float rounding), within max_rings of p's own cell: every point within R of p lies in
+// it. It is the part of neighbor_block(g, p, neighbor_rings(g, R)) that can hold such points,
+// visited in the same order, so a walk over it has the same hits in the same order; a support a
+// little above the cell takes about 3 x 3 cells, not the 5 x 5 of two rings.
+SWSPH_HD CellBlock2D neighbor_block_within(const GridGeom2D& g, Vec2 p, float R) {
+  const int cx = g.cx(p.x), cz = g.cz(p.z), n = g.max_rings;
+  const float r = R + 0.01f * g.cell;
+  const int x0 = g.cx(p.x - r), x1 = g.cx(p.x + r), z0 = g.cz(p.z - r), z1 = g.cz(p.z + r);
+  return {x0 > cx - n ? x0 : cx - n, x1 < cx + n ? x1 : cx + n, z0 > cz - n ? z0 : cz - n,
+          z1 < cz + n ? z1 : cz + n};
+}
 SWSPH_HD CellBlock3D neighbor_block(const GridGeom3D& g, Vec3 p) {
   const int cx = g.cx(p.x), cy = g.cy(p.y), cz = g.cz(p.z);
   return {cx > 0 ? cx - 1 : 0, cx < g.nx - 1 ? cx + 1 : g.nx - 1,
@@ -151,6 +166,37 @@ SWSPH_HD bool for_each_cell(const GridGeom3D& g, const CellBlock3D& b, F&& cell)
   return true;
 }
 
+// The squared gap between p and the square of cell (x, z): no point sorted into the cell is
+// nearer p. The square is widened by a hundredth of a cell on every side (float rounding can sort
+// a point just outside it: the domain resolves a thousandth of a spacing, and a cell is at least
+// a spacing) and is open on the outer side of the grid's edge cells (cell_coord clamps points
+// beyond them into them); 0 for p inside.
+SWSPH_HD float cell_gap2(const GridGeom2D& g, Vec2 p, int x, int z) {
+  const float slack = 0.01f * g.cell;
+  const float x0 = g.origin.x + float(x) * g.cell - slack, x1 = x0 + g.cell + 2.0f * slack;
+  const float z0 = g.origin.z + float(z) * g.cell - slack, z1 = z0 + g.cell + 2.0f * slack;
+  const float dx = x > 0 && p.x < x0 ? x0 - p.x : (x < g.nx - 1 && p.x > x1 ? p.x - x1 : 0.0f);
+  const float dz = z > 0 && p.z < z0 ? z0 - p.z : (z < g.nz - 1 && p.z > z1 ? p.z - z1 : 0.0f);
+  return dx * dx + dz * dz;
+}
+
+// for_each_cell over the cells of the block that can hold a point nearer p than reach(b) (b the
+// cell's bucket: a radius per bucket), in the same order. The cells left out hold no such point,
+// so a walk gets the hits of the whole block, in the same order and ranks: the same sums to the
+// bit.
+template <class Reach, class F>
+SWSPH_HD bool for_each_cell_near(const GridGeom2D& g, const CellBlock2D& b, Vec2 p,
+                                 const Reach& reach, F&& cell) {
+  for (int z = b.z0; z <= b.z1; ++z)
+    for (int x = b.x0; x <= b.x1; ++x) {
+      const int c = g.bucket(x, z);
+      const float r = reach(c);
+      if (cell_gap2(g, p, x, z) >= r * r) continue;
+      if (!detail::keep_going(cell, c)) return false;
+    }
+  return true;
+}
+
 namespace detail {
 // The xz position of a point of the 2D layer: a 2D particle's position, or its surface point
 // s = (x, h + H, z) (which stays in the grid's order until the next rebuild).
@@ -182,7 +228,7 @@ template <class P, class Hit, class F>
 SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, float Rs, Hit&& hit,
                                 F&& f) {
   const float R2 = Rs * Rs;
-  for_each_cell(grid.g, neighbor_block(grid.g, p, neighbor_rings(grid.g, Rs)), [&](int c) {
+  for_each_cell(grid.g, neighbor_block_within(grid.g, p, Rs), [&](int c) {
     const int end = grid.cell_end[c];
     for (int j = grid.cell_start[c]; j < end; ++j) {
       const Vec2 d = p - detail::xz_of(pos[j]);

@@ -32,7 +32,21 @@ struct GridNeighbors2D {
   SWSPH_HD void within(Vec2 p, float Rs, Hit&& hit, F&& f) const {
     for_each_neighbor(grid, x, p, Rs, hit, f);
   }
+  // nb.within(p, Rs, hit, f, own): the same, for pairs within max(own, R_j) (hit's test). A
+  // visitor may skip the cells farther from p than max(own, the bucket's reach) where the grid
+  // holds them (the GPU's); this one walks every cell within Rs.
+  template <class Hit, class F>
+  SWSPH_HD void within(Vec2 p, float Rs, Hit&& hit, F&& f, float) const {
+    for_each_neighbor(grid, x, p, Rs, hit, f);
+  }
 };
+// The largest support among the particles sorted into bucket c (0 for none): the bucket's reach
+// for the force pass's walk (GridView2D::reach).
+SWSPH_HD float bucket_reach(const GridView2D& g, const float* support, int c) {
+  float r = 0.0f;
+  for (int j = g.cell_start[c]; j < g.cell_end[c]; ++j) r = fmaxf(r, support[j]);
+  return r;
+}
 // hit for a walk whose radius is the pair's: every particle within it
 struct AnyPair {
   SWSPH_HD bool operator()(int, float) const { return true; }
@@ -276,7 +290,8 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
         }
         const float vij = 0.5f * mj * (inv_rhoi + f.inv_rho[j]);
         a += coef * d + (nu * 2.0f * vij * gbar) * du;
-      });
+      },
+      Ri);
   k = 0;
   bnd_nb.within(xi, Ri, AnyPair{}, [&](int j, Vec2 d, float r2) {
     acc.at(k++) += (2.0f * kp * b.m[j] * Ki.gradf(sqrtf(r2)) * inv_Oi) * d;

@@ -272,8 +272,12 @@ struct CpuNeighbors2D {
   }
   template <class Hit, class F>
   void within(Vec2 p, float Rs, Hit&& hit, F&& f) const {
-    for_each_neighbor_sse(grid, x, p, Rs, neighbor_block(grid.g, p, neighbor_rings(grid.g, Rs)),
-                          hit, f);
+    for_each_neighbor_sse(grid, x, p, Rs, neighbor_block_within(grid.g, p, Rs), hit, f);
+  }
+  // (own: the pair radius's lower bound, which the GPU's walk culls cells by; every cell here)
+  template <class Hit, class F>
+  void within(Vec2 p, float Rs, Hit&& hit, F&& f, float) const {
+    within(p, Rs, hit, f);
   }
 };
 
@@ -322,6 +326,11 @@ struct RecordingNeighbors2D {
       f(j, d, r2);
     });
   }
+  // (own: the pair radius's lower bound, which the GPU's walk culls cells by; every cell here)
+  template <class Hit, class F>
+  void within(Vec2 p, float Rs, Hit&& hit, F&& f, float) const {
+    within(p, Rs, hit, f);
+  }
 };
 // Replays a recorded list: the same neighbours in the same order, with d and r^2 recomputed
 // from the same positions, so the sums equal the grid walk's to the last bit.
@@ -344,6 +353,11 @@ struct ListNeighbors2D {
       const float r2 = length2(d);
       if (hit(j[k], r2)) f(j[k], d, r2);
     }
+  }
+  // (own: the pair radius's lower bound, which the GPU's walk culls cells by; every cell here)
+  template <class Hit, class F>
+  void within(Vec2 p, float Rs, Hit&& hit, F&& f, float) const {
+    within(p, Rs, hit, f);
   }
 };
 // pass(i, nb) for every particle i, in parallel, nb a grid visitor that records the neighbours it

@@ -116,6 +116,13 @@ __global__ void k_density_support_2d(const SimConst* __restrict__ cp, GridView2D
   }
 }
 
+// Each bucket's reach: the largest support of its particles (shallow_water.h, bucket_reach).
+__global__ void k_bucket_reach(GridView2D g, const float* __restrict__ support, float* reach,
+                               int nc) {
+  const int c = blockIdx.x * blockDim.x + threadIdx.x;
+  if (c < nc) reach[c] = bucket_reach(g, support, c);
+}
+
 __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
                              GridView2D gb, Boundary2D bv) {
   const cuda::GroupIndex t = cuda::group_index<G>();
@@ -378,6 +385,8 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     SWSPH_CUDA(cudaMemset(cs2_[k].get(), 0, size_t(nc2) * sizeof(int)));
     SWSPH_CUDA(cudaMemset(ce2_[k].get(), 0, size_t(nc2) * sizeof(int)));
   }
+  // the variable support's reach of each bucket (the force pass's cell walk)
+  if (variable_smoothing(c_)) reach2_.allocate(size_t(nc2));
   // key nc2 marks a free slot where the 2D count can grow
   bits2_ = cuda::bits_for(unsigned(std::max(grow2_ ? nc2 : nc2 - 1, 0)));
 
@@ -664,6 +673,8 @@ void CudaBackend::density_2d() {
     SWSPH_CUDA(cudaMemsetAsync(support_bound_d_.get(), 0, sizeof(float), stream_));
     SWSPH_LAUNCH_GROUP(k_density_support_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                        boundary_grid_view(), boundary_view(), support_bound_d_.get());
+    const int nc = c_.grid2d.num_buckets();
+    SWSPH_LAUNCH(k_bucket_reach, nc, grid2d_view(), f2_[cur2_].support, reach2_.get(), nc);
     return;
   }
   SWSPH_LAUNCH_GROUP(k_density_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
@@ -673,7 +684,9 @@ void CudaBackend::density_2d() {
 void CudaBackend::forces_2d() {
   if (cap2_ == 0) return;
   if (variable_smoothing(c_) || c_.params.shock_alpha_2d > 0.0f) {
-    SWSPH_LAUNCH_GROUP(k_forces_2d_gradh, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+    GridView2D g = grid2d_view();
+    g.reach = reach2_.get();  // (null with the fixed support)
+    SWSPH_LAUNCH_GROUP(k_forces_2d_gradh, cap2_, c_d_.get(), g, f2_[cur2_],
                        boundary_grid_view(), boundary_view(), support_bound_d_.get());
     return;
   }

@@ -236,6 +236,7 @@ class CudaBackend final : public Backend {
   BodySet bodies_host_{};              // its host copy (the source of the last upload)
   DeviceArray<BodyShare> body_out_d_;  // each body's totals of the last body stage
   DeviceArray<float> support_bound_d_;  // the largest 2D support of the last density pass
+  DeviceArray<float> reach2_;           // per bucket: the largest support (GridView2D::reach)
   // water queries: their own grid of the current 2D positions (allocated by the first query)
   mutable DeviceArray<unsigned> q_keys_[2];
   mutable DeviceArray<int> q_order_[2], q_cs_, q_ce_;

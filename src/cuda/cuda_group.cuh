@@ -105,10 +105,26 @@ struct GroupNeighbors2D {
   // (shallow_water.h's GridNeighbors2D::within)
   template <class Hit, class F>
   __device__ __forceinline__ void within(Vec2 p, float Rs, Hit&& hit, F&& f) const {
+    const CellBlock2D block = neighbor_block_within(grid.g, p, Rs);
+    walk(p, Rs, hit, f, [&](auto&& cell) { for_each_cell(grid.g, block, cell); });
+  }
+  // The same for pairs within max(own, R_j) (hit's test): where the grid holds each bucket's
+  // largest support, a cell is walked only if it is nearer p than max(own, that support).
+  template <class Hit, class F>
+  __device__ __forceinline__ void within(Vec2 p, float Rs, Hit&& hit, F&& f, float own) const {
+    if (!grid.reach) return within(p, Rs, hit, f);
+    const CellBlock2D block = neighbor_block_within(grid.g, p, Rs);
+    const float* reach = grid.reach;
+    walk(p, Rs, hit, f, [&](auto&& cell) {
+      for_each_cell_near(grid.g, block, p, [&](int c) { return fmaxf(own, reach[c]); }, cell);
+    });
+  }
+  // cells(cell) calls cell(c) for the cells to walk, in order
+  template <class Hit, class F, class Cells>
+  __device__ __forceinline__ void walk(Vec2 p, float Rs, Hit&& hit, F&& f, Cells&& cells) const {
     const float R2 = Rs * Rs;
     GroupRanker<G> rank{t.lane, t.mask};
-    const CellBlock2D block = neighbor_block(grid.g, p, neighbor_rings(grid.g, Rs));
-    for_each_cell(grid.g, block, [&](int c) {
+    cells([&](int c) {
       rank.range(
           grid.cell_start[c], grid.cell_end[c],
           [&](int j) {
