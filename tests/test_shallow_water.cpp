@@ -165,8 +165,13 @@ RitterRun ritter_run(float spacing, double t_end) {
 // Measured (defaults, CPU): L1 3.93% -> 3.71% of h0 (t = 0.3 s) and 3.78% -> 2.91% (t = 0.5 s)
 // from s = 0.02 to 0.01 m; the tip within 10% of the first column's path (-4.8%, -10.0%;
 // -0.6%, -7.7%); the wet front 9 to 18% AHEAD of Ritter's (the depth of the thin water behind
-// the tip comes out too high: a particle's own kernel still floors it). The issue's target, the
-// front within 5%, is not reached: the bounds below are what is achieved.
+// the tip comes out too high: behind the tip the particles stand in columns d apart along x,
+// and at Ritter's 10% point d = 10 spacings against a support bounded at 8, where a column
+// lattice's kernel sum reads +50 to +80% deep; docs/equations.md, "Why Ritter's front is not
+// within 5%"). smoothing_max_2d 3 or 4 gives +10.0% / -2.0% (t = 0.3 s) and +5.9% / +11.7%
+// (t = 0.5 s) at 1.6 to 2 times the cost; the front of sample_water (fixed R0 at the point) runs further
+// ahead (+17.8%, +27.5% at s = 0.01 m). The issue's target, the front within 5%, is not reached:
+// the bounds below are what is achieved.
 TEST(RitterConvergence, FrontAndProfileConverge) {
   for (double t : {0.3, 0.5}) {
     const RitterRun coarse = ritter_run(0.02f, t), fine = ritter_run(0.01f, t);
@@ -182,7 +187,11 @@ TEST(RitterConvergence, FrontAndProfileConverge) {
 // head reaches -3.13 m, the bore 3.11 m: neither meets a wall), from the parameters of `preset`.
 // Measured against the exact solution (hm, um, S from the table of section A):
 //   L1: mean |depth - exact| over x in [-3.3, 3.3] (strip means a spacing either side);
-//   plateau: mean depth over the middle 60% of [(um - cm) t, S t];
+//   plateau: mean depth of the particles over the middle 60% of [(um - cm) t, S t];
+//   plateau_x: the same stretch's depth averaged along x (strip means a spacing either side, every
+//     half spacing). The particle mean weights the compressed tailwater's particles (hr = 0.1:
+//     10 times as many per unit length as the upstream water's at the same depth) and the light
+//     particles of the contact discontinuity at x = um t; the x average weights the water.
 //   bore: the first strip from downstream deeper than (hr + hm) / 2.
 struct StokerExact {
   double hr, hm, um, S;
@@ -196,7 +205,7 @@ double stoker_depth(const StokerExact& e, double x, double t) {
   return xi <= e.S ? e.hm : e.hr;
 }
 struct StokerRun {
-  double l1, plateau, speed, bore, overshoot;
+  double l1, plateau, plateau_x, speed, bore, overshoot;
 };
 StokerRun stoker(const StokerExact& e, const Params& params, float width, float spacing) {
   Scene s;
@@ -225,6 +234,9 @@ StokerRun stoker(const StokerExact& e, const Params& params, float width, float 
   const double tail = (e.um - std::sqrt(g * e.hm)) * t, front = e.S * t;
   const double mid = 0.5 * (tail + front), half = 0.3 * (front - tail);
   r.plateau = depth(mid, half);
+  int np = 0;
+  for (double x = mid - half; x <= mid + half; x += 0.5 * spacing, ++np) r.plateau_x += depth(x, spacing);
+  r.plateau_x /= np;
   r.speed = strip_mean(sn, mid, half, [&](size_t i) { return sn.vx2[i]; });
   r.bore = 3.5;
   for (double x = 3.4; x > 0.0; x -= 0.25 * spacing)
@@ -236,11 +248,11 @@ StokerRun stoker(const StokerExact& e, const Params& params, float width, float 
   for (double x = tail; x < r.bore; x += 0.5 * spacing)
     r.overshoot = std::max(r.overshoot, depth(x, spacing) / e.hm - 1.0);
   std::printf("stoker hr %.1f (width %.2f m, spacing %.3f m, smoothing %s, shock %.1f, nu %.3f): "
-              "L1 %.4f m (%.2f%% of hm), plateau %.4f m (%.4f), speed %.3f m/s (%.3f), bore %.3f m "
+              "L1 %.4f m (%.2f%% of hm), plateau %.4f m (along x %.4f; %.4f), speed %.3f m/s (%.3f), bore %.3f m "
               "(%.3f), overshoot %.1f%%\n",
               e.hr, width, spacing, get_param_string(s.params, "smoothing_2d").c_str(),
               s.params.shock_alpha_2d, s.params.viscosity_2d, r.l1, 100 * r.l1 / e.hm, r.plateau,
-              e.hm, r.speed, e.um, r.bore, front, 100 * r.overshoot);
+              r.plateau_x, e.hm, r.speed, e.um, r.bore, front, 100 * r.overshoot);
   return r;
 }
 void expect_stoker(const StokerRun& r, const StokerExact& e, double tol) {
@@ -270,7 +282,11 @@ TEST(Stoker, DeepTailwaterConvergesAtAnyWidth) { stoker_converges(kStoker05); }
 
 // The bore without viscosity (viscosity_2d = 0): the shock term alone keeps it in place and
 // sharp (measured: bore -0.6%, L1 2.2% of hm, overshoot 5.4%; the plateau -3.1%, short of the
-// issue's 2%: asserted at what is achieved). Without it too, the bore breaks up: particles run
+// issue's 2%: asserted at what is achieved). The deficit sits at the contact discontinuity, where
+// the heavy upstream particles mix into the 10 times more numerous light ones (those read 0.33
+// to 0.37 m there) and weigh in the particle mean; averaged along x the plateau is +1.1%
+// (docs/equations.md, "Why the inviscid Stoker plateau is 3% short"; shock_alpha_2d 2: -1.9%,
+// 0.5: -3.05%; the fixed support with the shock term: +0.4%). Without it too, the bore breaks up: particles run
 // ahead of it (bore +7.7%), the plateau rings (overshoot 12%), L1 9.2% of hm.
 TEST(Stoker, ShockTermHoldsTheBoreWithoutViscosity) {
   Params p;
