@@ -77,13 +77,11 @@ INSTANTIATE_TEST_SUITE_P(Paper, PaperScene, ::testing::ValuesIn(kColumns),
                          });
 
 // One shared set for all five scenes: each without its Table 1 column, that is with the scaled
-// thresholds' defaults (gamma_3d_ratio, gamma_top_ratio, gamma_steep_ratio) and the default
-// alpha_height, k_top and k_steep (Table 1's scene-1 values). Each runs over the part of its run
-// that holds its largest 3D count (measured over the scenes' full runs: docs/hybrid.md §5), and
-// the largest count is compared with Table 2. Scenes 1, 3 and 4 land within 1.5x of it; scenes 2
-// and 5 at 2.23x and 2.05x: they rise faster where they spawn (their sizes were set with their
-// columns' gamma_3d of 5 and 4 m/s) and their columns throw the particles lower (k_steep 0.1 and
-// 0), which one shared set cannot follow (docs/hybrid.md §5 gives the measurements).
+// thresholds' defaults (gamma_3d_ratio 1.5, gamma_top_ratio 0.25, gamma_steep_ratio 0.375) and
+// the default alpha_height 0, k_top 0.3 and k_steep 0 (a Steep particle leaves the front from
+// its surface, forward at sqrt(g h), eq. 11, with no vertical kick). Each runs over the part of
+// its run that holds its largest 3D count (measured over the scenes' full runs: docs/hybrid.md
+// §5), and the largest count is compared with Table 2: all five land within 1.5x of it.
 namespace {
 struct SharedRun {
   const char* file;
@@ -92,11 +90,16 @@ struct SharedRun {
   double lo, hi;      // the measured count must lie in [lo, hi] x table2
 };
 const SharedRun kShared[] = {
-    {"paper_scene1.json", 380, 24774, 1 / 1.5, 1.5},  // the column again, near step 345
-    {"paper_scene2.json", 510, 12817, 1 / 1.5, 2.5},  // the centre's meeting, near step 488
-    {"paper_scene3.json", 150, 8000, 1 / 1.5, 1.5},   // the drops; their splashes stay smaller
+    // measured (one thread): 17,976 near step 321 (0.73x), the column rising again
+    {"paper_scene1.json", 380, 24774, 1 / 1.5, 1.5},
+    // 18,271 near step 460 (1.43x), the centre's meeting
+    {"paper_scene2.json", 510, 12817, 1 / 1.5, 1.5},
+    // 8,016 (1.00x), the drops at the start; their splashes stay smaller
+    {"paper_scene3.json", 150, 8000, 1 / 1.5, 1.5},
+    // 7,858 (0.98x), the drops at the start
     {"paper_scene4.json", 200, 8000, 1 / 1.5, 1.5},
-    {"paper_scene5.json", 530, 4264, 1 / 1.5, 2.5},   // the flood against the box, near step 496
+    // 5,441 near step 131 (1.28x), the reservoir's front; 5,227 near step 463, at the box
+    {"paper_scene5.json", 530, 4264, 1 / 1.5, 1.5},
 };
 // gtest prints a parameter by this (not as the struct's bytes)
 void PrintTo(const SharedRun& r, std::ostream* os) { *os << r.file; }

@@ -177,11 +177,14 @@ TEST(SaveRestore, FingerprintsOfEarlierBuildsAreKept) {
   const Scene plain = load_scene(swsph_test::scene_path("dam_break_2d.json"));
   EXPECT_EQ(scene_fingerprint(paper), 0xe3ae791cb3762b72ull);
   // The default scene now runs other physics than earlier builds did (variable support, shock
-  // term, dry landing): their files are refused; with those set as they ran, they restore.
+  // term, dry landing, spawns at the surface without a vertical kick): their files are refused;
+  // with those set as they ran, they restore.
   Scene earlier = plain;
   earlier.params.smoothing_2d = Smoothing2D::Fixed;
   earlier.params.shock_alpha_2d = 0.0f;
   earlier.params.dry_landing = false;
+  earlier.params.alpha_height = 0.3f;
+  earlier.params.k_steep = 0.2f;
   EXPECT_EQ(scene_fingerprint(earlier), 0x321111bf7693b8deull);
   EXPECT_NE(scene_fingerprint(plain), scene_fingerprint(earlier));
   Scene other = plain;  // either form restores the files of earlier builds

@@ -56,7 +56,7 @@ struct Params {
   float body_stiffness = 5.0f;       // kappa of the bodies' pressure head (bodies.h)
 
   // --- spawning (docs/paper.md §3, Table 1; docs/hybrid.md §1) ---
-  float alpha_height = 0.3f;
+  float alpha_height = 0.0f;         // eq. 8 (Table 1, scene 1: 0.3; the paper's preset keeps it)
   SpawnThresholds spawn_thresholds = SpawnThresholds::Scaled;  // the paper's preset: Paper
   float gamma_3d = 3.0f;             // m/s, depth rise rate that spawns (form "paper")
   float gamma_top = 0.10f;           // m (form "paper")
@@ -65,7 +65,7 @@ struct Params {
   float gamma_top_ratio = 0.25f;     // hdiff / 2D support radius (form "scaled")
   float gamma_steep_ratio = 0.375f;  // hdiff / 2D support radius (form "scaled")
   float k_top = 0.3f;
-  float k_steep = 0.2f;
+  float k_steep = 0.0f;  // eq. 12 (Table 1, scene 1: 0.2; the paper's preset keeps it)
   MassMode mass_mode = MassMode::Conserve;
 
   // --- deletion (docs/paper.md §4) and dry landing (docs/hybrid.md, "Dry landing") ---
@@ -131,7 +131,9 @@ SWSPH_API std::vector<std::string> run_time_params();
 // defaults let the support follow the density and hold bores by the shock term; dry_landing
 // off (3D water that lands on dry ground stays 3D; docs/hybrid.md, "Dry landing"); and
 // spawn_thresholds "paper" (gamma_3d, gamma_top, gamma_steep in m/s and m, set per scene), which
-// the defaults replace by the scaled form that one set serves at any scene size (docs/hybrid.md).
+// the defaults replace by the scaled form that one set serves at any scene size (docs/hybrid.md),
+// with Table 1's scene-1 alpha_height 0.3 and k_steep 0.2, where the defaults' shared set has 0
+// (docs/hybrid.md §5).
 SWSPH_API Params preset_params(const std::string& name);
 SWSPH_API std::vector<std::string> preset_names();
 // Checks relations between parameters (gamma_top <= gamma_steep, ...). Throws swsph::Error.

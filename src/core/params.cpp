@@ -254,6 +254,10 @@ Params preset_params(const std::string& name) {
     p.shock_alpha_2d = 0.0f;
     p.dry_landing = false;
     p.spawn_thresholds = SpawnThresholds::Paper;
+    // Table 1's scene-1 column, as for gamma_3d, gamma_top and gamma_steep; the defaults of
+    // these two are the shared set of the scaled form (docs/hybrid.md §5)
+    p.alpha_height = 0.3f;
+    p.k_steep = 0.2f;
     return p;
   }
   throw Error("unknown preset '" + name + "' (expected default, paper)");
