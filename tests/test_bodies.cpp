@@ -46,23 +46,19 @@ Body box(float x, float y, float z, float hx, float hy, float hz) {
 }  // namespace
 
 // A box 0.6 x 0.2 x 0.6 m of density 500 kg/m^3 let go with its bottom at the surface of a pool
-// 0.4 m deep: the engine integrates its heave from the water's force (no damping but the
-// water's). It settles with half its height under the far surface (within 3%), and rings down
-// (the waves it sends out come back from the walls of this 3 m pool, so slowly) at about
+// 0.4 m deep, the defaults: the engine integrates its heave from the water's force (no damping
+// but the water's). It settles with half its height under the far surface (within 3%), and rings
+// down (the waves it sends out come back from the walls of this 3 m pool, so slowly) at about
 // 2 pi sqrt(d / g), d its draft.
 //
-//
-// Measured (CPU): draft 0.1007 m with the fixed 2D support and no shock term (before they became
-// the defaults); 0.0964 m (-3.6%) with the default variable support, the shock term off; 0.0921 m
-// (-7.9%) with both defaults, the heave then damped to two up-crossings in 4 s. The shock term
-// acts between approaching particles only, so the jitter of the water at the body's edges comes
-// out as a net pressure; the variable support shrinks under the body's compressed water. An open
-// problem of the defaults for floating bodies (docs/equations.md): this test runs without the
-// shock term and holds the draft to 4% (it held 3% before).
+// Measured (CPU): draft 0.1021 m (+2.1%), period 0.767 s, amplitude 0.093 -> 0.049 m. The
+// buoyancy takes the Shepard mean of the total head S + d (docs/equations.md, "Bodies"): with
+// the particle's own S + d, the border row's surface blends in the water outside and the draft
+// was 0.0921 m (-7.9%); and the shock term leaves the water under the body alone (it had damped
+// the heave to two up-crossings in 4 s).
 TEST(Bodies, FloatingBoxSettlesAtHalfItsHeight) {
   const float size = 3.0f, depth = 0.4f;
   Scene scene = pool(size, depth, 0.04f);
-  scene.params.shock_alpha_2d = 0.0f;
   Solver sv(scene, "cpu");
   const float hy = 0.1f, mass = 500.0f * 0.6f * 2.0f * hy * 0.6f;
   Body b = box(1.5f, depth + hy, 1.5f, 0.3f, hy, 0.3f);
@@ -89,7 +85,7 @@ TEST(Bodies, FloatingBoxSettlesAtHalfItsHeight) {
   const double draft = far.surface - (mean - hy);
   std::printf("floating box: draft %.4f m (Archimedes %.4f), far surface %.4f m\n", draft,
               double(hy), far.surface);
-  EXPECT_NEAR(draft, hy, 0.04 * hy);
+  EXPECT_NEAR(draft, hy, 0.03 * hy);
   // heave: the period from the first zero crossings of y - y_settled, and the ring-down
   std::vector<double> up;
   for (size_t n = 1; n < y.size(); ++n)

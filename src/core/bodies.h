@@ -108,6 +108,15 @@ SWSPH_HD float body_head(const BodySet& b, float kappa, Vec2 x, float S) {
   return d;
 }
 
+// Whether a 2D particle at xz lies under a floating body (its footprint, its bottom above the
+// ground there): the water there is under the body's lid, and its compression is the body's
+// displacement, not a bore (the shock term leaves such pairs alone, shallow_water.h).
+SWSPH_HD bool under_floating_body(const BodySet& b, float r, float ground, Vec2 x) {
+  for (int k = 0; k < b.count; ++k)
+    if (b.bottom(k) > ground + r && b.inside_footprint(k, x)) return true;
+  return false;
+}
+
 // A 2D particle inside the footprint of a body that reaches the ground (its bottom within r of
 // the terrain there) is put on the footprint's border; its velocity relative to the body loses
 // its inward part (slip) or all of it (stop). Returns the body it touched last (-1: none); the
@@ -175,13 +184,14 @@ SWSPH_HD BodyShare body_contact_share(const BodySet& b, int k, float m, float dt
 }
 
 // What a 2D particle gives body k: force (buoyancy up, the reaction of its push) and the
-// torque of both about the centre. area = m / rho; push = m g grad d (the particle's
+// torque of both about the centre. total_head = the Shepard mean of S + d around the particle
+// (shallow_water.h: body_head_gradient), area = m / rho; push = m g grad d (the particle's
 // acceleration from the head is -g grad d, the body takes the opposite).
 SWSPH_HD BodyShare body_share(const BodySet& b, int k, float rest_density, float gravity, Vec2 x,
-                              float S, float d, float area, Vec2 push) {
+                              float total_head, float area, Vec2 push) {
   BodyShare s{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 0.0f};
   if (!b.inside_footprint(k, x)) return s;
-  const float head = fminf(S + d - b.bottom(k), 2.0f * b.half[k].y);
+  const float head = fminf(total_head - b.bottom(k), 2.0f * b.half[k].y);
   const float vol = head > 0.0f ? area * head : 0.0f;
   s.volume = vol;
   s.force = {push.x, rest_density * gravity * vol, push.z};

@@ -39,6 +39,7 @@ enum FieldRole : int { kState = 0, kScratch = 1 };
   X(Vec3, s_prev, kScratch, "surface point one step before (eq. 15), set by the density pass") \
   X(float, body_head, kScratch, "pressure head of the bodies on the particle (m, bodies.h)")  \
   X(Vec2, body_push, kScratch, "its push on the bodies, m g grad(head) (bodies.h)")          \
+  X(float, body_total_head, kScratch, "Shepard mean of S + head around the particle (m, bodies.h)") \
   X(int, id, kState, "persistent particle id")
 
 // 3D Position Based Fluids particles (docs/paper.md §2), reordered by 3D cell each step. The

@@ -250,6 +250,12 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
   const float g = c.params.gravity, kp = -0.5f * g / c.params.rest_density;
   const float alpha = c.params.shock_alpha_2d, nu = c.params.viscosity_2d;
   const float ci = sqrtf(g * fmaxf(f.h[i], 0.0f));
+  // no shock term under a floating body (bodies.h: under_floating_body)
+  const bool any_bodies = c.bodies && c.bodies->count > 0;
+  auto lidded = [&](Vec2 x) {
+    return any_bodies && under_floating_body(*c.bodies, c.radius_2d, c.terrain.height(x), x);
+  };
+  const bool lid_i = lidded(xi);
   const SwKernel Ki(Ri);
   auto acc = sum.start(Vec2{0.0f, 0.0f});
   int k = 0;
@@ -269,7 +275,7 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
         float coef = kp * mj * (gi + gj);
         const Vec2 du = ui - f.u[j];
         const float w = dot(du, d);
-        if (alpha > 0.0f && w < 0.0f && r > 0.0f) {
+        if (alpha > 0.0f && w < 0.0f && r > 0.0f && !lid_i && !lidded(f.x[j])) {
           const float vsig = ci + sqrtf(g * fmaxf(f.h[j], 0.0f));
           const float pi_ij = -alpha * vsig * (w / r) / (rhoi + f.rho[j]);
           coef -= mj * pi_ij * gbar;
@@ -287,32 +293,50 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
 
 // The gradient of the bodies' pressure head at particle i (bodies.h), in the difference form
 // grad d_i = sum_j V_j (d_j - d_i) grad W_ij, V_j = m_j / rho_j, over fluid neighbours (zero for
-// a uniform head, so the still water around a body feels nothing).
+// a uniform head, so the still water around a body feels nothing); and, over the same
+// neighbours, the Shepard mean of the total head T = S + d that the body's buoyancy takes,
+// T_i = sum_j V_j T_j W_ij / sum_j V_j W_ij (docs/equations.md, "Bodies").
 // With the variable support, over the neighbours within the particle's own R_i.
+struct BodyHeadSums {
+  Vec2 grad;
+  float head_num, head_den;
+};
+struct BodyHeadField {
+  Vec2 grad;
+  float total_head;
+};
 template <class FluidNb, class Sum>
-SWSPH_HD Vec2 body_head_gradient(const SimConst& c, const FluidNb& fluid_nb, const Fluid2D& f,
-                                 int i, const Sum& sum) {
+SWSPH_HD BodyHeadField body_head_gradient(const SimConst& c, const FluidNb& fluid_nb,
+                                          const Fluid2D& f, int i, const Sum& sum) {
   const bool var = variable_smoothing(c);
   const float R = var ? f.support[i] : c.support_2d;
   const SwKernel K(R);
   const float di = f.body_head[i];
-  auto acc = sum.start(Vec2{0.0f, 0.0f});
+  auto acc = sum.start(BodyHeadSums{{0.0f, 0.0f}, 0.0f, 0.0f});
   int k = 0;
   auto term = [&](int j, Vec2 d, float r2) {
-    acc.at(k++) += (f.m[j] * f.inv_rho[j] * (f.body_head[j] - di) * K.gradf(sqrtf(r2))) * d;
+    BodyHeadSums& a = acc.at(k++);
+    const float r = sqrtf(r2), Vj = f.m[j] * f.inv_rho[j];
+    a.grad += (Vj * (f.body_head[j] - di) * K.gradf(r)) * d;
+    const float w = Vj * K.W(r);
+    a.head_num += w * (f.s[j].y + f.body_head[j]);
+    a.head_den += w;
   };
   if (var)
     fluid_nb.within(f.x[i], R, [&](int, float r2) { return r2 < R * R; }, term);
   else
     fluid_nb(f.x[i], term);
-  return acc.total();
+  const BodyHeadSums s = acc.total();
+  const float T = s.head_den > 0.0f ? s.head_num / s.head_den : f.s[i].y + di;
+  return {s.grad, T};
 }
 
 // The body stage's per-particle end (bodies.h): eq. 5 gains -g grad d; the bodies take the
-// reaction, m g grad d.
-SWSPH_HD void apply_body_head(const SimConst& c, const Fluid2D& f, int i, Vec2 grad) {
-  f.a[i] -= c.params.gravity * grad;
-  f.body_push[i] = (f.m[i] * c.params.gravity) * grad;
+// reaction, m g grad d, and the buoyancy of the total head.
+SWSPH_HD void apply_body_head(const SimConst& c, const Fluid2D& f, int i, const BodyHeadField& h) {
+  f.a[i] -= c.params.gravity * h.grad;
+  f.body_push[i] = (f.m[i] * c.params.gravity) * h.grad;
+  f.body_total_head[i] = h.total_head;
 }
 
 // Long-wave speed clamp |u| <= k sqrt(g h) (docs/paper.md §1; the original's 3.1.2).

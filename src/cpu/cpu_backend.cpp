@@ -461,7 +461,7 @@ void CpuBackend::bodies_2d() {
   for (int k = 0; k < bodies_.count; ++k)
     for (int i = 0; i < n; ++i)
       body_totals_[size_t(k)] += body_share(bodies_, k, c_.params.rest_density, c_.params.gravity,
-                                            f.x[i], f.s[i].y, f.body_head[i],
+                                            f.x[i], f.body_total_head[i],
                                             f.m[i] * f.inv_rho[i], f.body_push[i]);
 }
 

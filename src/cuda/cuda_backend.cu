@@ -697,8 +697,8 @@ __global__ void k_body_gradient(const SimConst* __restrict__ cp, GridView2D g, F
   if (t.item >= step_count(f)) return;
   const SimConst& c = *cp;
   const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t};
-  const Vec2 grad = body_head_gradient(c, fnb, f, t.item, cuda::GroupSum<G>{t.mask});
-  if (t.lane == 0) apply_body_head(c, f, t.item, grad);
+  const BodyHeadField h = body_head_gradient(c, fnb, f, t.item, cuda::GroupSum<G>{t.mask});
+  if (t.lane == 0) apply_body_head(c, f, t.item, h);
 }
 
 // kBodyBlocks blocks per body slot (the slots beyond the count leave at once, their count read
@@ -714,8 +714,8 @@ __global__ void k_body_forces(const SimConst* __restrict__ cp, Fluid2D f, BodySh
   BodyShare acc{{0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 0.0f};
   const int n = step_count(f);
   for (int i = blockIdx.x * kBodyBlock + threadIdx.x; i < n; i += kBodyBlocks * kBodyBlock) {
-    acc += body_share(b, k, c.params.rest_density, c.params.gravity, f.x[i], f.s[i].y,
-                      f.body_head[i], f.m[i] * f.inv_rho[i], f.body_push[i]);
+    acc += body_share(b, k, c.params.rest_density, c.params.gravity, f.x[i],
+                      f.body_total_head[i], f.m[i] * f.inv_rho[i], f.body_push[i]);
   }
   __shared__ BodyShare part[kBodyBlock];
   part[threadIdx.x] = acc;
