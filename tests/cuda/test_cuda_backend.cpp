@@ -509,15 +509,17 @@ TEST(CudaBodies, FollowTheCpuBitwise) {
   Body floating, grounded;
   floating.half_extents[0] = floating.half_extents[2] = 0.15f;
   floating.half_extents[1] = 0.1f;
+  // the pool's surface is 0.15 m above the flat ground (y = 0): the box floats 5 cm deep and
+  // the cylinder stands on the ground
   floating.position[0] = cx - 0.4f;
-  floating.position[1] = s.domain_min[1] + 0.25f;
+  floating.position[1] = 0.15f + floating.half_extents[1] - 0.05f;
   floating.position[2] = cz;
   floating.yaw = 0.3f;
   floating.yaw_rate = 0.5f;
   grounded = floating;
   grounded.shape = Body::Shape::Cylinder;
   grounded.position[0] = cx + 0.4f;
-  grounded.position[1] = s.domain_min[1];
+  grounded.position[1] = grounded.half_extents[1];
   grounded.velocity[2] = 0.3f;
   Solver cpu(s, "cpu"), gpu(s, "cuda");
   for (Solver* sv : {&cpu, &gpu}) {
