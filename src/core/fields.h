@@ -34,7 +34,7 @@ enum FieldRole : int { kState = 0, kScratch = 1 };
   X(float, h, kState, "depth (eq. 3)")                                                  \
   X(float, h_prev, kScratch, "depth one step before (eq. 6), set by the density pass")  \
   X(float, support, kScratch, "kernel support R_i (variable smoothing length): the boundary pass's guess, then the density pass's") \
-  X(float, gradh, kScratch, "grad-h factor Omega_i of the variable support, set by the density pass") \
+  X(float, grad_scale, kScratch, "grad W(r, R_i) / Omega_i = grad_scale_i (1 - r / R_i)^3 x: the variable support's gradient factor over its grad-h factor, set by the density pass") \
   X(Vec3, s, kState, "surface point (x, h + H(x), z)")                                  \
   X(Vec3, s_prev, kScratch, "surface point one step before (eq. 15), set by the density pass") \
   X(float, body_head, kScratch, "pressure head of the bodies on the particle (m, bodies.h)")  \

@@ -145,6 +145,15 @@ struct WendlandKernel {
     return -(float(D) * w - 20.0f * norm * q * q * a3) * inv_R;
   }
 };
+// grad W's factor scale (1 - r / R)^3 for a support R whose scale, grad_norm(R) times any
+// factor, is known (0 beyond R): the gradient of another particle's support without building
+// its kernel.
+SWSPH_HD float wendland_gradf_scaled(float r, float R, float scale) {
+  const float q = r / R;
+  if (q >= 1.0f) return 0.0f;
+  const float a = 1.0f - q;
+  return scale * (a * a * a);
+}
 template <int D>
 SWSPH_HD float wendland_W(float r, float R) {
   return WendlandKernel<D>(R).W(r);

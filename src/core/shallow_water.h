@@ -107,10 +107,12 @@ SWSPH_HD float boundary_mass_variable(const SimConst& c, const FluidNb& fluid_nb
 // fluid and boundary particles within R, and R = sqrt(support_area_2d m_i / rho), by Newton steps
 // on F(R) = rho_i(R) - support_area_2d m_i / R^2 from the guess f.support[i] (the last density's
 // support). kSupportNewtonSteps steps, then the density at the last R: that density and R are
-// what the particle has (so rho_i is exactly the kernel sum at R_i). The grad-h factor
+// what the particle has (so rho_i is exactly the kernel sum at R_i). A step that would move R by
+// at most kSupportTolerance R is not taken: the guess and its sums stand. The grad-h factor
 // Omega_i = 1 - (dR/drho) sum_j m_j dW/dR = 1 + R sum_j m_j dW/dR / (2 rho) (dR/drho = -R/(2 rho)
 // in 2D), 1 where R sits on a bound (R no longer follows rho), and at least kGradhMin.
 constexpr int kSupportNewtonSteps = 1;
+constexpr float kSupportTolerance = 1e-3f;
 constexpr float kGradhMin = 0.25f;
 struct DensitySupportSums {
   float rho, drho;
@@ -151,7 +153,10 @@ SWSPH_HD DensitySupport density_support_2d(const SimConst& c, const FluidNb& flu
     // factor 2 either way, within the bounds
     float Rn = dF > 0.0f ? R - F / dF : sqrtf(area_m / fmaxf(s.rho, 1e-30f));
     Rn = fminf(fmaxf(Rn, 0.5f * R), 2.0f * R);
-    R = fminf(fmaxf(Rn, c.support_min_2d), c.support_max_2d);
+    Rn = fminf(fmaxf(Rn, c.support_min_2d), c.support_max_2d);
+    // converged: the guess stands (and the sums are its own), no second walk
+    if (fabsf(Rn - R) <= kSupportTolerance * R) break;
+    R = Rn;
   }
   const bool bound = R <= c.support_min_2d || R >= c.support_max_2d;
   const float omega = bound || !(s.rho > 0.0f) ? 1.0f : 1.0f + R * s.drho / (2.0f * s.rho);
@@ -194,12 +199,12 @@ SWSPH_HD void store_density_2d(const SimConst& c, const Fluid2D& f, int i, float
   f.h[i] = h;
   f.s[i] = s;
 }
-// The same with the variable support: also R_i and Omega_i.
+// The same with the variable support: also R_i and grad_norm(R_i) / Omega_i (fields.h).
 SWSPH_HD void store_density_support_2d(const SimConst& c, const Fluid2D& f, int i,
                                        const DensitySupport& d) {
   store_density_2d(c, f, i, d.rho);
   f.support[i] = d.R;
-  f.gradh[i] = d.omega;
+  f.grad_scale[i] = SwKernel(d.R).grad_norm / d.omega;
 }
 
 // Acceleration, eq. 5 with rho0 in the denominator:
@@ -259,7 +264,7 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
                                     const Sum& sum) {
   const bool var = variable_smoothing(c);
   const Vec2 xi = f.x[i], ui = f.u[i];
-  const float Ri = var ? f.support[i] : c.support_2d, inv_Oi = var ? 1.0f / f.gradh[i] : 1.0f;
+  const float Ri = var ? f.support[i] : c.support_2d;
   const float inv_rhoi = f.inv_rho[i], rhoi = f.rho[i];
   const float g = c.params.gravity, kp = -0.5f * g / c.params.rest_density;
   const float alpha = c.params.shock_alpha_2d, nu = c.params.viscosity_2d;
@@ -271,6 +276,9 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
   };
   const bool lid_i = lidded(xi);
   const SwKernel Ki(Ri);
+  // grad W(r, R_i) / Omega_i: Ki's factor over Omega_i = grad_norm(R_i) / grad_scale_i
+  const float inv_Oi = var ? f.grad_scale[i] / Ki.grad_norm : 1.0f;
+  auto grad_i = [&](float r) { return Ki.gradf(r) * inv_Oi; };
   auto acc = sum.start(Vec2{0.0f, 0.0f});
   int k = 0;
   fluid_nb.within(
@@ -282,8 +290,8 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
       [&](int j, Vec2 d, float r2) {
         Vec2& a = acc.at(k++);
         const float r = sqrtf(r2);
-        const float gi = Ki.gradf(r) * inv_Oi;
-        const float gj = var ? wendland_gradf<2>(r, f.support[j]) / f.gradh[j] : gi;
+        const float gi = grad_i(r);
+        const float gj = var ? wendland_gradf_scaled(r, f.support[j], f.grad_scale[j]) : gi;
         const float gbar = 0.5f * (gi + gj);
         const float mj = f.m[j];
         float coef = kp * mj * (gi + gj);
@@ -300,7 +308,7 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
       Ri);
   k = 0;
   bnd_nb.within(xi, Ri, AnyPair{}, [&](int j, Vec2 d, float r2) {
-    acc.at(k++) += (2.0f * kp * b.m[j] * Ki.gradf(sqrtf(r2)) * inv_Oi) * d;
+    acc.at(k++) += (2.0f * kp * b.m[j] * grad_i(sqrtf(r2))) * d;
   });
   const Vec2 gH = c.terrain.gradient(xi);
   return acc.total() - g * gH + c.ext_accel;

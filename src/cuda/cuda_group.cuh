@@ -98,8 +98,10 @@ struct GroupNeighbors2D {
   float R;
   GroupIndex t;
   template <class F>
-  __device__ __forceinline__ void operator()(Vec2 p, F&& f) const {
-    within(p, R, [](int, float) { return true; }, f);  // (R <= the cell: the 3 x 3 block)
+  __device__ __forceinline__ void operator()(Vec2 p, F&& f) const {  // (R <= the cell)
+    const CellBlock2D block = neighbor_block(grid.g, p);
+    walk(p, R, [](int, float) { return true; }, f,
+         [&](auto&& cell) { for_each_cell(grid.g, block, cell); });
   }
   // f for this lane's ranks among the particles within Rs of p that pass hit(j, r^2)
   // (shallow_water.h's GridNeighbors2D::within)

@@ -213,7 +213,7 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
     field("density_2d", false, "s_prev");
     if (variable_smoothing(c)) {  // the variable support (written only then)
       field("density_2d", false, "support");
-      field("density_2d", false, "gradh");
+      field("density_2d", false, "grad_scale");
     }
     sync(); cpu.forces_2d(); gpu.forces_2d();
     snap(); field("forces_2d", false, "a");
