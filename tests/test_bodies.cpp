@@ -51,7 +51,7 @@ Body box(float x, float y, float z, float hx, float hy, float hz) {
 // down (the waves it sends out come back from the walls of this 3 m pool, so slowly) at about
 // 2 pi sqrt(d / g), d its draft.
 //
-// Measured (CPU): draft 0.1021 m (+2.1%), period 0.767 s, amplitude 0.093 -> 0.049 m. The
+// Measured (CPU): draft 0.1023 m (+2.3%), period 0.772 s, amplitude 0.093 -> 0.049 m. The
 // buoyancy takes the Shepard mean of the total head S + d (docs/equations.md, "Bodies"): with
 // the particle's own S + d, the border row's surface blends in the water outside and the draft
 // was 0.0921 m (-7.9%); and the shock term leaves the water under the body alone (it had damped
