@@ -7,6 +7,13 @@ foreach(src ${SWSPH_BENCH_SOURCES})
   target_compile_definitions(${name} PRIVATE SWSPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
 
+# the device-array queries (Solver::sample_water_device, height_field_device) need the runtime
+# to allocate their buffers
+if(SWSPH_HAVE_CUDA)
+  target_link_libraries(bench_queries PRIVATE CUDA::cudart_static)
+  target_compile_definitions(bench_queries PRIVATE SWSPH_WITH_CUDA=1)
+endif()
+
 # the soak run (a plain program: long runs with periodic checks, docs/testing.md)
 add_executable(soak ${CMAKE_CURRENT_SOURCE_DIR}/soak.cpp)
 target_link_libraries(soak PRIVATE swsph_dev nlohmann_json::nlohmann_json)
