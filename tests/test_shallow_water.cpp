@@ -5,8 +5,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <random>
 #include <vector>
 
+#include "core/host_grid.h"
+#include "core/setup.h"
+#include "core/shallow_water.h"
 #include "sw_fixtures.h"
 #include "test_util.h"
 
@@ -440,3 +444,326 @@ TEST(LakeAtRest, SlopedBumpyTerrain) {
   EXPECT_LT(r.max_speed, 0.01 * c);
   EXPECT_LT(r.max_dev, 0.02 * r.mean_depth);
 }
+
+// ---- the variable support's functions on hand-built patches ----
+// density_support_2d and acceleration_2d_gradh (src/core/shallow_water.h) called directly, as the
+// CPU backend calls them, on fluid particles placed by hand in a 2 m x 2 m domain at spacing
+// 0.05 m (R0 = 0.2 m, R between 0.9 R0 and 2 R0), with no boundary particles, flat terrain and no
+// external acceleration: every other parameter the default (variable support, shock term).
+namespace {
+constexpr float kPatchSize = 2.0f, kPatchSpacing = 0.05f, kPatchDepth = 0.1f;
+
+struct Patch {
+  SimConst c;
+  Fluid2DArrays<HostVector> f;
+  HostGrid grid, no_boundary;
+  Fluid2D view() { return f.view(int(f.x.size())); }
+  GridNeighbors2D fluid_nb() const {
+    return {GridView2D{c.grid2d, grid.cell_start.data(), grid.cell_end.data()}, f.x.data(),
+            c.support_2d};
+  }
+  GridNeighbors2D boundary_nb() const {
+    return {GridView2D{c.grid2d, no_boundary.cell_start.data(), no_boundary.cell_end.data()},
+            nullptr, c.support_2d};
+  }
+  static Boundary2D boundary() { return {nullptr, nullptr, 0}; }
+};
+
+Scene patch_scene() {
+  Scene s;
+  s.name = "patch";
+  s.domain_min = {0.0f, -1.0f, 0.0f};
+  s.domain_max = {kPatchSize, 1.0f, kPatchSize};
+  s.params.spacing_2d = kPatchSpacing;
+  s.params.max_particles_3d = 0;
+  return s;
+}
+
+// Particles at x with velocities u (none: at rest) and masses mass_ratio times the mass a particle
+// of the starting lattice has at kPatchDepth, sorted by cell as the backend sorts them.
+Patch make_patch(const std::vector<Vec2>& x, const std::vector<float>& mass_ratio,
+                 const std::vector<Vec2>& u) {
+  Patch p;
+  p.c = make_sim_const(patch_scene());
+  p.grid.build(p.c.grid2d, x.data(), int(x.size()));
+  p.no_boundary.build(p.c.grid2d, static_cast<const Vec2*>(nullptr), 0);
+  p.f.resize(x.size());  // every field zero: no density yet, so the first guess is R0
+  const Fluid2D f = p.view();
+  for (int k = 0; k < f.n; ++k) {
+    const size_t o = size_t(p.grid.order[size_t(k)]);
+    f.x[k] = x[o];
+    f.m[k] = p.c.mass_per_depth * kPatchDepth * mass_ratio[o];
+    f.u[k] = u.empty() ? Vec2{0.0f, 0.0f} : u[o];
+    f.id[k] = int(o);
+  }
+  return p;
+}
+
+// `rounds` density passes over a patch that does not move, each from the guess the boundary pass
+// writes, R = support_of(m, rho) of the last density (R0 before any).
+void solve_supports(Patch& p, int rounds) {
+  const Fluid2D f = p.view();
+  const GridNeighbors2D nb = p.fluid_nb(), bnb = p.boundary_nb();
+  for (int r = 0; r < rounds; ++r) {
+    for (int i = 0; i < f.n; ++i) f.support[i] = support_of(p.c, f.m[i], f.rho[i]);
+    for (int i = 0; i < f.n; ++i)
+      store_density_support_2d(
+          p.c, f, i, density_support_2d(p.c, nb, f, bnb, Patch::boundary(), i, SerialSum{}));
+  }
+}
+
+// The Wendland C2 (2D) and its derivative in R, in double.
+double wendland2(double r, double R) {
+  const double q = r / R;
+  return q >= 1.0 ? 0.0 : 7.0 / (M_PI * R * R) * std::pow(1.0 - q, 4) * (1.0 + 4.0 * q);
+}
+double wendland2_dR(double r, double R) {
+  const double q = r / R;
+  if (q >= 1.0) return 0.0;
+  const double w = wendland2(r, R);
+  return -(2.0 * w - 20.0 * 7.0 / (M_PI * R * R) * q * q * std::pow(1.0 - q, 3)) / R;
+}
+
+// A particle's density and grad-h factor by brute force over every particle, in double, at R.
+struct BruteForce {
+  double rho, omega;
+};
+BruteForce brute_force(Patch& p, int i, double R) {
+  const Fluid2D f = p.view();
+  double rho = 0.0, drho = 0.0;
+  for (int j = 0; j < f.n; ++j) {
+    const double r = std::hypot(double(f.x[i].x) - f.x[j].x, double(f.x[i].z) - f.x[j].z);
+    rho += f.m[j] * wendland2(r, R);
+    drho += f.m[j] * wendland2_dR(r, R);
+  }
+  return {rho, 1.0 + R * drho / (2.0 * rho)};
+}
+
+// Particles farther than the largest support from the patch's edges (whole neighbourhoods).
+bool interior(const Patch& p, Vec2 x, float margin) {
+  const float e = p.c.support_max_2d + margin;
+  return x.x > e && x.x < kPatchSize - e && x.z > e && x.z < kPatchSize - e;
+}
+
+// A lattice of spacing (stretch s, s) filling the domain, every particle of the lattice's mass.
+Patch lattice_patch(float stretch) {
+  std::vector<Vec2> x;
+  const float sx = stretch * kPatchSpacing;
+  for (int k = 0; (k + 0.5f) * kPatchSpacing < kPatchSize; ++k)
+    for (int i = 0; (i + 0.5f) * sx < kPatchSize; ++i)
+      x.push_back({(i + 0.5f) * sx, (k + 0.5f) * kPatchSpacing});
+  return make_patch(x, std::vector<float>(x.size(), 1.0f), {});
+}
+
+struct SupportCheck {
+  double worst_fixed_point = 0.0;  // max |R - sqrt(S m / rho)| / (R Omega), R off the bounds
+  double worst_rho = 0.0;          // max |rho - brute force at R| / rho
+  double worst_omega = 0.0;        // max |Omega - brute force at R|, R off the bounds
+  double min_omega = 1e9, max_omega = -1e9;
+  double min_R = 1e9, max_R = 0.0, mean_rho = 0.0;
+  int n = 0, on_bound = 0;
+};
+bool on_bound(const Patch& p, float R) {
+  return R <= p.c.support_min_2d || R >= p.c.support_max_2d;
+}
+SupportCheck check_supports(Patch& p) {
+  const Fluid2D f = p.view();
+  SupportCheck s;
+  for (int i = 0; i < f.n; ++i) {
+    if (!interior(p, f.x[i], 0.0f)) continue;
+    const double R = f.support[i], rho = f.rho[i];
+    const double omega = SwKernel(f.support[i]).grad_norm / double(f.grad_scale[i]);
+    const BruteForce b = brute_force(p, i, R);
+    s.worst_rho = std::max(s.worst_rho, std::abs(rho - b.rho) / rho);
+    s.min_omega = std::min(s.min_omega, omega);
+    s.max_omega = std::max(s.max_omega, omega);
+    s.min_R = std::min(s.min_R, R);
+    s.max_R = std::max(s.max_R, R);
+    s.mean_rho += rho;
+    ++s.n;
+    if (on_bound(p, f.support[i])) {
+      ++s.on_bound;
+      continue;
+    }
+    const double Rf = std::sqrt(p.c.support_area_2d * f.m[i] / rho);
+    s.worst_fixed_point = std::max(s.worst_fixed_point, std::abs(R - Rf) / (R * omega));
+    s.worst_omega = std::max(s.worst_omega, std::abs(omega - b.omega));
+  }
+  s.mean_rho /= std::max(s.n, 1);
+  std::printf("%d particles (%d on a bound of R): R in [%.4f, %.4f] m, mean rho %.3f kg/m^2, "
+              "|R - sqrt(S m/rho)|/(R Omega) <= %.2e, rho vs brute force %.2e, Omega in [%.4f, "
+              "%.4f] (vs brute force %.2e)\n",
+              s.n, s.on_bound, s.min_R, s.max_R, s.mean_rho, s.worst_fixed_point, s.worst_rho,
+              s.min_omega, s.max_omega, s.worst_omega);
+  return s;
+}
+}  // namespace
+
+// On the starting lattice the support is R0 exactly and the density the lattice's, rho0 d0: the
+// guess R0 already solves F(R) = 0 (within kSupportTolerance), so no step is taken; rho is the
+// kernel sum at R0 and Omega the brute-force one, near 1 (the lattice sum hardly depends on R).
+// Measured: rho = 100.000 kg/m^2 (the kernel sum to 5e-7), Omega 0.998.
+TEST(VariableSupport, UniformLatticeKeepsR0AndTheLatticeDensity) {
+  Patch p = lattice_patch(1.0f);
+  solve_supports(p, 1);
+  const SupportCheck s = check_supports(p);
+  ASSERT_GT(s.n, 100);
+  const Fluid2D f = p.view();
+  const double rho_lattice = 1000.0 * kPatchDepth;
+  for (int i = 0; i < f.n; ++i) {
+    if (!interior(p, f.x[i], 0.0f)) continue;
+    EXPECT_EQ(f.support[i], p.c.support_2d) << i;
+    EXPECT_NEAR(f.rho[i], rho_lattice, 1e-5 * rho_lattice) << i;
+    EXPECT_NEAR(f.h[i], kPatchDepth, 1e-5 * kPatchDepth) << i;
+  }
+  EXPECT_EQ(s.on_bound, 0);
+  EXPECT_LT(s.worst_fixed_point, kSupportTolerance);
+  EXPECT_LT(s.worst_rho, 1e-5);
+  EXPECT_LT(s.worst_omega, 1e-4);
+  EXPECT_GT(s.min_omega, 0.99);
+  EXPECT_LT(s.max_omega, 1.01);
+}
+
+// A lattice stretched by 2 along x: each particle stands for twice the area, so its density
+// halves (rho0 d0 / 2 = 50 kg/m^2) and its support is R0 sqrt(2) = 0.2828 m. From the guess R0,
+// passes of the density stage (the patch at rest, the guess support_of(m, rho) of the last
+// density each time, as in the solver) reach R = sqrt(S m / rho) within the code's tolerance,
+// kSupportTolerance R (times Omega: a step smaller than that is not taken), and rho is exactly the
+// kernel sum at R. Measured: after 1 pass R = 0.2499 m (the first Newton step from R0, 60% of the
+// way), after 4 passes 0.2826 m (the lattice sum's density is 50.08), |R - sqrt(S m / rho)| / R
+// 4e-7, Omega 0.993 (the brute force's to 2e-7).
+TEST(VariableSupport, StretchedLatticeTakesTheSupportOfItsDensity) {
+  Patch p = lattice_patch(2.0f);
+  solve_supports(p, 1);
+  const SupportCheck first = check_supports(p);
+  solve_supports(p, 3);
+  const SupportCheck s = check_supports(p);
+  ASSERT_GT(s.n, 50);
+  const double R_exact = std::sqrt(2.0) * p.c.support_2d, rho_exact = 1000.0 * kPatchDepth / 2.0;
+  // the first Newton step from R0 goes more than half the way
+  EXPECT_GT(first.min_R, p.c.support_2d + 0.5 * (R_exact - p.c.support_2d));
+  EXPECT_LT(first.max_R, R_exact);
+  EXPECT_NEAR(s.min_R, R_exact, 0.01 * R_exact);
+  EXPECT_NEAR(s.max_R, R_exact, 0.01 * R_exact);
+  EXPECT_NEAR(s.mean_rho, rho_exact, 0.01 * rho_exact);
+  EXPECT_EQ(s.on_bound, 0);
+  EXPECT_LT(s.worst_fixed_point, kSupportTolerance);
+  EXPECT_LT(s.worst_rho, 1e-5);
+  EXPECT_LT(s.worst_omega, 1e-4);
+  EXPECT_GE(s.min_omega, kGradhMin);
+  EXPECT_NEAR(s.min_omega, 1.0, 0.02);
+  EXPECT_NEAR(s.max_omega, 1.0, 0.02);
+}
+
+namespace {
+// A disordered patch: a lattice whose x-spacing grows from 1 to 2.2 spacings across the domain,
+// every particle jittered by up to 0.35 spacings and given a mass between 0.6 and 1.4 of the
+// lattice's; velocities converging on the centre (so the shock term acts) plus noise.
+Patch disordered_patch() {
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<float> jitter(-0.35f, 0.35f), mass(0.6f, 1.4f), noise(-0.2f, 0.2f);
+  std::vector<Vec2> x, u;
+  std::vector<float> ratio;
+  for (int k = 0; (k + 0.5f) * kPatchSpacing < kPatchSize; ++k) {
+    float px = 0.5f * kPatchSpacing;
+    while (px < kPatchSize) {
+      const float sx = kPatchSpacing * (1.0f + 1.2f * px / kPatchSize);
+      const Vec2 p{px + jitter(rng) * kPatchSpacing, (k + 0.5f + jitter(rng)) * kPatchSpacing};
+      x.push_back({std::min(std::max(p.x, 0.01f), kPatchSize - 0.01f),
+                   std::min(std::max(p.z, 0.01f), kPatchSize - 0.01f)});
+      ratio.push_back(mass(rng));
+      px += sx;
+    }
+  }
+  const Vec2 centre{0.5f * kPatchSize, 0.5f * kPatchSize};
+  for (const Vec2& p : x) u.push_back(-0.5f * (p - centre) + Vec2{noise(rng), noise(rng)});
+  return make_patch(x, ratio, u);
+}
+}  // namespace
+
+// The same over the disordered patch: after 6 passes every interior particle off the bounds has
+// R = sqrt(S m / rho) within kSupportTolerance R Omega, the brute-force Omega, and rho is the
+// kernel sum at R; on a bound, Omega = 1 and the density's own support lies beyond it. Measured:
+// R from 0.18 m (the lower bound 0.9 R0, 6 of 383 particles) to 0.319 m, the fixed point within
+// 6e-7 R Omega, Omega from 0.79 to 1.25 (the brute force's to 2e-7), rho to 4e-7.
+TEST(VariableSupport, DisorderedPatchTakesTheSupportOfItsDensity) {
+  Patch p = disordered_patch();
+  solve_supports(p, 6);
+  const SupportCheck s = check_supports(p);
+  ASSERT_GT(s.n, 100);
+  EXPECT_GT(s.max_R / s.min_R, 1.3) << "the patch was meant to spread the supports";
+  const Fluid2D f = p.view();
+  for (int i = 0; i < f.n; ++i) {
+    if (!interior(p, f.x[i], 0.0f)) continue;
+    const double R = f.support[i], rho = f.rho[i];
+    const double omega = SwKernel(f.support[i]).grad_norm / double(f.grad_scale[i]);
+    const double Rf = std::sqrt(p.c.support_area_2d * f.m[i] / rho);
+    ASSERT_GE(R, p.c.support_min_2d);
+    ASSERT_LE(R, p.c.support_max_2d);
+    EXPECT_GE(omega, kGradhMin);
+    // on a bound R stays there, the density's own support beyond it, and Omega is 1; elsewhere R
+    // is the density's support within the tolerance of a Newton step not taken
+    if (R <= p.c.support_min_2d) {
+      EXPECT_LE(Rf, R * (1.0 + kSupportTolerance)) << i;
+      EXPECT_EQ(omega, 1.0) << i;
+    } else if (R >= p.c.support_max_2d) {
+      EXPECT_GE(Rf, R * (1.0 - kSupportTolerance)) << i;
+      EXPECT_EQ(omega, 1.0) << i;
+    } else {
+      EXPECT_LT(std::abs(R - Rf), kSupportTolerance * omega * R) << i;
+    }
+  }
+  EXPECT_GT(s.n - s.on_bound, s.n / 2);
+  EXPECT_LT(s.worst_fixed_point, kSupportTolerance);
+  EXPECT_LT(s.worst_rho, 1e-5);
+  EXPECT_LT(s.worst_omega, 1e-4);
+}
+
+// Momentum of the grad-h form: every fluid pair's pressure, shock and viscous terms are equal and
+// opposite (m_i times them), so over a patch without walls, terrain slope or external
+// acceleration sum_i m_i a_i vanishes to float rounding, with every particle's own mass and
+// support. Measured: |sum m a| / sum m |a| = 9.0e-9 over 1,080 particles, with the shock term on
+// 69% of the 56,154 pairs; the control, the gather form -(g/rho0) sum_j m_j grad W(r_ij, R_i) /
+// Omega_i alone (not symmetric where supports differ), leaves 5.8e-3.
+TEST(VariableSupport, GradhFormConservesMomentum) {
+  Patch p = disordered_patch();
+  solve_supports(p, 6);
+  const Fluid2D f = p.view();
+  float Rs = 0.0f;
+  for (int i = 0; i < f.n; ++i) Rs = std::max(Rs, f.support[i]);
+  const GridNeighbors2D nb = p.fluid_nb(), bnb = p.boundary_nb();
+  double px = 0.0, pz = 0.0, scale = 0.0, cx = 0.0, cz = 0.0;
+  long pairs = 0, approaching = 0;
+  for (int i = 0; i < f.n; ++i) {
+    const Vec2 a = acceleration_2d_gradh(p.c, nb, f, bnb, Patch::boundary(), i, Rs, SerialSum{});
+    ASSERT_TRUE(std::isfinite(a.x) && std::isfinite(a.z));
+    px += double(f.m[i]) * a.x;
+    pz += double(f.m[i]) * a.z;
+    scale += double(f.m[i]) * std::hypot(double(a.x), double(a.z));
+    // the control: the gather form over the particle's own support only
+    const double Ri = f.support[i], gs = f.grad_scale[i];
+    for (int j = 0; j < f.n; ++j) {
+      const double dx = double(f.x[i].x) - f.x[j].x, dz = double(f.x[i].z) - f.x[j].z;
+      const double r = std::hypot(dx, dz);
+      if (j != i && (r < Ri || r < f.support[j])) {
+        ++pairs;
+        if ((f.u[i].x - f.u[j].x) * dx + (f.u[i].z - f.u[j].z) * dz < 0.0) ++approaching;
+      }
+      if (r >= Ri) continue;
+      const double gw = gs * std::pow(1.0 - r / Ri, 3);
+      const double k = -9.81 / 1000.0 * double(f.m[i]) * f.m[j] * gw;
+      cx += k * dx;
+      cz += k * dz;
+    }
+  }
+  const double rel = std::hypot(px, pz) / scale, control = std::hypot(cx, cz) / scale;
+  std::printf("|sum m a| / sum m |a| = %.2e over %d particles (%ld pairs, %.0f%% approaching); "
+              "gather form alone: %.2e\n",
+              rel, f.n, pairs, 100.0 * double(approaching) / double(pairs), control);
+  ASSERT_GT(scale, 0.0);
+  EXPECT_GT(p.c.params.shock_alpha_2d, 0.0f);
+  EXPECT_GT(approaching, pairs / 10) << "the shock term was meant to act";
+  EXPECT_LT(rel, 1e-6);
+  EXPECT_GT(control, 100.0 * 1e-6) << "the control should show the supports differ";
+}
+
