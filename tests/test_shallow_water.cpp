@@ -767,3 +767,70 @@ TEST(VariableSupport, GradhFormConservesMomentum) {
   EXPECT_GT(control, 100.0 * 1e-6) << "the control should show the supports differ";
 }
 
+// ---- a layer that runs dry ----
+// A column of water 0.3 m x 0.3 m, 0.1 m deep (spacing 0.02 m, 225 particles), spreading over a
+// flat dry bed 6 m x 6 m for 2 s with the defaults (variable support, shock term, no speed
+// clamp): by then the particles of the front are several supports apart, each alone with its own
+// mass under its largest support. Checked every 0.1 s: every value finite, the mass unchanged to
+// the bit, every depth at least the lone-particle floor m W(0, Rmax) / rho0 (a particle's own
+// kernel at the largest support), every speed below 3 sqrt(g h0) (Ritter's front, the fastest
+// water of a dry dam break, moves at 2 sqrt(g h0)), every particle inside the domain. Measured:
+// fastest 1.14 m/s = 1.15 sqrt(g h0); at 2 s the mean distance to the nearest particle is 0.224 m
+// = 1.4 Rmax and the shallowest particle sits on the floor (3.48e-3 m, 1.000 of it). The same
+// column for 5 s in a 3 m basin (the front reflected by the walls), a 0.3 m column (5 s) and a
+// 0.05 m one (10 s) stayed as sane: 1.14, 1.22 and 1.05 sqrt(g h0) at most.
+TEST(DryBed, SpreadingColumnThinsOutSanely) {
+  const float h0 = 0.1f, s = 0.02f, L = 6.0f;
+  Scene sc;
+  sc.name = "spreading_column";
+  sc.domain_min = {0.0f, -1.0f, 0.0f};
+  sc.domain_max = {L, 1.0f, L};
+  sc.water_2d.push_back(water_rectangle(2.85f, 2.85f, 3.15f, 3.15f, h0));
+  sc.params.spacing_2d = s;
+  sc.params.max_particles_3d = 0;  // the 2D layer alone: its masses never change
+  sc.params.ghosts = false;
+  Solver solver(sc, "cpu");
+  const SimConst c = make_sim_const(sc);
+  const Snapshot s0 = solver.snapshot();
+  double mass0 = 0.0;
+  for (float m : s0.mass2) mass0 += m;
+  const double c0 = std::sqrt(g * h0);
+  double worst_speed = 0.0, min_ratio = 1e9, min_depth = 1e9, mean_gap = 0.0;
+  for (int k = 0; k < 20; ++k) {
+    solver.run(20);
+    const Snapshot sn = solver.snapshot();
+    ASSERT_EQ(sn.x2.size(), s0.x2.size());
+    double mass = 0.0;
+    for (size_t i = 0; i < sn.x2.size(); ++i) {
+      const float v[] = {sn.x2[i], sn.z2[i], sn.y2[i], sn.vx2[i], sn.vz2[i], sn.depth2[i]};
+      for (float e : v) ASSERT_TRUE(std::isfinite(e)) << "particle " << i << " at t " << sn.time;
+      mass += sn.mass2[i];
+      const double floor = sn.mass2[i] * wendland_W<2>(0.0f, c.support_max_2d) / 1000.0;
+      EXPECT_GT(sn.depth2[i], 0.0f);
+      EXPECT_GE(sn.depth2[i], (1.0 - 1e-5) * floor) << "particle " << i << " at t " << sn.time;
+      min_ratio = std::min(min_ratio, sn.depth2[i] / floor);
+      min_depth = std::min(min_depth, double(sn.depth2[i]));
+      const double speed = std::hypot(double(sn.vx2[i]), double(sn.vz2[i]));
+      worst_speed = std::max(worst_speed, speed);
+      EXPECT_LT(speed, 3.0 * c0) << "particle " << i << " at t " << sn.time;
+      EXPECT_GE(sn.x2[i], sc.domain_min[0]);
+      EXPECT_LE(sn.x2[i], sc.domain_max[0]);
+      EXPECT_GE(sn.z2[i], sc.domain_min[2]);
+      EXPECT_LE(sn.z2[i], sc.domain_max[2]);
+    }
+    EXPECT_EQ(mass, mass0) << "at t " << sn.time;
+    if (k == 19) {  // how far apart the particles ended: mean distance to the nearest one
+      for (size_t i = 0; i < sn.x2.size(); ++i) {
+        double d = 1e9;
+        for (size_t j = 0; j < sn.x2.size(); ++j)
+          if (j != i) d = std::min(d, std::hypot(double(sn.x2[i]) - sn.x2[j], double(sn.z2[i]) - sn.z2[j]));
+        mean_gap += d / double(sn.x2.size());
+      }
+    }
+  }
+  std::printf("dry bed at t = %.1f s: fastest %.3f m/s = %.2f sqrt(g h0), smallest depth %.2e m "
+              "= %.3f of the lone-particle floor, mean nearest-neighbour distance %.3f m = %.2f "
+              "Rmax\n",
+              solver.time(), worst_speed, worst_speed / c0, min_depth, min_ratio, mean_gap,
+              mean_gap / c.support_max_2d);
+}
