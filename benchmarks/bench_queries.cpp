@@ -36,10 +36,8 @@ swsph::Solver* scene5(benchmark::State& state, const char* backend) {
   return solvers[k].get();
 }
 
-void sample_points(benchmark::State& state, const char* backend) {
-  swsph::Solver* s = scene5(state, backend);
-  if (!s) return;
-  const size_t n = size_t(state.range(0));
+// n points (x, z pairs) spread uniformly over scene 5's basin, the same for every benchmark
+std::vector<float> random_points(size_t n) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> ux(0.0f, 20.0f), uz(0.0f, 12.4f);
   std::vector<float> xz(2 * n);
@@ -47,6 +45,14 @@ void sample_points(benchmark::State& state, const char* backend) {
     xz[2 * k] = ux(rng);
     xz[2 * k + 1] = uz(rng);
   }
+  return xz;
+}
+
+void sample_points(benchmark::State& state, const char* backend) {
+  swsph::Solver* s = scene5(state, backend);
+  if (!s) return;
+  const size_t n = size_t(state.range(0));
+  const std::vector<float> xz = random_points(n);
   std::vector<swsph::WaterSample> out(n);
   for (auto _ : state) {
     s->sample_water(xz.data(), n, out.data());
@@ -75,13 +81,7 @@ void device_query(benchmark::State& state, bool field) {
   swsph::Solver* s = scene5(state, "cuda");
   if (!s) return;
   const size_t n = field ? size_t(state.range(0)) * size_t(state.range(0)) : size_t(state.range(0));
-  std::mt19937 rng(1);
-  std::uniform_real_distribution<float> ux(0.0f, 20.0f), uz(0.0f, 12.4f);
-  std::vector<float> xz(2 * n);
-  for (size_t k = 0; k < n; ++k) {
-    xz[2 * k] = ux(rng);
-    xz[2 * k + 1] = uz(rng);
-  }
+  const std::vector<float> xz = random_points(n);
   float* d_xz = nullptr;
   swsph::WaterSample* d_out = nullptr;
   if (cudaMalloc(&d_xz, xz.size() * sizeof(float)) != cudaSuccess ||
