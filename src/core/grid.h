@@ -37,7 +37,7 @@ struct GridGeom2D {
   float cell;
   int nx, nz;  // the domain's cells along x and z
   int tx, tz;  // the table's buckets along x and z (make_grid_2d)
-  int max_rings;  // the most rings of cells a walk may take around its own (neighbor_rings)
+  int max_rings;  // the most rings of cells a walk takes around its own (neighbor_block_within)
   SWSPH_HD int num_buckets() const { return tx * tz; }
   SWSPH_HD int cx(float x) const { return cell_coord(x, origin.x, cell, nx); }
   SWSPH_HD int cz(float z) const { return cell_coord(z, origin.z, cell, nz); }
@@ -102,26 +102,11 @@ SWSPH_HD CellBlock2D neighbor_block(const GridGeom2D& g, Vec2 p) {
   return {cx > 0 ? cx - 1 : 0, cx < g.nx - 1 ? cx + 1 : g.nx - 1, cz > 0 ? cz - 1 : 0,
           cz < g.nz - 1 ? cz + 1 : g.nz - 1};
 }
-// The rings of cells around a point's own that hold every point within R of it: ceil(R / cell),
-// at least 1, at most the grid's max_rings.
-SWSPH_HD int neighbor_rings(const GridGeom2D& g, float R) {
-  if (!(R > g.cell)) return 1;
-  const float k = ceilf(R / g.cell);
-  return k < float(g.max_rings) ? int(k) : g.max_rings;
-}
-// The block of n rings around a point's cell, clamped to the grid (n = 1: neighbor_block). Its
-// cells are visited in the same z, x order, so the points of a smaller block that a larger one
-// also holds come in the same order.
-SWSPH_HD CellBlock2D neighbor_block(const GridGeom2D& g, Vec2 p, int n) {
-  const int cx = g.cx(p.x), cz = g.cz(p.z);
-  return {cx > n ? cx - n : 0, cx < g.nx - 1 - n ? cx + n : g.nx - 1, cz > n ? cz - n : 0,
-          cz < g.nz - 1 - n ? cz + n : g.nz - 1};
-}
 // The block of the cells under [p - R, p + R] on each axis (widened by a hundredth of a cell
-// against float rounding), within max_rings of p's own cell: every point within R of p lies in
-// it. It is the part of neighbor_block(g, p, neighbor_rings(g, R)) that can hold such points,
-// visited in the same order, so a walk over it has the same hits in the same order; a support a
-// little above the cell takes about 3 x 3 cells, not the 5 x 5 of two rings.
+// against float rounding), within max_rings of p's own cell and clamped to the grid: every point
+// within R of p lies in it. A larger radius only adds cells at the block's edges, visited in the
+// same z, x order, so the hits that both blocks hold come in the same order; a support a little
+// above the cell takes about 3 x 3 cells, where whole rings of cells would take 5 x 5.
 SWSPH_HD CellBlock2D neighbor_block_within(const GridGeom2D& g, Vec2 p, float R) {
   const int cx = g.cx(p.x), cz = g.cz(p.z), n = g.max_rings;
   const float r = R + 0.01f * g.cell;

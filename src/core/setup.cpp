@@ -51,9 +51,9 @@ namespace {
 int boundary_layers(const SimConst& c) {
   return int(std::ceil(c.support_max_2d / c.params.spacing_2d));
 }
-// The farthest a wall particle lies beyond the domain, plus a spacing (the 2D grid's margin).
-float boundary_margin(const SimConst& c) {
-  const Lattice2D l = lattice_2d(c);
+// The farthest a wall particle of lattice l lies beyond the domain, plus a spacing (the 2D
+// grid's margin).
+float boundary_margin(const SimConst& c, const Lattice2D& l) {
   return float(boundary_layers(c) + 1) * c.params.spacing_2d * std::max(l.ax, l.az);
 }
 
@@ -153,7 +153,7 @@ SimConst make_sim_const(const Scene& s) {
   c.obstacles = make_obstacles(s.obstacles);
 
   // 2D grid: the domain plus the boundary layers, cells of the support radius.
-  const float margin = boundary_margin(c);
+  const float margin = boundary_margin(c, lattice);
   const float cell2 = c.support_2d;
   // cell counts in double first: a large domain must be refused, not overflow an int
   auto cells_along = [](float lo, float hi, float cell) {
