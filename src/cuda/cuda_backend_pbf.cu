@@ -36,10 +36,13 @@ __device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3*
   return cuda::walk_ranked<G>(
       t,
       [&](cuda::GroupRanker<G>& rank) {
-        for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
-          rank.range(grid.cell_start[c], grid.cell_end[c],
-                     [&](int j) { return j != i && length2(p - pos[j]) < R2; });
-        });
+        auto candidates = [&](int b, int e) {
+          rank.range(b, e, [&](int j) { return j != i && length2(p - pos[j]) < R2; });
+        };
+        cuda::RangeRun run;
+        for_each_cell(grid.g, neighbor_block(grid.g, p),
+                      [&](int c) { run.add(grid.cell_start[c], grid.cell_end[c], candidates); });
+        run.finish(candidates);
       },
       own);
 }

@@ -114,6 +114,29 @@ struct GroupRanker {
   __device__ __forceinline__ bool complete() const { return n <= first + kGroupHits; }
 };
 
+// The candidate ranges of a walk's cells, in the walk's order, merged where a range starts where
+// the last one ended (the neighbouring buckets of a row are neighbours in the sorted arrays):
+// the same candidates in the same order, in fewer and fuller rounds of the group.
+struct RangeRun {
+  int begin = 0, end = 0;
+  // [b, e) after the run so far; walk(begin, end) for the run it cannot extend
+  template <class Walk>
+  __device__ __forceinline__ void add(int b, int e, Walk&& walk) {
+    if (b == e) return;
+    if (b == end && end > begin) {
+      end = e;
+      return;
+    }
+    if (end > begin) walk(begin, end);
+    begin = b;
+    end = e;
+  }
+  template <class Walk>
+  __device__ __forceinline__ void finish(Walk&& walk) {
+    if (end > begin) walk(begin, end);
+  }
+};
+
 // The whole ranked walk: walk(rank) calls rank.range(...) over the candidate ranges, then
 // own(j, rank) for every hit, on lane rank mod G. Returns the hit count.
 template <int G, class Walk, class Own>
@@ -165,12 +188,15 @@ struct GroupNeighbors2D {
     walk_ranked<G>(
         t,
         [&](GroupRanker<G>& rank) {
-          cells([&](int c) {
-            rank.range(grid.cell_start[c], grid.cell_end[c], [&](int j) {
+          auto candidates = [&](int b, int e) {
+            rank.range(b, e, [&](int j) {
               const float r2 = length2(p - x[j]);
               return r2 < R2 && hit(j, r2);
             });
-          });
+          };
+          RangeRun run;
+          cells([&](int c) { run.add(grid.cell_start[c], grid.cell_end[c], candidates); });
+          run.finish(candidates);
         },
         [&](int j, int) {
           const Vec2 d = p - x[j];
