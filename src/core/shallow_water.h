@@ -204,12 +204,14 @@ SWSPH_HD void store_density_2d(const SimConst& c, const Fluid2D& f, int i, float
   f.wave_speed[i] = wave_speed(c, h);
   f.s[i] = s;
 }
-// The same with the variable support: also R_i and grad_norm(R_i) / Omega_i (fields.h).
+// The same with the variable support: also R_i, 1 / R_i and grad_norm(R_i) / Omega_i (fields.h).
 SWSPH_HD void store_density_support_2d(const SimConst& c, const Fluid2D& f, int i,
                                        const DensitySupport& d) {
   store_density_2d(c, f, i, d.rho);
+  const SwKernel K(d.R);
   f.support[i] = d.R;
-  f.grad_scale[i] = SwKernel(d.R).grad_norm / d.omega;
+  f.inv_support[i] = K.inv_R;
+  f.grad_scale[i] = K.grad_norm / d.omega;
 }
 
 // Acceleration, eq. 5 with rho0 in the denominator:
@@ -296,7 +298,7 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
         Vec2& a = acc.at(k++);
         const float r = sqrtf(r2);
         const float gi = grad_i(r);
-        const float gj = var ? wendland_gradf_scaled(r, f.support[j], f.grad_scale[j]) : gi;
+        const float gj = var ? wendland_gradf_scaled(r, f.inv_support[j], f.grad_scale[j]) : gi;
         const float gbar = 0.5f * (gi + gj);
         const float mj = f.m[j];
         float coef = kp * mj * (gi + gj);
