@@ -180,10 +180,6 @@ SWSPH_HD float density_2d(const SimConst& c, const FluidNb& fluid_nb, const Flui
 
 // Depth (eq. 3) and surface point y = h + H(x).
 SWSPH_HD float depth_from_density(const SimConst& c, float rho) { return rho / c.params.rest_density; }
-// The long-wave speed sqrt(g h) of depth h (0 where h <= 0).
-SWSPH_HD float wave_speed(const SimConst& c, float h) {
-  return sqrtf(c.params.gravity * fmaxf(h, 0.0f));
-}
 SWSPH_HD Vec3 surface_point(const SimConst& c, Vec2 x, float h) {
   return {x.x, h + c.terrain.height(x), x.z};
 }
@@ -201,17 +197,14 @@ SWSPH_HD void store_density_2d(const SimConst& c, const Fluid2D& f, int i, float
   f.rho[i] = rho;
   f.inv_rho[i] = 1.0f / rho;
   f.h[i] = h;
-  f.wave_speed[i] = wave_speed(c, h);
   f.s[i] = s;
 }
-// The same with the variable support: also R_i, 1 / R_i and grad_norm(R_i) / Omega_i (fields.h).
+// The same with the variable support: also R_i and grad_norm(R_i) / Omega_i (fields.h).
 SWSPH_HD void store_density_support_2d(const SimConst& c, const Fluid2D& f, int i,
                                        const DensitySupport& d) {
   store_density_2d(c, f, i, d.rho);
-  const SwKernel K(d.R);
   f.support[i] = d.R;
-  f.inv_support[i] = K.inv_R;
-  f.grad_scale[i] = K.grad_norm / d.omega;
+  f.grad_scale[i] = SwKernel(d.R).grad_norm / d.omega;
 }
 
 // Acceleration, eq. 5 with rho0 in the denominator:
@@ -275,7 +268,7 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
   const float inv_rhoi = f.inv_rho[i], rhoi = f.rho[i];
   const float g = c.params.gravity, kp = -0.5f * g / c.params.rest_density;
   const float alpha = c.params.shock_alpha_2d, nu = c.params.viscosity_2d;
-  const float ci = f.wave_speed[i];
+  const float ci = sqrtf(g * fmaxf(f.h[i], 0.0f));
   // no shock term under a floating body (bodies.h: under_floating_body)
   const bool any_bodies = c.bodies && c.bodies->count > 0;
   auto lidded = [&](Vec2 x) {
@@ -298,16 +291,16 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
         Vec2& a = acc.at(k++);
         const float r = sqrtf(r2);
         const float gi = grad_i(r);
-        const float gj = var ? wendland_gradf_scaled(r, f.inv_support[j], f.grad_scale[j]) : gi;
+        const float gj = var ? wendland_gradf_scaled(r, f.support[j], f.grad_scale[j]) : gi;
         const float gbar = 0.5f * (gi + gj);
         const float mj = f.m[j];
         float coef = kp * mj * (gi + gj);
         const Vec2 du = ui - f.u[j];
         const float w = dot(du, d);
         if (alpha > 0.0f && w < 0.0f && r > 0.0f && !lid_i && !lidded(f.x[j])) {
-          // - m_j Pi_ij gbar with Pi_ij = -alpha v_sig (w / r) / (rho_i + rho_j), one division
-          const float vsig = ci + f.wave_speed[j];
-          coef += (mj * alpha * vsig * w * gbar) / (r * (rhoi + f.rho[j]));
+          const float vsig = ci + sqrtf(g * fmaxf(f.h[j], 0.0f));
+          const float pi_ij = -alpha * vsig * (w / r) / (rhoi + f.rho[j]);
+          coef -= mj * pi_ij * gbar;
         }
         const float vij = 0.5f * mj * (inv_rhoi + f.inv_rho[j]);
         a += coef * d + (nu * 2.0f * vij * gbar) * du;
@@ -372,7 +365,7 @@ SWSPH_HD void apply_body_head(const SimConst& c, const Fluid2D& f, int i, const 
 // Long-wave speed clamp |u| <= k sqrt(g h) (docs/paper.md §1; the original's 3.1.2).
 SWSPH_HD Vec2 clamp_speed(const SimConst& c, Vec2 u, float h) {
   if (c.params.speed_limit_2d <= 0.0f) return u;
-  const float umax = c.params.speed_limit_2d * wave_speed(c, h);
+  const float umax = c.params.speed_limit_2d * sqrtf(c.params.gravity * fmaxf(h, 0.0f));
   const float s = length(u);
   return s > umax ? (umax / s) * u : u;
 }
