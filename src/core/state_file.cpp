@@ -222,7 +222,7 @@ void write_state_file(std::ostream& out, const StateFileHeader& h, const Particl
 
 ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const StateLimits& limits,
                               StateFileHeader* hp, const std::string& what) {
-  Reader r{in, what};
+  Reader r{in, what, {}};
   char magic[sizeof kMagic];
   in.read(magic, sizeof magic);
   if (size_t(in.gcount()) != sizeof magic || std::memcmp(magic, kMagic, sizeof magic) != 0)
