@@ -30,7 +30,7 @@ struct SpawnLimits {
 SWSPH_HD SpawnLimits spawn_limits(const SimConst& c, float h) {
   const Params& p = c.params;
   if (p.spawn_thresholds == SpawnThresholds::Paper) return {p.gamma_3d, p.gamma_top, p.gamma_steep};
-  return {p.gamma_3d_ratio * sqrtf(p.gravity * fmaxf(h, 0.0f)), p.gamma_top_ratio * c.support_2d,
+  return {p.gamma_3d_ratio * wave_speed(c, h), p.gamma_top_ratio * c.support_2d,
           p.gamma_steep_ratio * c.support_2d};
 }
 
@@ -62,7 +62,7 @@ SWSPH_HD Vec3 velocity_top(const SimConst& c, float rate) { return {0.0f, c.para
 // and u_xz = 0.
 SWSPH_HD Vec3 velocity_steep(const SimConst& c, float rate, Vec2 a_xz, float h) {
   const float la = length(a_xz);
-  const float speed = sqrtf(c.params.gravity * fmaxf(h, 0.0f));
+  const float speed = wave_speed(c, h);
   const Vec2 u = la > 0.0f ? (speed / la) * a_xz : Vec2{0.0f, 0.0f};
   return {u.x, c.params.k_steep * rate, u.z};
 }

@@ -180,6 +180,11 @@ SWSPH_HD float density_2d(const SimConst& c, const FluidNb& fluid_nb, const Flui
 
 // Depth (eq. 3) and surface point y = h + H(x).
 SWSPH_HD float depth_from_density(const SimConst& c, float rho) { return rho / c.params.rest_density; }
+// The long-wave speed sqrt(g h) of depth h (0 where h <= 0): the shock term's signal speed and
+// the speed clamp's bound.
+SWSPH_HD float wave_speed(const SimConst& c, float h) {
+  return sqrtf(c.params.gravity * fmaxf(h, 0.0f));
+}
 SWSPH_HD Vec3 surface_point(const SimConst& c, Vec2 x, float h) {
   return {x.x, h + c.terrain.height(x), x.z};
 }
@@ -268,7 +273,7 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
   const float inv_rhoi = f.inv_rho[i], rhoi = f.rho[i];
   const float g = c.params.gravity, kp = -0.5f * g / c.params.rest_density;
   const float alpha = c.params.shock_alpha_2d, nu = c.params.viscosity_2d;
-  const float ci = sqrtf(g * fmaxf(f.h[i], 0.0f));
+  const float ci = wave_speed(c, f.h[i]);
   // no shock term under a floating body (bodies.h: under_floating_body)
   const bool any_bodies = c.bodies && c.bodies->count > 0;
   auto lidded = [&](Vec2 x) {
@@ -298,7 +303,7 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
         const Vec2 du = ui - f.u[j];
         const float w = dot(du, d);
         if (alpha > 0.0f && w < 0.0f && r > 0.0f && !lid_i && !lidded(f.x[j])) {
-          const float vsig = ci + sqrtf(g * fmaxf(f.h[j], 0.0f));
+          const float vsig = ci + wave_speed(c, f.h[j]);
           const float pi_ij = -alpha * vsig * (w / r) / (rhoi + f.rho[j]);
           coef -= mj * pi_ij * gbar;
         }
@@ -365,7 +370,7 @@ SWSPH_HD void apply_body_head(const SimConst& c, const Fluid2D& f, int i, const 
 // Long-wave speed clamp |u| <= k sqrt(g h) (docs/paper.md §1; the original's 3.1.2).
 SWSPH_HD Vec2 clamp_speed(const SimConst& c, Vec2 u, float h) {
   if (c.params.speed_limit_2d <= 0.0f) return u;
-  const float umax = c.params.speed_limit_2d * sqrtf(c.params.gravity * fmaxf(h, 0.0f));
+  const float umax = c.params.speed_limit_2d * wave_speed(c, h);
   const float s = length(u);
   return s > umax ? (umax / s) * u : u;
 }
