@@ -169,6 +169,9 @@ int cmd_run(const Args& a) {
   if (c.landed || c.refused_landings)
     std::printf("  landed %ld 3D particles on dry ground as 2D ones, refused %ld (2D capacity)\n",
                 c.landed, c.refused_landings);
+  if (c.splits || c.refused_splits)
+    std::printf("  split %ld 2D particles in two, refused %ld (2D capacity)\n", c.splits,
+                c.refused_splits);
   if (c.emitted || c.refused_emissions)
     std::printf("  emitted %ld 3D particles, refused %ld\n", c.emitted, c.refused_emissions);
   if (c.mass_added_2d > 0.0 || c.mass_removed_2d > 0.0)

@@ -173,6 +173,8 @@ PYBIND11_MODULE(swsph, m) {
              d["mass_removed_2d"] = c.mass_removed_2d;
              d["landed"] = c.landed;
              d["refused_landings"] = c.refused_landings;
+             d["splits"] = c.splits;
+             d["refused_splits"] = c.refused_splits;
              return d;
            })
       .def("particles_2d",

@@ -45,6 +45,11 @@ TEST(CApi, SolverStepsAndCopiesPositions) {
   for (size_t i = 0; i < n; ++i) max_x0 = std::max(max_x0, xyz[3 * i]);
   EXPECT_LT(max_x0, 0.0f);  // all water starts behind the dam at x = 0
   ASSERT_EQ(swsph_step(s, 20), SWSPH_OK);
+  // the thin front's particles split in two (splitting.h): the count grows by the splits
+  const int64_t n2_before = c.n2d;
+  ASSERT_EQ(swsph_get_counts(s, &c), SWSPH_OK);
+  EXPECT_EQ(c.n2d, n2_before + c.splits);
+  xyz.resize(3 * size_t(c.n2d));
   ASSERT_EQ(swsph_copy_positions(s, 0, xyz.data(), size_t(c.n2d), &n), SWSPH_OK);
   float max_x1 = -1e9f;
   for (size_t i = 0; i < n; ++i) max_x1 = std::max(max_x1, xyz[3 * i]);
@@ -56,10 +61,11 @@ TEST(CApi, SolverStepsAndCopiesPositions) {
 // string is MAJOR.MINOR.PATCH. (Whether a program and the library it loads agree is what
 // swsph_abi_matches() checks; the installed-library consumer test runs it across the boundary.)
 TEST(CApi, FixedWidthLayoutsAndVersion) {
-  EXPECT_EQ(sizeof(swsph_counts), 12 * sizeof(int64_t) + 2 * sizeof(double));
+  EXPECT_EQ(sizeof(swsph_counts), 14 * sizeof(int64_t) + 2 * sizeof(double));
   EXPECT_EQ(offsetof(swsph_counts, ghosts_dropped), 7 * sizeof(int64_t));
   EXPECT_EQ(offsetof(swsph_counts, mass_added_2d), 10 * sizeof(int64_t));
   EXPECT_EQ(offsetof(swsph_counts, landed), 10 * sizeof(int64_t) + 2 * sizeof(double));
+  EXPECT_EQ(offsetof(swsph_counts, splits), 12 * sizeof(int64_t) + 2 * sizeof(double));
   EXPECT_EQ(sizeof(swsph_options), 2 * sizeof(void*) + 2 * sizeof(int32_t));
   const std::string v = swsph_version();
   EXPECT_EQ(std::count(v.begin(), v.end(), '.'), 2) << v;

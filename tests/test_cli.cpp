@@ -57,7 +57,14 @@ TEST(Cli, RunWritesPlyFramesAndASummary) {
   EXPECT_NE(header.find("format binary_little_endian 1.0"), std::string::npos);
   for (const char* p : {"float x", "float y", "float z", "float vx", "float depth", "uchar kind", "int id"})
     EXPECT_NE(header.find(std::string("property ") + p), std::string::npos) << p;
-  ASSERT_EQ(n, 2500);
+  // the scene's 2500 lattice points, and the halves of those split where the water thinned
+  // (splitting.h), as the summary counts them
+  const size_t at = r.out.find("particles: "), sp = r.out.find("  split ");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  const long n2_now = std::stol(r.out.substr(at + 11));
+  const long splits = sp == std::string::npos ? 0 : std::stol(r.out.substr(sp + 8));
+  EXPECT_EQ(n2_now, 2500 + splits) << r.out;
+  ASSERT_EQ(n, n2_now);
   // records: 7 floats, 1 byte, 1 int
   std::vector<char> data(size_t(n) * 33);
   ply.read(data.data(), std::streamsize(data.size()));

@@ -671,7 +671,7 @@ TEST(DryLanding, ADropOnDryGroundEndsAs2DParticles) {
   EXPECT_EQ(c.n3d, 0) << "3D water left on the floor";
   EXPECT_GE(c.landed, n3_0 / 4) << "the bottom layer was meant to land";
   EXPECT_EQ(c.landed + c.deleted - c.spawned, n3_0);
-  EXPECT_EQ(c.n2d, n2_0 + c.landed);
+  EXPECT_EQ(c.n2d, n2_0 + c.landed + c.splits);  // the thin water splits too (splitting.h)
   EXPECT_EQ(c.refused_landings, 0);
   EXPECT_NEAR(mass_of(s1, m3), m0, 1e-6 * m0);
   // ids stay unique; the 2D particles with 3D ids (those from n2_0 on) are the landed ones
@@ -680,15 +680,23 @@ TEST(DryLanding, ADropOnDryGroundEndsAs2DParticles) {
   EXPECT_TRUE(std::adjacent_find(ids2.begin(), ids2.end()) == ids2.end());
   for (size_t i = 0; i < s1.x2.size(); ++i)
     ASSERT_TRUE(std::isfinite(s1.y2[i]) && std::isfinite(s1.vx2[i]) && std::isfinite(s1.vz2[i]));
-  // The landed water stays where it fell: its 2D particles are away from the strip.
+  // The landed water stays where it fell: its 2D particles are away from the strip. (Without
+  // splitting: a split's second half takes a new id too, so the landed ones could not be told by
+  // their ids.)
+  Scene unsplit = swsph_test::dry_drop();
+  unsplit.params.split_ratio_2d = 0.0f;
+  Solver su(unsplit, "cpu");
+  su.run(300);
+  const Snapshot s2 = su.snapshot();
+  EXPECT_EQ(su.counters().n2d, n2_0 + su.counters().landed);
   double cx = 0.0;
   long nl = 0;
-  for (size_t i = 0; i < s1.x2.size(); ++i)
-    if (s1.id2[i] >= int(n2_0)) {
-      cx += s1.x2[i];
+  for (size_t i = 0; i < s2.x2.size(); ++i)
+    if (s2.id2[i] >= int(n2_0)) {
+      cx += s2.x2[i];
       ++nl;
     }
-  EXPECT_EQ(nl, c.landed);
+  EXPECT_EQ(nl, su.counters().landed);
   ASSERT_GT(nl, 0);
   EXPECT_NEAR(cx / double(nl), 1.5, 0.25) << "the landed water moved off";
 }

@@ -290,6 +290,9 @@ TEST(GridTable, DomainLimitsAreNamed) {
 // (2% of the spacing) after 200 steps of the dam break's bore.
 TEST(GridTable, SharedBucketsFollowTheDenseGrid) {
   Scene dense = load_scene(swsph_test::scene_path("dam_break_2d.json"));
+  // Without splitting: whether a particle splits is a threshold on its support, which the
+  // tables' different summation orders move by rounding, and a split particle has no partner.
+  dense.params.split_ratio_2d = 0.0f;
   Scene shared = dense;
   shared.params.grid_buckets = 64;
   Solver a(dense, "cpu"), b(shared, "cpu");

@@ -69,11 +69,13 @@ double Ritter::mass0_ = 0.0;
 TEST_F(Ritter, DepthAtTheDamIsFourNinthsOfH0) {
   const double h = depth_at(0.0);
   std::printf("depth at the dam %.4f m, Ritter %.4f m\n", h, 4.0 * h0 / 9.0);
-  // 4 h0 / 9 = 0.1333 m; measured 0.1425 m (+6.9%) with the default variable support, 0.1356 m
-  // (+1.7%) with the fixed one: the variable support's profile lags Ritter's by about 1.5
-  // spacings here (0.1381 m, +3.6%, at spacing 0.01 m: RitterConvergence), while its L1 error
-  // over the fan and the thin water is lower.
-  EXPECT_NEAR(h, 4.0 * h0 / 9.0, 0.075 * 4.0 * h0 / 9.0);
+  // 4 h0 / 9 = 0.1333 m; measured 0.1442 m (+8.2%) with the defaults (0.1425 m, +6.9%, without
+  // splitting; 0.1356 m, +1.7%, with the fixed support): the variable support's profile lags
+  // Ritter's by about 1.5 spacings here, and splitting resolves the thin water downstream,
+  // which pulls less. At spacing 0.01 m the lag halves (RitterConvergence checks the dam's depth
+  // within 5% there), while the L1 error over the fan and the thin water is half the fixed
+  // support's.
+  EXPECT_NEAR(h, 4.0 * h0 / 9.0, 0.09 * 4.0 * h0 / 9.0);
 }
 
 TEST_F(Ritter, DepthProfileOverTheRarefactionFan) {
@@ -132,7 +134,7 @@ TEST_F(Ritter, MassIsConservedAndTheDamFluxIsRitters) {
 //   particle can be at 2 c0 t: the water beyond x1 holds less than a row of particles, and
 //   x1 lags 2 c0 t by 32% (s = 0.01 m) at t = 0.3 s, converging only as s^(1/3).
 struct RitterRun {
-  double l1, front, front_exact, tip, tip_exact;
+  double l1, front, front_exact, tip, tip_exact, dam;
 };
 RitterRun ritter_run(float spacing, double t_end) {
   const float h0 = 0.3f;
@@ -150,6 +152,7 @@ RitterRun ritter_run(float spacing, double t_end) {
   for (double x = -c0 * t - 0.2; x <= 2 * c0 * t + 0.1; x += 0.5 * spacing, ++n)
     r.l1 += std::abs(depth(x) - ritter_depth(x, t, h0));
   r.l1 /= n;
+  r.dam = strip_mean(sn, 0.0, 1.5 * spacing, [&](size_t i) { return sn.depth2[i]; });
   for (double x = 2.0; x > -1.0; x -= 0.25 * spacing)
     if (depth(x) > 0.1 * h0) {
       r.front = x;
@@ -160,29 +163,27 @@ RitterRun ritter_run(float spacing, double t_end) {
   for (float x : sn.x2) r.tip = std::max(r.tip, double(x));
   r.tip_exact = 2 * c0 * t - 3 * c0 * std::cbrt(spacing / (2 * c0)) * std::pow(t, 2.0 / 3.0);
   std::printf("ritter spacing %.3f m, t %.2f s: L1 %.4f m (%.2f%% of h0), wet front %.3f m "
-              "(%.3f, %+.1f%%), tip %.3f m (first column's path %.3f, %+.1f%%; 2 c0 t = %.3f)\n",
+              "(%.3f, %+.1f%%), tip %.3f m (first column's path %.3f, %+.1f%%; 2 c0 t = %.3f), "
+              "dam %.4f m (%+.1f%%), %zu 2D particles\n",
               spacing, t, r.l1, 100 * r.l1 / h0, r.front, r.front_exact,
               100 * (r.front / r.front_exact - 1), r.tip, r.tip_exact,
-              100 * (r.tip / r.tip_exact - 1), 2 * c0 * t);
+              100 * (r.tip / r.tip_exact - 1), 2 * c0 * t, r.dam, 100 * (r.dam / (4 * h0 / 9) - 1), sn.x2.size());
   return r;
 }
-// Measured (defaults, CPU): L1 3.93% -> 3.71% of h0 (t = 0.3 s) and 3.78% -> 2.91% (t = 0.5 s)
-// from s = 0.02 to 0.01 m; the tip within 10% of the first column's path (-4.8%, -10.0%;
-// -0.6%, -7.7%); the wet front 9 to 18% AHEAD of Ritter's (the depth of the thin water behind
-// the tip comes out too high: behind the tip the particles stand in columns d apart along x,
-// and at Ritter's 10% point d = 10 spacings against a support bounded at 8, where a column
-// lattice's kernel sum reads +50 to +80% deep; docs/equations.md, "Why Ritter's front is not
-// within 5%"). smoothing_max_2d 3 or 4 gives +10.0% / -2.0% (t = 0.3 s) and +5.9% / +11.7%
-// (t = 0.5 s) at 1.6 to 2 times the cost; the front of sample_water (fixed R0 at the point) runs further
-// ahead (+17.8%, +27.5% at s = 0.01 m). The issue's target, the front within 5%, is not reached:
-// the bounds below are what is achieved.
+// Measured (defaults, CPU), s = 0.02 -> 0.01 m: L1 2.16% -> 1.59% of h0 (t = 0.3 s) and 1.65% ->
+// 1.16% (t = 0.5 s); the wet front +7.2% -> +3.5% and +3.1% -> +2.0%; the tip -3.6% and -2.7% of
+// the first column's path at s = 0.01 m. Particle splitting (splitting.h) resolves the thin
+// water behind the tip; without it (split_ratio_2d 0) the wet front ran 9 to 18% ahead and the
+// L1 error was 3.9% / 2.9% of h0 at s = 0.01 m, because a column lattice d apart along x reads
+// too deep once d nears the support (docs/equations.md, "Particle splitting").
 TEST(RitterConvergence, FrontAndProfileConverge) {
   for (double t : {0.3, 0.5}) {
     const RitterRun coarse = ritter_run(0.02f, t), fine = ritter_run(0.01f, t);
     EXPECT_LT(fine.l1, coarse.l1) << "t = " << t << ": the L1 error does not fall";
-    EXPECT_LT(fine.l1, 0.04 * 0.3) << "t = " << t;
-    EXPECT_NEAR(fine.tip, fine.tip_exact, 0.12 * fine.tip_exact) << "t = " << t;
-    EXPECT_NEAR(fine.front, fine.front_exact, 0.2 * fine.front_exact) << "t = " << t;
+    EXPECT_LT(fine.l1, 0.02 * 0.3) << "t = " << t;
+    EXPECT_NEAR(fine.tip, fine.tip_exact, 0.08 * fine.tip_exact) << "t = " << t;
+    EXPECT_NEAR(fine.front, fine.front_exact, 0.05 * fine.front_exact) << "t = " << t;
+    EXPECT_NEAR(fine.dam, 4 * 0.3 / 9, 0.05 * 4 * 0.3 / 9) << "t = " << t;
   }
 }
 
@@ -799,7 +800,8 @@ TEST(DryBed, SpreadingColumnThinsOutSanely) {
   for (int k = 0; k < 20; ++k) {
     solver.run(20);
     const Snapshot sn = solver.snapshot();
-    ASSERT_EQ(sn.x2.size(), s0.x2.size());
+    // the thin water splits (splitting.h): the count grows by exactly the splits
+    ASSERT_EQ(long(sn.x2.size()), long(s0.x2.size()) + solver.counters().splits);
     double mass = 0.0;
     for (size_t i = 0; i < sn.x2.size(); ++i) {
       const float v[] = {sn.x2[i], sn.z2[i], sn.y2[i], sn.vx2[i], sn.vz2[i], sn.depth2[i]};

@@ -57,7 +57,7 @@ void expect_same_state(const ParticleState& a, const ParticleState& b) {
   EXPECT_TRUE(a.ghosts == b.ghosts);
   EXPECT_EQ(a.counters.spawned, b.counters.spawned);
   EXPECT_EQ(a.counters.deleted, b.counters.deleted);
-  EXPECT_EQ(a.counters.next_id3, b.counters.next_id3);
+  EXPECT_EQ(a.counters.next_id, b.counters.next_id);
 }
 
 TEST(ParticleState, WrittenBackIntoAFreshBackendContinuesBitForBit) {

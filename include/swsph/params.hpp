@@ -37,6 +37,9 @@ struct Params {
   Smoothing2D smoothing_2d = Smoothing2D::Variable;  // the paper's preset: Fixed
   float smoothing_max_2d = 2.0f;     // largest variable support / the fixed support
   float shock_alpha_2d = 1.0f;       // compression-only dissipation coefficient (paper preset: 0)
+  float split_ratio_2d = 1.65f;      // a particle whose variable support reaches this many R0
+                                     // splits in two (0 = off; never with the fixed support)
+  int split_levels_2d = 2;           // times a 2D particle may split (mass down to 2^-levels)
 
   // --- 3D Position Based Fluids (docs/paper.md §2) ---
   float spacing_3d = 0.05f;          // m, rest spacing of 3D particles

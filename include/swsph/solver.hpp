@@ -40,6 +40,8 @@ struct Counters {
   double mass_removed_2d = 0;  // kg removed from it by sinks (positive)
   long landed = 0;             // 3D particles that came to rest on dry ground and became 2D
   long refused_landings = 0;   // landings refused because max_particles_2d was reached
+  long splits = 0;             // 2D particles split in two where the water thinned out
+  long refused_splits = 0;     // splits refused because max_particles_2d was reached
 };
 
 // What the water did to a body in the last step (Solver::body_force): force (N) and torque about

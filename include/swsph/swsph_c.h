@@ -12,13 +12,15 @@
 extern "C" {
 #endif
 
-/* 4: dry landing: landed and refused_landings in swsph_counts (the 2D count can grow); the
+/* 5: particle splitting: splits and refused_splits in swsph_counts (16 bytes more; check
+ *    swsph_abi_matches() as for 4).
+ * 4: dry landing: landed and refused_landings in swsph_counts (the 2D count can grow); the
  *    struct grew by 16 bytes, so a program built against an earlier version checks
  *    swsph_abi_matches() before it calls swsph_get_counts.
  * 3: sources, sinks, emitters and bodies; the emitters' and sources' counters in swsph_counts.
  * 2: counts are int64_t; swsph_sizeof_*, swsph_version, swsph_create_from_json and _with_options,
  * single-array copies, device arrays, run-time parameters, save and restore added */
-#define SWSPH_C_API_VERSION 4
+#define SWSPH_C_API_VERSION 5
 
 typedef struct swsph_solver swsph_solver; /* opaque */
 
@@ -36,6 +38,7 @@ typedef struct {
   int64_t emitted, refused_emissions;   /* 3D particles sent by emitters, and refused (full) */
   double mass_added_2d, mass_removed_2d; /* kg added by 2D sources, removed by sinks */
   int64_t landed, refused_landings;     /* 3D particles that became 2D on dry ground, refused (full) */
+  int64_t splits, refused_splits;       /* 2D particles split in two where water thinned, refused */
 } swsph_counts;
 
 /* One particle array (swsph_copy_array), as swsph::ParticleArray. */

@@ -29,7 +29,8 @@ struct InitialState {
 
 enum Stage : int {
   kGrid2D, kBoundary2D, kDensity2D, kForces2D, kIntegrate2D, kSpawn,
-  kPredict3D, kGrid3D, kIterate3D, kFinalize3D, kDeleteCouple, kGhosts, kBodies2D, kNumStages
+  kPredict3D, kGrid3D, kIterate3D, kFinalize3D, kDeleteCouple, kGhosts, kBodies2D, kSplit2D,
+  kNumStages
 };
 const char* stage_name(int stage);
 
@@ -81,6 +82,7 @@ class Backend {
   virtual void density_2d() = 0;        // h_prev = h, s_prev = s; density, depth (eq. 3), surface
   virtual void forces_2d() = 0;         // acceleration (eq. 5)
   virtual void integrate_2d() = 0;      // velocity, speed clamp, position, wall contact
+  virtual void split_2d() = 0;          // particle splitting (splitting.h), appended in 2D order
 
   // 2D -> 3D (§3) and 3D -> 2D (§4)
   virtual void spawn_3d() = 0;          // eq. 6 to 13, appended in 2D-particle order

@@ -11,13 +11,15 @@ struct LiveCounters {
   int n2;          // live 2D particles (more after dry landings, coupling.h)
   int n3;          // live 3D particles
   int n_ghosts;    // ghosts written by the last ghost stage
-  int next_id3;    // the id the next spawned 3D particle gets
+  int next_id;     // the id the next new particle gets (a spawned 3D or a split 2D particle)
   int peak_n3;     // the most live 3D particles at the end of a step since the start
   unsigned long long spawned;         // 3D particles created since the start
   unsigned long long refused_spawns;  // spawns refused because the 3D arrays were full
   unsigned long long deleted;         // 3D particles deleted back into the 2D layer (eq. 14)
   unsigned long long landed;          // 3D particles that became 2D particles (dry landing)
   unsigned long long refused_landings;  // landings refused because the 2D arrays were full
+  unsigned long long splits;          // 2D particles split in two (splitting.h)
+  unsigned long long refused_splits;  // splits refused because the 2D arrays were full
   unsigned long long ghosts_dropped;  // ghosts beyond the ghost capacity
   unsigned long long emitted;            // 3D particles sent by emitters
   unsigned long long refused_emissions;  // emitted particles refused because the 3D arrays were full
@@ -27,7 +29,8 @@ struct LiveCounters {
 
 // Particle ids are unique across kinds and kept for a particle's lifetime: the n2 2D particles
 // have ids 0 .. n2-1, the initial 3D particles n2 .. n2+n3-1, and each spawned 3D particle the
-// next id after those (a deleted particle's id is not handed out again). A 3D particle that lands
+// next id after those, as does the second half of each split 2D particle (a deleted particle's id
+// is not handed out again). A 3D particle that lands
 // keeps its id as a 2D particle: it is the same water.
 SWSPH_HD int initial_id_2d(int i) { return i; }
 SWSPH_HD int initial_id_3d(int n2, int i) { return n2 + i; }
@@ -38,7 +41,7 @@ SWSPH_HD LiveCounters initial_counters(int n2, int n3) {
   k.n2 = n2;
   k.n3 = n3;
   k.peak_n3 = n3;
-  k.next_id3 = initial_id_3d(n2, n3);
+  k.next_id = initial_id_3d(n2, n3);
   return k;
 }
 
@@ -52,13 +55,31 @@ SWSPH_HD int spawns_accepted(const LiveCounters& k, int wanted, int capacity) {
 }
 SWSPH_HD bool spawn_slot_accepted(int slot, int accepted) { return slot < accepted; }
 SWSPH_HD int spawn_index(const LiveCounters& k, int slot) { return k.n3 + slot; }
-SWSPH_HD int spawn_id(const LiveCounters& k, int slot) { return k.next_id3 + slot; }
-// After every accepted spawn is written (nothing may read n3 or next_id3 while they change).
+SWSPH_HD int spawn_id(const LiveCounters& k, int slot) { return k.next_id + slot; }
+// After every accepted spawn is written (nothing may read n3 or next_id while they change).
 SWSPH_HD void commit_spawns(LiveCounters& k, int wanted, int accepted) {
   k.n3 += accepted;
-  k.next_id3 += accepted;
+  k.next_id += accepted;
   k.spawned += (unsigned long long)accepted;
   k.refused_spawns += (unsigned long long)(wanted - accepted);
+}
+
+// ---- particle splitting (splitting.h) ----
+// A step's split candidates, ranked in 2D-particle order (slot = exclusive scan of the split
+// flags), append their second halves at [n2, n2 + accepted) with the next ids: the first
+// `accepted` of `wanted` fit the 2D capacity, the rest are refused this step and counted.
+SWSPH_HD int splits_accepted(const LiveCounters& k, int wanted, int capacity_2d) {
+  const int room = capacity_2d - k.n2;
+  return wanted < room ? wanted : room;
+}
+SWSPH_HD int split_index(const LiveCounters& k, int slot) { return k.n2 + slot; }
+SWSPH_HD int split_id(const LiveCounters& k, int slot) { return k.next_id + slot; }
+// After every accepted split is written (nothing may read n2 or next_id while they change).
+SWSPH_HD void commit_splits(LiveCounters& k, int wanted, int accepted) {
+  k.n2 += accepted;
+  k.next_id += accepted;
+  k.splits += (unsigned long long)accepted;
+  k.refused_splits += (unsigned long long)(wanted - accepted);
 }
 
 // ---- emitters (sources.h) ----
@@ -66,7 +87,7 @@ SWSPH_HD void commit_spawns(LiveCounters& k, int wanted, int accepted) {
 // capacity) that fit are written at spawn_index(k, slot) with spawn_id(k, slot), then committed.
 SWSPH_HD void commit_emissions(LiveCounters& k, int wanted, int accepted) {
   k.n3 += accepted;
-  k.next_id3 += accepted;
+  k.next_id += accepted;
   k.emitted += (unsigned long long)accepted;
   k.refused_emissions += (unsigned long long)(wanted - accepted);
 }

@@ -126,7 +126,8 @@ swsph_status swsph_get_counts(const swsph_solver* s, swsph_counts* out) {
     *out = {int64_t(c.n2d),     int64_t(c.n3d),     int64_t(c.n_ghosts),       int64_t(c.n_boundary),
             int64_t(c.spawned), int64_t(c.refused_spawns), int64_t(c.deleted), int64_t(c.ghosts_dropped),
             int64_t(c.emitted), int64_t(c.refused_emissions), c.mass_added_2d, c.mass_removed_2d,
-            int64_t(c.landed), int64_t(c.refused_landings)};
+            int64_t(c.landed), int64_t(c.refused_landings), int64_t(c.splits),
+            int64_t(c.refused_splits)};
     return SWSPH_OK;
   });
 }

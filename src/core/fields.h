@@ -23,7 +23,8 @@ namespace swsph {
 
 enum FieldRole : int { kState = 0, kScratch = 1 };
 
-// 2D shallow-water particles (docs/paper.md §1), reordered by 2D cell each step.
+// 2D shallow-water particles (docs/paper.md §1), reordered by 2D cell each step; the arrays hold
+// the 2D capacity, the first n live (more after dry landings and splits).
 #define SWSPH_FIELDS_2D(X)                                                              \
   X(Vec2, x, kState, "position in the xz plane")                                        \
   X(Vec2, u, kState, "horizontal velocity")                                             \
@@ -40,6 +41,7 @@ enum FieldRole : int { kState = 0, kScratch = 1 };
   X(float, body_head, kScratch, "pressure head of the bodies on the particle (m, bodies.h)")  \
   X(Vec2, body_push, kScratch, "its push on the bodies, m g grad(head) (bodies.h)")          \
   X(float, body_total_head, kScratch, "Shepard mean of S + head around the particle (m, bodies.h)") \
+  X(int, split_level, kState, "times the particle was split (particle splitting, splitting.h)") \
   X(int, id, kState, "persistent particle id")
 
 // 3D Position Based Fluids particles (docs/paper.md §2), reordered by 3D cell each step. The

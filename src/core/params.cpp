@@ -93,6 +93,13 @@ const std::vector<Entry>& entries() {
     t.push_back(real("shock_alpha_2d", "1", &P::shock_alpha_2d, 0.0, 10.0,
                      "2D shock capturing: coefficient alpha of the dissipation between approaching "
                      "particles, signal speed sqrt(g h_i) + sqrt(g h_j) (0 = off; preset paper: 0)"));
+    t.push_back(real("split_ratio_2d", "1", &P::split_ratio_2d, 0.0, 4.0,
+                     "particle splitting: a 2D particle whose variable support reaches "
+                     "split_ratio_2d kernel_ratio_2d spacing_2d splits into two halves along its "
+                     "sparsest direction (thin water and fronts; docs/equations.md; 0 = off; the "
+                     "fixed support never splits)"));
+    t.push_back(integer("split_levels_2d", "1", &P::split_levels_2d, 0, 8,
+                        "times a 2D particle may split (its mass down to 2^-levels of its own)"));
 
     t.push_back(real("spacing_3d", "m", &P::spacing_3d, 1e-4, 100.0,
                      "rest spacing of 3D particles; a 3D particle's mass is rho0 spacing_3d^3"));
@@ -172,9 +179,10 @@ const std::vector<Entry>& entries() {
                      "a 3D particle is at rest when its vertical speed is below land_speed_ratio "
                      "sqrt(g spacing_3d)"));
     t.push_back(integer("max_particles_2d", "1", &P::max_particles_2d, 0, 1 << 23,
-                        "capacity of the 2D arrays; landings beyond it are refused (0: the initial "
-                        "2D count plus a quarter of it, at least 4096, where dry_landing is on and "
-                        "the scene has 2D water; else the initial count)"));
+                        "capacity of the 2D arrays; landings and splits beyond it are refused (0: "
+                        "the initial 2D count plus a quarter of it, at least 4096, where the scene "
+                        "has 2D water and dry_landing is on or particles can split; else the "
+                        "initial count)"));
 
     t.push_back(boolean("ghosts", &P::ghosts, "produce ghost particles for meshing (eq. 15)"));
     t.push_back(real("k_ghost", "1", &P::k_ghost, 0.0, 16.0,
@@ -373,6 +381,14 @@ void validate(const Params& p) {
   if (p.gamma_top_ratio > p.gamma_steep_ratio)
     throw Error("parameters 'gamma_top_ratio' and 'gamma_steep_ratio': gamma_top_ratio must not "
                 "exceed gamma_steep_ratio");
+  if (p.smoothing_2d == Smoothing2D::Variable && p.split_ratio_2d > 0.0f &&
+      (p.split_ratio_2d <= 1.0f || p.split_ratio_2d > p.smoothing_max_2d)) {
+    std::ostringstream s;
+    s << "parameters 'split_ratio_2d' and 'smoothing_max_2d': split_ratio_2d " << p.split_ratio_2d
+      << " must lie above 1 and at most smoothing_max_2d " << p.smoothing_max_2d
+      << " (the support never reaches it otherwise; 0 turns splitting off)";
+    throw Error(s.str());
+  }
   if (p.grid_buckets > 0 && p.grid_buckets < 27)
     throw Error("parameter 'grid_buckets': " + std::to_string(p.grid_buckets) +
                 " is too few (0 for the automatic size, or at least 27: 3 buckets an axis)");

@@ -132,6 +132,7 @@ SimConst make_sim_const(const Scene& s) {
   c.support_max_2d =
       variable ? std::min(p.smoothing_max_2d, rings_max) * c.support_2d : c.support_2d;
   c.support_area_2d = c.support_2d * c.support_2d / c.boundary_area;
+  c.split_support_2d = splits_2d(p) ? p.split_ratio_2d * c.support_2d : 0.0f;
 
   c.support_3d = p.support_3d();
   c.radius_3d = 0.5f * p.spacing_3d;
@@ -271,6 +272,11 @@ namespace {
 }
 }  // namespace
 
+bool splits_2d(const Params& p) {
+  return p.smoothing_2d == Smoothing2D::Variable && p.split_ratio_2d > 0.0f &&
+         p.split_levels_2d > 0;
+}
+
 int capacity_2d(const Params& p, int n2) {
   if (p.max_particles_2d > 0) {
     if (p.max_particles_2d < n2)
@@ -278,7 +284,8 @@ int capacity_2d(const Params& p, int n2) {
                   std::to_string(n2) + " 2D particles the scene's water_2d fills");
     return p.max_particles_2d;
   }
-  if (!p.dry_landing || p.max_particles_3d == 0 || n2 == 0) return n2;
+  const bool lands = p.dry_landing && p.max_particles_3d > 0;
+  if (!(lands || splits_2d(p)) || n2 == 0) return n2;
   const long long cap = (long long)n2 + std::max(n2 / 4, 4096);
   return int(std::min(cap, (long long)kMax2DParticles));
 }

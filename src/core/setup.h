@@ -26,9 +26,12 @@ float lattice_density_3d(float spacing, float R, float mass);
 SimConst make_sim_const(const Scene& scene);
 // The 2D arrays' capacity for a scene of n2 initial 2D particles: max_particles_2d where set (at
 // least n2, else swsph::Error), else n2 plus room for dry landings (a quarter of n2, at least
-// 4096) where they can happen (dry_landing on, a 3D capacity, 2D water), else n2. At most
+// 4096) where they can happen (2D water, and dry_landing on with a 3D capacity or splits_2d), else n2. At most
 // kMax2DParticles.
 int capacity_2d(const Params& p, int n2);
+// Whether 2D particles can split (splitting.h): variable support, split_ratio_2d and
+// split_levels_2d above 0.
+bool splits_2d(const Params& p);
 InitialState make_initial_state(const Scene& scene, const SimConst& c);
 // The Courant condition of the 2D step over n particles' depths and velocities (the scene's
 // initial water is checked by make_initial_state; a running solver checks its state when dt or

@@ -29,6 +29,8 @@ struct SimConst {
   float support_min_2d;  // bounds of the variable support R_i (docs/equations.md): R0 and
   float support_max_2d;  // smoothing_max_2d R0 (both R0 with the fixed support)
   float support_area_2d; // R0^2 / A0, A0 = boundary_area: R_i = sqrt(support_area_2d m_i / rho_i)
+  float split_support_2d; // a variable support at least this splits its particle (splitting.h):
+                          //   split_ratio_2d R0; 0 where nothing splits (fixed support, off)
   float radius_2d;       // 2D particle radius r2D = radius_ratio_2d spacing_2d
   float boundary_area;   // area a boundary particle stands for
   float mass_per_depth;  // mass of a 2D particle standing for 1 m of water = rest_density boundary_area

@@ -166,6 +166,8 @@ Counters public_counters(const LiveCounters& k, long n_boundary) {
   c.mass_removed_2d = k.mass_removed_2d;
   c.landed = long(k.landed);
   c.refused_landings = long(k.refused_landings);
+  c.splits = long(k.splits);
+  c.refused_splits = long(k.refused_splits);
   return c;
 }
 

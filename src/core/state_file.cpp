@@ -124,6 +124,8 @@ uint64_t scene_fingerprint(const Scene& s) {
     const bool fixed = s.params.smoothing_2d == Smoothing2D::Fixed;
     if (p.name == "smoothing_2d" && fixed) continue;
     if (p.name == "smoothing_max_2d" && fixed) continue;
+    // splitting came with version 5: it changes nothing where the support is fixed
+    if ((p.name == "split_ratio_2d" || p.name == "split_levels_2d") && fixed) continue;
     if (p.name == "shock_alpha_2d" && s.params.shock_alpha_2d == 0.0f) continue;
     const bool landing = s.params.dry_landing;
     if ((p.name == "dry_landing" || p.name == "land_speed_ratio") && !landing) continue;
@@ -204,7 +206,7 @@ void write_state_file(std::ostream& out, const StateFileHeader& h, const Particl
   w.put(int64_t(s.boundary_mass.size()));
   w.put(int64_t(s.ghosts.size()));
   const LiveCounters& k = s.counters;
-  w.put(int64_t(k.next_id3));
+  w.put(int64_t(k.next_id));
   for (unsigned long long c : {k.spawned, k.refused_spawns, k.deleted, k.ghosts_dropped,
                                k.emitted, k.refused_emissions})
     w.put(uint64_t(c));
@@ -212,6 +214,8 @@ void write_state_file(std::ostream& out, const StateFileHeader& h, const Particl
   w.put(k.mass_removed_2d);
   w.put(uint64_t(k.landed));
   w.put(uint64_t(k.refused_landings));
+  w.put(uint64_t(k.splits));
+  w.put(uint64_t(k.refused_splits));
   visit_fields_2d([&](FieldInfo fi, const auto& a) { w.array(fi.name, a); }, s.f2);
   visit_fields_3d([&](FieldInfo fi, const auto& a) { w.array(fi.name, a); }, s.f3);
   w.array("boundary_mass", s.boundary_mass);
@@ -293,7 +297,7 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
   s.counters.n2 = int(n2);
   s.counters.n3 = int(n3);
   s.counters.n_ghosts = int(ng);
-  s.counters.next_id3 = int(r.get<int64_t>("the counters"));
+  s.counters.next_id = int(r.get<int64_t>("the counters"));
   s.counters.spawned = r.get<uint64_t>("the counters");
   s.counters.refused_spawns = r.get<uint64_t>("the counters");
   s.counters.deleted = r.get<uint64_t>("the counters");
@@ -308,13 +312,22 @@ ParticleState read_state_file(std::istream& in, uint64_t fingerprint, const Stat
     s.counters.landed = r.get<uint64_t>("the counters");
     s.counters.refused_landings = r.get<uint64_t>("the counters");
   }
+  if (version >= 5) {
+    s.counters.splits = r.get<uint64_t>("the counters");
+    s.counters.refused_splits = r.get<uint64_t>("the counters");
+  }
   visit_fields_2d(
-      [&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n2), fi.role == kScratch); }, s.f2);
+      [&](FieldInfo fi, auto& a) {
+        // split_level came with version 5: an older state's particles were never split
+        const bool optional = fi.role == kScratch || (version < 5 && fi.index == Field2D::split_level);
+        r.array(fi.name, a, uint64_t(n2), optional);
+      },
+      s.f2);
   visit_fields_3d(
       [&](FieldInfo fi, auto& a) { r.array(fi.name, a, uint64_t(n3), fi.role == kScratch); }, s.f3);
   if (version == 1) {  // version 1 numbered 3D particles from 0; ids now follow the 2D ones
     for (int& id : s.f3.id) id = initial_id_3d(s.n2, id);
-    s.counters.next_id3 = initial_id_3d(s.n2, s.counters.next_id3);
+    s.counters.next_id = initial_id_3d(s.n2, s.counters.next_id);
   }
   r.array("boundary_mass", s.boundary_mass, uint64_t(nb));
   r.array("ghosts", s.ghosts, uint64_t(ng));

@@ -14,9 +14,9 @@
 
 namespace swsph {
 
-// 4: the dry-landing counters; 3: sources, emitters and their counters; 2: the run-time
-// parameters; 1 to 3 are read too
-constexpr uint32_t kStateFileVersion = 4;
+// 5: the splitting counters and the 2D field split_level; 4: the dry-landing counters; 3: sources, emitters and their counters; 2: the run-time
+// parameters; 1 to 4 are read too
+constexpr uint32_t kStateFileVersion = 5;
 
 struct StateFileHeader {
   uint64_t scene_fingerprint = 0;  // scene_fingerprint() of the scene that produced the state

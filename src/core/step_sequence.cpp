@@ -10,7 +10,7 @@ const char* stage_name(int stage) {
   static const char* names[kNumStages] = {
       "grid_2d",   "boundary_2d", "density_2d", "forces_2d",  "integrate_2d", "spawn",
       "predict_3d", "grid_3d",    "iterate_3d", "finalize_3d", "delete_couple", "ghosts",
-      "bodies_2d"};
+      "bodies_2d", "split_2d"};
   return (stage >= 0 && stage < kNumStages) ? names[stage] : "?";
 }
 
@@ -20,9 +20,9 @@ namespace {
 // integrate_2d moves the particles; the 3D step runs on the spawned particles; deletion reads the
 // surface points of this step's grid; ghosts read this step's and the last step's surfaces).
 constexpr int kStageOrder[kNumStages] = {kGrid2D,    kBoundary2D, kDensity2D,  kForces2D,
-                                         kBodies2D,  kSpawn,      kIntegrate2D, kPredict3D,
-                                         kGrid3D,    kIterate3D,  kFinalize3D,  kDeleteCouple,
-                                         kGhosts};
+                                         kBodies2D,  kSpawn,      kIntegrate2D, kSplit2D,
+                                         kPredict3D, kGrid3D,     kIterate3D,   kFinalize3D,
+                                         kDeleteCouple, kGhosts};
 
 bool runs(const StepPlan& p, int stage) {
   switch (stage) {
@@ -36,6 +36,8 @@ bool runs(const StepPlan& p, int stage) {
       return p.ghosts;
     case kBodies2D:  // also without a 2D layer: it starts the bodies' sums of the step
       return p.bodies;
+    case kSplit2D:
+      return p.splitting;
   }
   return false;
 }
@@ -57,6 +59,7 @@ void run_stage(Backend& b, const StepPlan& p, int stage) {
     case kDeleteCouple: b.delete_and_couple(); break;
     case kGhosts: b.ghosts(); break;
     case kBodies2D: b.bodies_2d(); break;
+    case kSplit2D: b.split_2d(); break;
   }
 }
 
@@ -93,6 +96,10 @@ const StageAccess kAccess[kNumStages] = {
     /* bodies_2d: the head and its push (scratch of the acceleration group), added to a */
     {kData2DPosition | kData2DMass | kData2DDepth | kData2DSurface | kData2DAccel | kData2DOrder,
      kData2DAccel},
+    /* split_2d: the supports, this step's grid and surface points; the halves (positions,
+       masses, levels) and the particles appended after the step's, with the count and ids */
+    {kData2DPosition | kData2DMass | kData2DDepth | kData2DSurface | kData2DOrder | kDataSpawnCounts,
+     kData2DPosition | kData2DMass | kData2DAppended | kDataSpawnCounts},
 };
 
 // What delete_couple writes only where it lands 3D particles as 2D ones.
@@ -114,6 +121,7 @@ StageAccess stage_access(int stage, bool growing_2d) {
   if (stage < 0 || stage >= kNumStages) throw Error("stage_access: no stage " + std::to_string(stage));
   StageAccess a = kAccess[stage];
   if (stage == kDeleteCouple && !growing_2d) a.writes &= ~kLandingWrites;
+  if (stage == kSplit2D && !growing_2d) a.writes = 0;  // no room: nothing splits
   return a;
 }
 
@@ -145,6 +153,7 @@ StepPlan make_step_plan(const SimConst& c, long capacity_2d) {
   p.layer_2d = has_2d;
   p.coupling = p.pbf && has_2d;
   p.ghosts = c.params.ghosts && has_2d;
+  p.splitting = has_2d && c.split_support_2d > 0.0f;
   p.pbf_iterations = c.params.pbf_iterations;
   p.bodies = false;  // the solver turns it on with its first body
   return p;

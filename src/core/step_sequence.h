@@ -11,6 +11,7 @@ struct StepPlan {
   bool coupling;        // spawning and deletion (2D layer present and 3D capacity > 0)
   bool ghosts;          // ghost particles (parameter "ghosts", 2D layer present)
   int pbf_iterations;   // parameter "pbf_iterations"
+  bool splitting = false;  // 2D particles can split (splits_2d of setup.h)
   bool bodies = false;  // the body stage (bodies.h): the solver holds at least one body
   bool timers = true;   // stage timers around each stage
 };
@@ -30,7 +31,7 @@ void step_sequence(Backend& b, const StepPlan& plan);
 enum DataGroup : unsigned {
   kData2DPosition = 1u << 0,    // 2D x
   kData2DVelocity = 1u << 1,    // 2D u
-  kData2DMass = 1u << 2,        // 2D m
+  kData2DMass = 1u << 2,        // 2D m, split_level
   kData2DDepth = 1u << 3,       // 2D rho, inv_rho, h, h_prev, support, gradh
   kData2DSurface = 1u << 4,     // 2D s, s_prev
   kData2DAccel = 1u << 5,       // 2D a
@@ -40,13 +41,14 @@ enum DataGroup : unsigned {
   kData3D = 1u << 9,            // every 3D field, the 3D grid and neighbour lists
   kDataSpawnCounts = 1u << 10,  // n3, next id and the counters (spawns, deletions, sources)
   kDataGhosts = 1u << 11,       // ghost positions, n_ghosts, ghosts dropped
-  kData2DAppended = 1u << 12,   // 2D particles after the step's, written by dry landing
+  kData2DAppended = 1u << 12,   // 2D particles after the step's, written by splits and landings
 };
 struct StageAccess {
   unsigned reads, writes;
 };
-// Per stage (Stage), what it reads and writes, where the 2D count can grow (dry landing) or not:
-// delete_couple writes the 2D particles it lands (coupling.h) only where it can.
+// Per stage (Stage), what it reads and writes, where the 2D count can grow (dry landing, splits)
+// or not: delete_couple writes the 2D particles it lands (coupling.h) and split_2d anything only
+// where it can.
 StageAccess stage_access(int stage, bool growing_2d = true);
 
 // Work that may run beside the main sequence: it starts once stage `after` has finished, and the

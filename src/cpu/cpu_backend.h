@@ -49,6 +49,7 @@ class CpuBackend final : public Backend {
   void density_2d() override;
   void forces_2d() override;
   void integrate_2d() override;
+  void split_2d() override;
 
   void spawn_3d() override;
   void delete_and_couple() override;

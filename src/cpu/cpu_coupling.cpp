@@ -6,6 +6,7 @@
 // loaded machine every parallel region costs a barrier, which can cost more than the loop.
 #include "../core/bookkeeping.h"
 #include "../core/coupling.h"
+#include "../core/splitting.h"
 #include "cpu_backend.h"
 
 namespace swsph {
@@ -68,6 +69,32 @@ void CpuBackend::spawn_3d() {
     if (conserve) f.m[i] -= m3;
   }
   commit_spawns(counters_, wanted, accepted);
+}
+
+// Particle splitting (splitting.h): the candidates of this step's particles, ranked in 2D order,
+// append their second halves while the 2D arrays have room; the rest are refused and counted.
+void CpuBackend::split_2d() {
+  const Fluid2D f = fluid2d();
+  const GridView2D g = grid2d_view(), gb = boundary_grid_view();
+  const Boundary2D b = boundary2d();
+  const int n = f.n;
+  const size_t nn = size_t(n);
+  resize_once(spawn_flag_, nn);
+  resize_once(spawn_slot_, nn);
+#pragma omp parallel for schedule(static) if (n > kSerialBelow)
+  for (int i = 0; i < n; ++i) spawn_flag_[size_t(i)] = split_candidate_2d(c_, f, g, gb, b, i) ? 1 : 0;
+  const int wanted = int(exclusive_scan(spawn_flag_, spawn_slot_, nn));
+  if (wanted == 0) return;
+  const int accepted = splits_accepted(counters_, wanted, cap2_);
+  const Fluid2D all = f2_.view(cap2_);
+#pragma omp parallel for schedule(static) if (n > kSerialBelow)
+  for (int i = 0; i < n; ++i) {
+    const int slot = spawn_slot_[size_t(i)];
+    if (!spawn_flag_[size_t(i)] || slot >= accepted) continue;
+    ::swsph::split_2d(all, i, split_index(counters_, slot), split_direction_2d(f, g, gb, b, i),
+             split_id(counters_, slot));
+  }
+  commit_splits(counters_, wanted, accepted);
 }
 
 // docs/paper.md §4: a 3D particle below the surface of every 2D neighbour within l2D is removed; its

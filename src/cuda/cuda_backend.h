@@ -78,6 +78,7 @@ struct DeviceCounters {
   LiveCounters live;
   int n3_built;    // 3D particles at the last 3D grid build (their cells are cleared next time)
   int n2_step;     // the 2D particles of this step (live.n2 at its 2D sort; Fluid2D::n_step)
+  int n2_landing;  // where this step's landings append: live.n2 after its splits (k_delete_flags)
 };
 
 struct CudaOptions {
@@ -109,6 +110,7 @@ class CudaBackend final : public Backend {
   void density_2d() override;
   void forces_2d() override;
   void integrate_2d() override;
+  void split_2d() override;
 
   void spawn_3d() override;
   void delete_and_couple() override;

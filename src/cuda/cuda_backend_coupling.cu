@@ -10,6 +10,7 @@
 #include <algorithm>
 
 #include "../core/coupling.h"
+#include "../core/splitting.h"
 #include "cuda_backend.h"
 #include "cuda_backend_kernels.cuh"
 
@@ -57,6 +58,36 @@ __global__ void k_spawn_commit(const int* __restrict__ flag, const int* __restri
   commit_spawns(kc->live, wanted, spawns_accepted(kc->live, wanted, capacity));
 }
 
+// ---- particle splitting (splitting.h) ----
+
+__global__ void k_split_flags(const SimConst* __restrict__ cp, Fluid2D f, GridView2D g,
+                              GridView2D gb, Boundary2D b, int* flag) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= f.n) return;
+  flag[i] = i < step_count(f) && split_candidate_2d(*cp, f, g, gb, b, i) ? 1 : 0;
+}
+
+// The accepted splits' second halves at [n2, n2 + accepted) (bookkeeping.h); each thread writes
+// its own particle and its slot, and reads only the surface points and supports, which no split
+// writes. The counts are committed by k_split_commit.
+__global__ void k_split_append(Fluid2D f, GridView2D g, GridView2D gb, Boundary2D b,
+                               const int* __restrict__ flag, const int* __restrict__ slot,
+                               const DeviceCounters* __restrict__ kc) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  const int n = f.n;
+  if (i >= n || !flag[i]) return;
+  const LiveCounters k = kc->live;
+  const int s = slot[i];
+  if (s >= splits_accepted(k, slot[n - 1] + flag[n - 1], n)) return;
+  ::swsph::split_2d(f, i, split_index(k, s), split_direction_2d(f, g, gb, b, i), split_id(k, s));
+}
+
+__global__ void k_split_commit(const int* __restrict__ flag, const int* __restrict__ slot, int n,
+                               DeviceCounters* kc) {
+  const int wanted = slot[n - 1] + flag[n - 1];
+  commit_splits(kc->live, wanted, splits_accepted(kc->live, wanted, n));
+}
+
 // ---- deletion ----
 //
 // The CPU gathers the eq. 14 shares serially over the deleted particles k in array order, so each
@@ -78,13 +109,14 @@ __device__ inline int land_part(unsigned long long v) { return int(v >> kLandShi
 
 __global__ void k_delete_flags(const SimConst* __restrict__ cp, GridView2D g,
                                const Vec3* __restrict__ s, Fluid3D f,
-                               const DeviceCounters* __restrict__ kc, unsigned long long* flags,
+                               DeviceCounters* kc, unsigned long long* flags,
                                int* nnb, int* dcs, int* dce, int nc2) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   if (k < nc2) {
     dcs[k] = 0;
     dce[k] = 0;
   }
+  if (k == 0) kc->n2_landing = kc->live.n2;  // (after this step's splits)
   if (k >= f.capacity) return;
   int nn = 0;
   if (k < kc->live.n3) {
@@ -98,7 +130,7 @@ __global__ void k_delete_flags(const SimConst* __restrict__ cp, GridView2D g,
 // Stable compaction of the particles that stay (kept, or their landing refused) into the other
 // buffer set, the landings that fit written as 2D particles after this step's (f2), the deleted
 // ones listed in ascending k with their 2D cell, and the new counts (bookkeeping.h). Only the last
-// thread writes the counts; the others read this step's 2D count, n2_step, which stays.
+// thread writes the counts; the others read where the landings append, n2_landing, which stays.
 __global__ void k_delete_compact(const SimConst* __restrict__ cp, Fluid3D s, Fluid3D d, Fluid2D f2,
                                  const unsigned long long* __restrict__ flags,
                                  const unsigned long long* __restrict__ before,
@@ -108,7 +140,7 @@ __global__ void k_delete_compact(const SimConst* __restrict__ cp, Fluid3D s, Flu
   const int cap = s.capacity;
   if (k >= cap) return;
   const unsigned long long total = before[cap - 1] + flags[cap - 1];
-  const int n2 = kc->n2_step;
+  const int n2 = kc->n2_landing;
   const int wanted = land_part(total);
   const int accepted = landings_accepted(n2, wanted, f2.n);
   const int kb = kept_part(before[k]), lb = land_part(before[k]);
@@ -264,6 +296,21 @@ void CudaBackend::spawn_3d() {
   k_spawn_commit<<<1, 1, 0, stream_>>>(spawn_flag_.get(), spawn_slot_.get(), cap2_, cap3_,
                                        counters_d_.get());
   check_launch("launch of k_spawn_commit");
+}
+
+void CudaBackend::split_2d() {
+  if (cap2_ == 0) return;
+  const Fluid2D& f = f2_[cur2_];
+  SWSPH_LAUNCH(k_split_flags, cap2_, c_d_.get(), f, grid2d_view(), boundary_grid_view(),
+               boundary_view(), spawn_flag_.get());
+  size_t bytes = cub_temp_bytes_;
+  SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, spawn_flag_.get(),
+                                           spawn_slot_.get(), cap2_, stream_));
+  SWSPH_LAUNCH(k_split_append, cap2_, f, grid2d_view(), boundary_grid_view(), boundary_view(),
+               spawn_flag_.get(), spawn_slot_.get(), counters_d_.get());
+  k_split_commit<<<1, 1, 0, stream_>>>(spawn_flag_.get(), spawn_slot_.get(), cap2_,
+                                       counters_d_.get());
+  check_launch("launch of k_split_commit");
 }
 
 void CudaBackend::delete_and_couple() {

@@ -138,11 +138,14 @@ double field_err(const ParticleState& c, const ParticleState& g, bool three_d, c
 void expect_same_counters(const ParticleState& c, const ParticleState& g, const std::string& st) {
   EXPECT_EQ(c.counters.n3, g.counters.n3) << st;
   EXPECT_EQ(c.counters.n_ghosts, g.counters.n_ghosts) << st;
-  EXPECT_EQ(c.counters.next_id3, g.counters.next_id3) << st;
+  EXPECT_EQ(c.counters.next_id, g.counters.next_id) << st;
   EXPECT_EQ(c.counters.spawned, g.counters.spawned) << st;
   EXPECT_EQ(c.counters.refused_spawns, g.counters.refused_spawns) << st;
   EXPECT_EQ(c.counters.deleted, g.counters.deleted) << st;
   EXPECT_EQ(c.counters.ghosts_dropped, g.counters.ghosts_dropped) << st;
+  EXPECT_EQ(c.counters.n2, g.counters.n2) << st;
+  EXPECT_EQ(c.counters.splits, g.counters.splits) << st;
+  EXPECT_EQ(c.counters.refused_splits, g.counters.refused_splits) << st;
 }
 
 // Runs `warm_steps` steps on the CPU, then hands that state to a fresh CPU backend and the CUDA
@@ -231,6 +234,13 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
     }
     sync(); cpu.integrate_2d(); gpu.integrate_2d();
     snap(); compare_2d(t, "integrate_2d", sc, sg);
+    if (plan.splitting) {  // particle splitting (splitting.h): the halves and the new count
+      sync(); cpu.split_2d(); gpu.split_2d();
+      snap(); compare_2d(t, "split_2d", sc, sg);
+      field("split_2d", false, "split_level");
+      field("split_2d", false, "id");
+      expect_same_counters(xc, xg, "split_2d");
+    }
 
     if (plan.pbf) {
       sync(); cpu.pbf_predict(); gpu.pbf_predict();
@@ -380,6 +390,12 @@ TEST(CudaParity, VariableSupportAndShockStages) {
   s.params.dt = 0.002f;
   ASSERT_EQ(s.params.smoothing_2d, Smoothing2D::Variable);
   stage_parity(s, 150, 4, "dry-bed dam break, variable support");
+  // by step 150 (t = 0.3 s) the thin water splits (splitting.h): the stage compared above
+  {
+    Solver probe(s, "cpu");
+    probe.run(150);
+    EXPECT_GT(probe.counters().splits, 0) << "the parity run above compared no split";
+  }
   stage_parity(s, 150, 6, "dry-bed dam break, variable support", false, 1e-3);
   s.params.grid_buckets = 64;
   stage_parity(s, 150, 4, "dry-bed dam break, variable support, 64-bucket tables");
