@@ -25,8 +25,10 @@ namespace swsph {
 
 // The halves' distance from the mother's position, in units of her support R_i. Measured on
 // Ritter's dry bed (tests/test_shallow_water.cpp, spacing 0.01 and 0.02 m, t = 0.3 and 0.5 s):
-// 0.25 puts the wet front within 3%; 0.18 within 4%; 0.35 throws particles out of the water.
-constexpr float kSplitOffset = 0.25f;
+// 0.2 puts the wet front within 2.6% and the depth at the dam within 7.4% at spacing 0.02 m;
+// 0.15 to 0.3 put the front within 4% at 0.01 m, the dam's depth 7.5 to 8.8% high at 0.02 m
+// (docs/equations.md, "Particle splitting").
+constexpr float kSplitOffset = 0.2f;
 
 // Whether particle i splits this step (before the room and placement tests).
 SWSPH_HD bool wants_split_2d(const SimConst& c, const Fluid2D& f, int i) {
