@@ -69,7 +69,7 @@ double Ritter::mass0_ = 0.0;
 TEST_F(Ritter, DepthAtTheDamIsFourNinthsOfH0) {
   const double h = depth_at(0.0);
   std::printf("depth at the dam %.4f m, Ritter %.4f m\n", h, 4.0 * h0 / 9.0);
-  // 4 h0 / 9 = 0.1333 m; measured 0.1431 m (+7.4%) with the defaults (0.1425 m, +6.9%, without
+  // 4 h0 / 9 = 0.1333 m; measured 0.1432 m (+7.4%) with the defaults (0.1425 m, +6.9%, without
   // splitting; 0.1356 m, +1.7%, with the fixed support): the variable support's profile lags
   // Ritter's by about 1.5 spacings here. At spacing 0.01 m the lag halves (RitterConvergence
   // checks the dam's depth within 5% there), while the L1 error over the fan and the thin water
@@ -170,8 +170,8 @@ RitterRun ritter_run(float spacing, double t_end) {
   return r;
 }
 // Measured (defaults, CPU), s = 0.02 -> 0.01 m: L1 2.21% -> 1.49% of h0 (t = 0.3 s) and 1.61% ->
-// 0.96% (t = 0.5 s); the wet front +2.6% -> +0.3% and +2.0% -> +1.7%; the tip -1.1% and -0.6% of
-// the first column's path, the depth at the dam +3.8% and +2.8%, at s = 0.01 m. Particle splitting (splitting.h) resolves the thin
+// 0.97% (t = 0.5 s); the wet front +2.6% -> +0.3% and +2.0% -> +0.1%; the tip -1.1% and -0.7% of
+// the first column's path, the depth at the dam +3.9% and +2.9%, at s = 0.01 m. Particle splitting (splitting.h) resolves the thin
 // water behind the tip; without it (split_ratio_2d 0) the wet front ran 9 to 18% ahead and the
 // L1 error was 3.9% / 2.9% of h0 at s = 0.01 m, because a column lattice d apart along x reads
 // too deep once d nears the support (docs/equations.md, "Particle splitting").

@@ -29,6 +29,7 @@ struct Columns {
   Fluid2DArrays<HostVector> a;
   HostGrid grid, no_boundary;
   Fluid2D f;
+  int n = 0;  // particles placed
   Columns(float s, float d, float R, int capacity, bool along_z = false) {
     Scene sc;
     sc.name = "columns";
@@ -39,13 +40,14 @@ struct Columns {
     c = make_sim_const(sc);
     std::vector<Vec2> x{{1.0f, 1.0f}};
     for (int ix = -3; ix <= 3; ++ix)
-      for (int iz = -12; iz <= 12; ++iz)
+      for (int iz = -24; iz <= 24; ++iz)
         if (ix != 0 || iz != 0) {
           const float dx = float(ix) * d, dz = float(iz) * s;
           x.push_back(along_z ? Vec2{1.0f + dz, 1.0f + dx} : Vec2{1.0f + dx, 1.0f + dz});
         }
     grid.build(c.grid2d, x.data(), int(x.size()));
     no_boundary.build(c.grid2d, static_cast<const Vec2*>(nullptr), 0);
+    n = int(x.size());
     a.resize(size_t(capacity));
     f = a.view(capacity);
     for (size_t k = 0; k < x.size(); ++k) {
@@ -72,15 +74,16 @@ struct Columns {
 
 }  // namespace
 
-// Columns 0.08 m apart along x, particles 0.01 m apart along z: the sparse direction is x.
+// Columns 0.12 m apart along x, particles 0.01 m apart along z, a support of 1.8 R0 = 0.18 m (the
+// walk takes two rings of cells; the columns part by two thirds of it): the sparse direction is x.
 TEST(Splitting, DirectionIsTheSparseOne) {
   const Boundary2D b{nullptr, nullptr, 0};
-  Columns c(0.01f, 0.08f, 0.1f, 400);
+  Columns c(0.01f, 0.12f, 0.18f, 400);
   const Vec2 e = split_direction_2d(c.f, c.fluid(), c.walls(), b, c.slot_of(0));
   EXPECT_NEAR(std::abs(e.x), 1.0, 1e-5);
   EXPECT_NEAR(e.z, 0.0, 1e-3);
   // turned: rows along x, sparse along z
-  Columns r(0.01f, 0.08f, 0.1f, 400, true);
+  Columns r(0.01f, 0.12f, 0.18f, 400, true);
   const Vec2 e2 = split_direction_2d(r.f, r.fluid(), r.walls(), b, r.slot_of(0));
   EXPECT_NEAR(std::abs(e2.z), 1.0, 1e-5);
   EXPECT_NEAR(e2.x, 0.0, 1e-3);
@@ -89,8 +92,8 @@ TEST(Splitting, DirectionIsTheSparseOne) {
 // One split: two halves of the mass, at +-kSplitOffset R_i e around the mother's position, with
 // her velocity and state; the second half takes the id given, both the next level.
 TEST(Splitting, SplitKeepsMassMomentumAndCentreOfMass) {
-  Columns c(0.01f, 0.08f, 0.1f, 400);
-  const int i = c.slot_of(0), k = 175;
+  Columns c(0.01f, 0.12f, 0.18f, 400);
+  const int i = c.slot_of(0), k = c.n;
   const Vec2 x0 = c.f.x[i], u0 = c.f.u[i];
   const float m0 = c.f.m[i];
   const Vec2 e{0.6f, 0.8f};
@@ -101,7 +104,7 @@ TEST(Splitting, SplitKeepsMassMomentumAndCentreOfMass) {
   EXPECT_NEAR(com.x, x0.x, 1e-6);
   EXPECT_NEAR(com.z, x0.z, 1e-6);
   const Vec2 d = c.f.x[k] - c.f.x[i];
-  EXPECT_NEAR(length(d), 2.0 * kSplitOffset * 0.1, 1e-6);
+  EXPECT_NEAR(length(d), 2.0 * kSplitOffset * 0.18, 1e-6);
   EXPECT_NEAR(d.x / length(d), e.x, 1e-5);
   EXPECT_EQ(c.f.u[k].x, u0.x);
   EXPECT_EQ(c.f.u[k].z, u0.z);
@@ -116,9 +119,9 @@ TEST(Splitting, SplitKeepsMassMomentumAndCentreOfMass) {
 }
 
 // Ritter's dry bed with the defaults: the thin water splits; the 2D count grows by exactly the
-// splits counted, the total mass and momentum of the splits are those of the run without them
-// (the mass exactly: halving is exact in floating point), no particle splits more than
-// split_levels_2d times, and with a capacity below the wanted splits the rest are refused.
+// splits counted, the total mass stays (halving is exact in floating point), no particle splits
+// more than split_levels_2d times, and with a capacity below the wanted splits the rest are
+// refused.
 TEST(Splitting, DamBreakCountsMassAndCapacity) {
   Scene sc = swsph_test::ritter_channel(0.3f, 0.02f, 2.0f, 0.1f, 0.0f);
   sc.params.dt = 0.002f;

@@ -1,5 +1,7 @@
 #include "state_file.h"
 
+#include "setup.h"
+
 #include <cstring>
 #include <istream>
 #include <ostream>
@@ -124,8 +126,9 @@ uint64_t scene_fingerprint(const Scene& s) {
     const bool fixed = s.params.smoothing_2d == Smoothing2D::Fixed;
     if (p.name == "smoothing_2d" && fixed) continue;
     if (p.name == "smoothing_max_2d" && fixed) continue;
-    // splitting came with version 5: it changes nothing where the support is fixed
-    if ((p.name == "split_ratio_2d" || p.name == "split_levels_2d") && fixed) continue;
+    // splitting came with version 5: it counts only where particles can split
+    if ((p.name == "split_ratio_2d" || p.name == "split_levels_2d") && !splits_2d(s.params))
+      continue;
     if (p.name == "shock_alpha_2d" && s.params.shock_alpha_2d == 0.0f) continue;
     const bool landing = s.params.dry_landing;
     if ((p.name == "dry_landing" || p.name == "land_speed_ratio") && !landing) continue;

@@ -121,7 +121,7 @@ StageAccess stage_access(int stage, bool growing_2d) {
   if (stage < 0 || stage >= kNumStages) throw Error("stage_access: no stage " + std::to_string(stage));
   StageAccess a = kAccess[stage];
   if (stage == kDeleteCouple && !growing_2d) a.writes &= ~kLandingWrites;
-  if (stage == kSplit2D && !growing_2d) a.writes = 0;  // no room: nothing splits
+  if (stage == kSplit2D && !growing_2d) a.writes = kDataSpawnCounts;  // no room: refusals only
   return a;
 }
 

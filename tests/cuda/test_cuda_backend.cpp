@@ -166,14 +166,17 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
     warm.upload(init, c);
     prime(warm);
     for (int k = 0; k < warm_steps; ++k) step_sequence(warm, plan);
+    // the live 2D particles, those appended after the last step's (landings, split halves)
+    // included; a split particle's level starts again at 0
     const Fluid2D f = warm.fluid2d();
-    mid.x2.assign(f.x, f.x + f.n);
-    mid.u2.assign(f.u, f.u + f.n);
-    mid.m2.assign(f.m, f.m + f.n);
+    const int n2 = warm.live_counters().n2;
+    mid.x2.assign(f.x, f.x + n2);
+    mid.u2.assign(f.u, f.u + n2);
+    mid.m2.assign(f.m, f.m + n2);
     const Fluid3D g = warm.fluid3d();
     mid.x3.assign(g.x, g.x + g.n);
     mid.v3.assign(g.v, g.v + g.n);
-    std::printf("%s: %d 2D, %d 3D particles after %d CPU steps\n", title.c_str(), f.n, g.n,
+    std::printf("%s: %d 2D, %d 3D particles after %d CPU steps\n", title.c_str(), n2, g.n,
                 warm_steps);
   }
   CpuBackend cpu;
@@ -390,11 +393,20 @@ TEST(CudaParity, VariableSupportAndShockStages) {
   s.params.dt = 0.002f;
   ASSERT_EQ(s.params.smoothing_2d, Smoothing2D::Variable);
   stage_parity(s, 150, 4, "dry-bed dam break, variable support");
-  // by step 150 (t = 0.3 s) the thin water splits (splitting.h): the stage compared above
+  // the thin water splits (splitting.h) in the steps compared above: in one run, steps 151 to
+  // 154 split some (the parity run starts them with every level at 0: no fewer candidates)
   {
-    Solver probe(s, "cpu");
-    probe.run(150);
-    EXPECT_GT(probe.counters().splits, 0) << "the parity run above compared no split";
+    CpuBackend probe;
+    const SimConst c = make_sim_const(s);
+    const InitialState init = make_initial_state(s, c);
+    probe.upload(init, c);
+    prime(probe);
+    const StepPlan plan = plan_of(c, init);
+    ASSERT_TRUE(plan.splitting);
+    for (int k = 0; k < 150; ++k) step_sequence(probe, plan);
+    const auto before = probe.live_counters().splits;
+    for (int k = 0; k < 4; ++k) step_sequence(probe, plan);
+    EXPECT_GT(probe.live_counters().splits, before) << "the compared steps split nothing";
   }
   stage_parity(s, 150, 6, "dry-bed dam break, variable support", false, 1e-3);
   s.params.grid_buckets = 64;
