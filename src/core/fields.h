@@ -33,7 +33,9 @@ enum FieldRole : int { kState = 0, kScratch = 1 };
   X(float, inv_rho, kScratch, "1 / rho, set by the density pass (read by eq. 5's viscosity)") \
   X(float, h, kState, "depth (eq. 3)")                                                  \
   X(float, h_prev, kScratch, "depth one step before (eq. 6), set by the density pass")  \
+  X(float, wave_speed, kScratch, "long-wave speed sqrt(g h), set by the density pass (the shock term's signal speed)") \
   X(float, support, kScratch, "kernel support R_i (variable smoothing length): the boundary pass's guess, then the density pass's") \
+  X(float, inv_support, kScratch, "1 / R_i, set by the density pass (the force pass's q = r / R_j as a product)") \
   X(float, grad_scale, kScratch, "grad W(r, R_i) / Omega_i = grad_scale_i (1 - r / R_i)^3 x: the variable support's gradient factor over its grad-h factor, set by the density pass") \
   X(Vec3, s, kState, "surface point (x, h + H(x), z)")                                  \
   X(Vec3, s_prev, kScratch, "surface point one step before (eq. 15), set by the density pass") \

@@ -129,12 +129,7 @@ struct WendlandKernel {
     return norm * a * a * a * a * (1.0f + 4.0f * q);
   }
   // dW/dq = -20 C q (1-q)^3, so grad W = -20 C (1-q)^3 / R^2 * x.
-  SWSPH_HD float gradf(float r) const {
-    const float q = r * inv_R;
-    if (q >= 1.0f) return 0.0f;
-    const float a = 1.0f - q;
-    return grad_norm * (a * a * a);
-  }
+  SWSPH_HD float gradf(float r) const;
   // dW/dR at fixed r (the variable smoothing length's Newton step and grad-h factor):
   // W = C(R) w(q) with C ~ R^-D, so dW/dR = -(D W + C q w'(q)) / R, w'(q) = -20 q (1-q)^3.
   SWSPH_HD float dW_dR(float r) const {
@@ -145,14 +140,18 @@ struct WendlandKernel {
     return -(float(D) * w - 20.0f * norm * q * q * a3) * inv_R;
   }
 };
-// grad W's factor scale (1 - r / R)^3 for a support R whose scale, grad_norm(R) times any
-// factor, is known (0 beyond R): the gradient of another particle's support without building
-// its kernel.
-SWSPH_HD float wendland_gradf_scaled(float r, float R, float scale) {
-  const float q = r / R;
+// grad W's factor scale (1 - q)^3, q = r inv_R, for a support R = 1 / inv_R whose scale,
+// grad_norm(R) times any factor, is known (0 beyond R): the gradient of another particle's
+// support without building its kernel, and the kernel's own (scale = grad_norm).
+SWSPH_HD float wendland_gradf_scaled(float r, float inv_R, float scale) {
+  const float q = r * inv_R;
   if (q >= 1.0f) return 0.0f;
   const float a = 1.0f - q;
   return scale * (a * a * a);
+}
+template <int D>
+SWSPH_HD float WendlandKernel<D>::gradf(float r) const {
+  return wendland_gradf_scaled(r, inv_R, grad_norm);
 }
 template <int D>
 SWSPH_HD float wendland_W(float r, float R) {

@@ -202,14 +202,17 @@ SWSPH_HD void store_density_2d(const SimConst& c, const Fluid2D& f, int i, float
   f.rho[i] = rho;
   f.inv_rho[i] = 1.0f / rho;
   f.h[i] = h;
+  f.wave_speed[i] = wave_speed(c, h);
   f.s[i] = s;
 }
-// The same with the variable support: also R_i and grad_norm(R_i) / Omega_i (fields.h).
+// The same with the variable support: also R_i, 1 / R_i and grad_norm(R_i) / Omega_i (fields.h).
 SWSPH_HD void store_density_support_2d(const SimConst& c, const Fluid2D& f, int i,
                                        const DensitySupport& d) {
   store_density_2d(c, f, i, d.rho);
+  const SwKernel K(d.R);
   f.support[i] = d.R;
-  f.grad_scale[i] = SwKernel(d.R).grad_norm / d.omega;
+  f.inv_support[i] = K.inv_R;
+  f.grad_scale[i] = K.grad_norm / d.omega;
 }
 
 // Acceleration, eq. 5 with rho0 in the denominator:
@@ -273,7 +276,7 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
   const float inv_rhoi = f.inv_rho[i], rhoi = f.rho[i];
   const float g = c.params.gravity, kp = -0.5f * g / c.params.rest_density;
   const float alpha = c.params.shock_alpha_2d, nu = c.params.viscosity_2d;
-  const float ci = wave_speed(c, f.h[i]);
+  const float ci = f.wave_speed[i];
   // no shock term under a floating body (bodies.h: under_floating_body)
   const bool any_bodies = c.bodies && c.bodies->count > 0;
   auto lidded = [&](Vec2 x) {
@@ -296,16 +299,16 @@ SWSPH_HD Vec2 acceleration_2d_gradh(const SimConst& c, const FluidNb& fluid_nb, 
         Vec2& a = acc.at(k++);
         const float r = sqrtf(r2);
         const float gi = grad_i(r);
-        const float gj = var ? wendland_gradf_scaled(r, f.support[j], f.grad_scale[j]) : gi;
+        const float gj = var ? wendland_gradf_scaled(r, f.inv_support[j], f.grad_scale[j]) : gi;
         const float gbar = 0.5f * (gi + gj);
         const float mj = f.m[j];
         float coef = kp * mj * (gi + gj);
         const Vec2 du = ui - f.u[j];
         const float w = dot(du, d);
         if (alpha > 0.0f && w < 0.0f && r > 0.0f && !lid_i && !lidded(f.x[j])) {
-          const float vsig = ci + wave_speed(c, f.h[j]);
-          const float pi_ij = -alpha * vsig * (w / r) / (rhoi + f.rho[j]);
-          coef -= mj * pi_ij * gbar;
+          // - m_j Pi_ij gbar with Pi_ij = -alpha v_sig (w / r) / (rho_i + rho_j), one division
+          const float vsig = ci + f.wave_speed[j];
+          coef += (mj * alpha * vsig * w * gbar) / (r * (rhoi + f.rho[j]));
         }
         const float vij = 0.5f * mj * (inv_rhoi + f.inv_rho[j]);
         a += coef * d + (nu * 2.0f * vij * gbar) * du;

@@ -33,13 +33,18 @@ __device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3*
                                               int i, const cuda::GroupIndex& t, Own&& own) {
   const Vec3 p = pos[i];
   const float R2 = R * R;
-  cuda::GroupRanker<G> rank{t.lane, t.mask};
-  for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
-    rank.range(
-        grid.cell_start[c], grid.cell_end[c],
-        [&](int j) { return j != i && length2(p - pos[j]) < R2; }, own);
-  });
-  return rank.n;
+  return cuda::walk_ranked<G>(
+      t,
+      [&](cuda::GroupRanker<G>& rank) {
+        auto candidates = [&](int b, int e) {
+          rank.range(b, e, [&](int j) { return j != i && length2(p - pos[j]) < R2; });
+        };
+        cuda::RangeRun run;
+        for_each_cell(grid.g, neighbor_block(grid.g, p),
+                      [&](int c) { run.add(grid.cell_start[c], grid.cell_end[c], candidates); });
+        run.finish(candidates);
+      },
+      own);
 }
 
 // The first neighbour pass of a step walks the cells and records the neighbours: the lane

@@ -3,8 +3,8 @@
 // At the paper's sizes (10^4 particles) one thread per particle leaves most of the GPU idle and
 // every neighbour loop latency-bound. Each particle of a neighbour stage gets a group of
 // G = kSumLanes threads of one warp. The group walks the candidates G at a time; a ballot ranks
-// the neighbours found in the order of the sequential walk, and the neighbour of rank k is
-// handed (by a shuffle) to lane k mod G, which adds its term. The lanes' partial sums are
+// the neighbours found in the order of the sequential walk, they wait in a buffer in shared
+// memory, and the neighbour of rank k goes to lane k mod G, which adds its term. The lanes' partial sums are
 // combined by a butterfly of shuffles. That is exactly the summation order of src/core/reduce.h,
 // which the CPU backend follows on one thread: the two backends agree to the last bit.
 #pragma once
@@ -62,32 +62,92 @@ struct GroupSum {
   }
 };
 
+// Hits a group holds before it hands them to their lanes (a multiple of G, at least 2 G): in
+// shared memory, kGroupHits ints per group of a block of kGroupBlock threads.
+constexpr int kGroupHits = 128;
+template <int G>
+__device__ __forceinline__ int* group_hit_buffer() {
+  static_assert(kGroupHits % G == 0 && kGroupHits >= 2 * G, "kGroupHits: a multiple of 2 G");
+  __shared__ int hits[kGroupBlock / G * kGroupHits];
+  return hits + (threadIdx.x / G) * kGroupHits;
+}
+
 // Ranks the hits among candidate ranges walked by the whole group (every lane calls range()
-// with the same bounds, in the same order) and calls own(j, rank) on lane rank mod G, in rank
-// order, for each hit j.
+// with the same bounds, in the same order) and keeps those of ranks first .. first + kGroupHits
+// - 1 in the group's buffer; hand_over(own) then calls own(j, rank) on lane rank mod G, in rank
+// order on each lane, for each kept hit j.
+// The group tests G candidates a round and only writes its hits down; the lanes evaluate them
+// afterwards, G at a time, so a term costs one round of the group whatever the rounds' hit
+// counts (a quarter to a half of the candidates hit), and the candidate loop does not hold the
+// terms' registers. A walk with more hits than the buffer holds walks again for the next ones
+// (walk_ranked): slower, never wrong.
 template <int G>
 struct GroupRanker {
   int lane;
   unsigned mask;
+  int first;  // the rank of buf[0] (a multiple of G)
+  int* buf = group_hit_buffer<G>();
   int n = 0;  // hits so far (the same on every lane)
-  template <class Hit, class Own>
-  __device__ __forceinline__ void range(int begin, int end, Hit&& hit, Own&& own) {
+  __device__ __forceinline__ GroupRanker(int lane_, unsigned mask_, int first_)
+      : lane(lane_), mask(mask_), first(first_) {
+    __syncwarp(mask);  // the buffer's last walk has read it
+  }
+  template <class Hit>
+  __device__ __forceinline__ void range(int begin, int end, Hit&& hit) {
+    const unsigned below = (1u << (threadIdx.x & 31)) - 1u;  // the warp's lanes before this one
     for (int base = begin; base < end; base += G) {
       const int j = base + lane;
       const bool h = j < end && hit(j);
       const unsigned bits = __ballot_sync(mask, h) & mask;
-      const int c = __popc(bits);
-      // this round's hits have ranks n .. n + c - 1; this lane owns offset r if r < c
-      const int r = (lane - n) & (G - 1);
-      unsigned b = bits;
-      for (int t = 0; t < r; ++t) b &= b - 1;  // drop the r lowest hits
-      const int src = b ? __ffs(b) - 1 : int(threadIdx.x & 31);
-      const int jj = __shfl_sync(mask, j, src);
-      if (r < c) own(jj, n + r);
-      n += c;
+      const int k = n + __popc(bits & below) - first;
+      if (h && k >= 0 && k < kGroupHits) buf[k] = j;
+      n += __popc(bits);
     }
   }
+  template <class Own>
+  __device__ __forceinline__ void hand_over(Own&& own) {
+    __syncwarp(mask);
+    const int kept = min(n - first, kGroupHits);
+    for (int k = lane; k < kept; k += G) own(buf[k], first + k);
+  }
+  // every hit handed over (else the walk goes again from first + kGroupHits)
+  __device__ __forceinline__ bool complete() const { return n <= first + kGroupHits; }
 };
+
+// The candidate ranges of a walk's cells, in the walk's order, merged where a range starts where
+// the last one ended (the neighbouring buckets of a row are neighbours in the sorted arrays):
+// the same candidates in the same order, in fewer and fuller rounds of the group.
+struct RangeRun {
+  int begin = 0, end = 0;
+  // [b, e) after the run so far; walk(begin, end) for the run it cannot extend
+  template <class Walk>
+  __device__ __forceinline__ void add(int b, int e, Walk&& walk) {
+    if (b == e) return;
+    if (b == end && end > begin) {
+      end = e;
+      return;
+    }
+    if (end > begin) walk(begin, end);
+    begin = b;
+    end = e;
+  }
+  template <class Walk>
+  __device__ __forceinline__ void finish(Walk&& walk) {
+    if (end > begin) walk(begin, end);
+  }
+};
+
+// The whole ranked walk: walk(rank) calls rank.range(...) over the candidate ranges, then
+// own(j, rank) for every hit, on lane rank mod G. Returns the hit count.
+template <int G, class Walk, class Own>
+__device__ __forceinline__ int walk_ranked(const GroupIndex& t, Walk&& walk, Own&& own) {
+  for (int first = 0;; first += kGroupHits) {
+    GroupRanker<G> rank(t.lane, t.mask, first);
+    walk(rank);
+    rank.hand_over(own);
+    if (rank.complete()) return rank.n;
+  }
+}
 
 // The 2D visitor of a group thread (shallow_water.h's GridNeighbors2D, split over the group):
 // f(j, p - x_j, r^2) for this lane's ranks among the neighbours within R of p.
@@ -125,19 +185,23 @@ struct GroupNeighbors2D {
   template <class Hit, class F, class Cells>
   __device__ __forceinline__ void walk(Vec2 p, float Rs, Hit&& hit, F&& f, Cells&& cells) const {
     const float R2 = Rs * Rs;
-    GroupRanker<G> rank{t.lane, t.mask};
-    cells([&](int c) {
-      rank.range(
-          grid.cell_start[c], grid.cell_end[c],
-          [&](int j) {
-            const float r2 = length2(p - x[j]);
-            return r2 < R2 && hit(j, r2);
-          },
-          [&](int j, int) {
-            const Vec2 d = p - x[j];
-            f(j, d, length2(d));
-          });
-    });
+    walk_ranked<G>(
+        t,
+        [&](GroupRanker<G>& rank) {
+          auto candidates = [&](int b, int e) {
+            rank.range(b, e, [&](int j) {
+              const float r2 = length2(p - x[j]);
+              return r2 < R2 && hit(j, r2);
+            });
+          };
+          RangeRun run;
+          cells([&](int c) { run.add(grid.cell_start[c], grid.cell_end[c], candidates); });
+          run.finish(candidates);
+        },
+        [&](int j, int) {
+          const Vec2 d = p - x[j];
+          f(j, d, length2(d));
+        });
   }
 };
 
