@@ -123,6 +123,54 @@ __global__ void k_bucket_reach(GridView2D g, const float* __restrict__ support, 
   if (c < nc) reach[c] = bucket_reach(g, support, c);
 }
 
+// The same two passes with one thread per particle (SWSPH_CUDA_THREAD_2D=1): the CPU's
+// sequential walk (shallow_water.h's GridNeighbors2D, plus the bucket-reach skip of the force
+// pass) and LaneSum's partition kept in registers (reduce.h: RotatingLaneSum), so the sums are
+// the CPU's to the bit. At the scale scenes' millions of particles one thread per particle
+// fills the GPU as well as a group does; whether it is faster is what the switch measures.
+struct ThreadNeighbors2D : GridNeighbors2D {
+  using GridNeighbors2D::within;
+  template <class Hit, class F>
+  __device__ void within(Vec2 p, float Rs, Hit&& hit, F&& f, float own) const {
+    if (!grid.reach) return GridNeighbors2D::within(p, Rs, hit, f);
+    const float R2 = Rs * Rs;
+    const float* reach = grid.reach;
+    for_each_cell_near(grid.g, neighbor_block_within(grid.g, p, Rs), p,
+                       [&](int c) { return fmaxf(own, reach[c]); }, [&](int c) {
+                         const int end = grid.cell_end[c];
+                         for (int j = grid.cell_start[c]; j < end; ++j) {
+                           const Vec2 d = p - x[j];
+                           const float r2 = length2(d);
+                           if (r2 < R2 && hit(j, r2)) f(j, d, r2);
+                         }
+                       });
+  }
+};
+using ThreadSum = RotatingLaneSum<kSumLanes>;
+
+__global__ void k_density_support_2d_thread(const SimConst* __restrict__ cp, GridView2D g,
+                                            Fluid2D f, GridView2D gb, Boundary2D b,
+                                            float* bound) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= step_count(f)) return;
+  const SimConst& c = *cp;
+  const ThreadNeighbors2D fnb{{g, f.x, c.support_2d}}, bnb{{gb, b.x, c.support_2d}};
+  const DensitySupport d = density_support_2d(c, fnb, f, bnb, b, i, ThreadSum{});
+  store_density_support_2d(c, f, i, d);
+  atomicMax(reinterpret_cast<int*>(bound), __float_as_int(d.R));
+}
+
+__global__ void k_forces_2d_gradh_thread(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f,
+                                         GridView2D gb, Boundary2D b,
+                                         const float* __restrict__ bound) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= step_count(f)) return;
+  const SimConst& c = *cp;
+  const ThreadNeighbors2D fnb{{g, f.x, c.support_2d}}, bnb{{gb, b.x, c.support_2d}};
+  const float Rs = variable_smoothing(c) ? fminf(*bound, c.support_max_2d) : c.support_2d;
+  f.a[i] = acceleration_2d_gradh(c, fnb, f, bnb, b, i, Rs, ThreadSum{});
+}
+
 __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
                              GridView2D gb, Boundary2D bv) {
   const cuda::GroupIndex t = cuda::group_index<G>();
@@ -219,6 +267,7 @@ CudaBackend::CudaBackend(const CudaOptions& opt) {
     own_stream_ = true;
   }
   graph_on_ = opt.graph && !env_flag_off("SWSPH_CUDA_GRAPH");
+  if (const char* v = std::getenv("SWSPH_CUDA_THREAD_2D")) thread_2d_ = std::strcmp(v, "1") == 0;
   side_on_ = graph_on_;  // with plain stream launches everything stays in order on one stream
   if (side_on_) SWSPH_CUDA(cudaStreamCreateWithFlags(&side_, cudaStreamNonBlocking));
   for (cudaEvent_t& e : ev_side_) SWSPH_CUDA(cudaEventCreateWithFlags(&e, cudaEventDisableTiming));
@@ -671,8 +720,12 @@ void CudaBackend::density_2d() {
   if (cap2_ == 0) return;
   if (variable_smoothing(c_)) {
     SWSPH_CUDA(cudaMemsetAsync(support_bound_d_.get(), 0, sizeof(float), stream_));
-    SWSPH_LAUNCH_GROUP(k_density_support_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
-                       boundary_grid_view(), boundary_view(), support_bound_d_.get());
+    if (thread_2d_)
+      SWSPH_LAUNCH(k_density_support_2d_thread, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                   boundary_grid_view(), boundary_view(), support_bound_d_.get());
+    else
+      SWSPH_LAUNCH_GROUP(k_density_support_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                         boundary_grid_view(), boundary_view(), support_bound_d_.get());
     const int nc = c_.grid2d.num_buckets();
     SWSPH_LAUNCH(k_bucket_reach, nc, grid2d_view(), f2_[cur2_].support, reach2_.get(), nc);
     return;
@@ -686,8 +739,12 @@ void CudaBackend::forces_2d() {
   if (variable_smoothing(c_) || c_.params.shock_alpha_2d > 0.0f) {
     GridView2D g = grid2d_view();
     g.reach = reach2_.get();  // (null with the fixed support)
-    SWSPH_LAUNCH_GROUP(k_forces_2d_gradh, cap2_, c_d_.get(), g, f2_[cur2_],
-                       boundary_grid_view(), boundary_view(), support_bound_d_.get());
+    if (thread_2d_ && variable_smoothing(c_))
+      SWSPH_LAUNCH(k_forces_2d_gradh_thread, cap2_, c_d_.get(), g, f2_[cur2_],
+                   boundary_grid_view(), boundary_view(), support_bound_d_.get());
+    else
+      SWSPH_LAUNCH_GROUP(k_forces_2d_gradh, cap2_, c_d_.get(), g, f2_[cur2_],
+                         boundary_grid_view(), boundary_view(), support_bound_d_.get());
     return;
   }
   SWSPH_LAUNCH_GROUP(k_forces_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],

@@ -185,6 +185,9 @@ class CudaBackend final : public Backend {
   cudaEvent_t ev_join_ = nullptr;
   DeviceArray<unsigned char> cub_temp_side_;
   bool graph_on_ = true;
+  // the variable support's 2D density and force passes with one thread per particle
+  // (SWSPH_CUDA_THREAD_2D=1; measurement switch, see cuda_backend.cu)
+  bool thread_2d_ = false;
   bool capturing_ = false;
   int device_ = 0;
 
