@@ -209,19 +209,41 @@ SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, fl
 // hit(j, r2): R is the search radius, hit the pair's own test (the variable smoothing length's
 // r < max(R_i, R_j)). The hits and their order do not depend on Rs (the larger blocks add cells,
 // never reorder them), so any bound on the pairs' radii gives the same sums.
+namespace detail {
+// f(j, d, r2) for the points of cell c within R2 of p that pass hit(j, r2); false if f ended
+// the walk
+template <class P, class Hit, class F>
+SWSPH_HD bool neighbors_in_cell(const GridView2D& grid, const P* pos, Vec2 p, float R2, int c,
+                                Hit& hit, F& f) {
+  const int end = grid.cell_end[c];
+  for (int j = grid.cell_start[c]; j < end; ++j) {
+    const Vec2 d = p - xz_of(pos[j]);
+    const float r2 = length2(d);
+    if (r2 < R2 && hit(j, r2) && !keep_going(f, j, d, r2)) return false;
+  }
+  return true;
+}
+}  // namespace detail
+
 template <class P, class Hit, class F>
 SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, float Rs, Hit&& hit,
                                 F&& f) {
   const float R2 = Rs * Rs;
   for_each_cell(grid.g, neighbor_block_within(grid.g, p, Rs), [&](int c) {
-    const int end = grid.cell_end[c];
-    for (int j = grid.cell_start[c]; j < end; ++j) {
-      const Vec2 d = p - detail::xz_of(pos[j]);
-      const float r2 = length2(d);
-      if (r2 < R2 && hit(j, r2) && !detail::keep_going(f, j, d, r2)) return false;
-    }
-    return true;
+    return detail::neighbors_in_cell(grid, pos, p, R2, c, hit, f);
   });
+}
+// The same over the cells nearer p than max(own, the bucket's reach) (grid.reach, which must be
+// set; for_each_cell_near): the hits of for_each_neighbor, in the same order, where no pair
+// reaches beyond the larger of the two supports.
+template <class P, class Hit, class F>
+SWSPH_HD void for_each_neighbor_near(const GridView2D& grid, const P* pos, Vec2 p, float Rs,
+                                     float own, Hit&& hit, F&& f) {
+  const float R2 = Rs * Rs;
+  const float* reach = grid.reach;
+  for_each_cell_near(grid.g, neighbor_block_within(grid.g, p, Rs), p,
+                     [&](int c) { return fmaxf(own, reach[c]); },
+                     [&](int c) { return detail::neighbors_in_cell(grid, pos, p, R2, c, hit, f); });
 }
 
 template <class F>

@@ -133,17 +133,7 @@ struct ThreadNeighbors2D : GridNeighbors2D {
   template <class Hit, class F>
   __device__ void within(Vec2 p, float Rs, Hit&& hit, F&& f, float own) const {
     if (!grid.reach) return GridNeighbors2D::within(p, Rs, hit, f);
-    const float R2 = Rs * Rs;
-    const float* reach = grid.reach;
-    for_each_cell_near(grid.g, neighbor_block_within(grid.g, p, Rs), p,
-                       [&](int c) { return fmaxf(own, reach[c]); }, [&](int c) {
-                         const int end = grid.cell_end[c];
-                         for (int j = grid.cell_start[c]; j < end; ++j) {
-                           const Vec2 d = p - x[j];
-                           const float r2 = length2(d);
-                           if (r2 < R2 && hit(j, r2)) f(j, d, r2);
-                         }
-                       });
+    for_each_neighbor_near(grid, x, p, Rs, own, hit, f);
   }
 };
 using ThreadSum = RotatingLaneSum<kSumLanes>;

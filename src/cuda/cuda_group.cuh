@@ -4,8 +4,8 @@
 // every neighbour loop latency-bound. Each particle of a neighbour stage gets a group of
 // G = kSumLanes threads of one warp. The group walks the candidates G at a time; a ballot ranks
 // the neighbours found in the order of the sequential walk, they wait in a buffer in shared
-// memory, and the neighbour of rank k goes to lane k mod G, which adds its term. The lanes' partial sums are
-// combined by a butterfly of shuffles. That is exactly the summation order of src/core/reduce.h,
+// memory, and the neighbour of rank k goes to lane k mod G, which adds its term. The lanes'
+// partial sums are combined by a butterfly of shuffles. That is exactly the summation order of src/core/reduce.h,
 // which the CPU backend follows on one thread: the two backends agree to the last bit.
 #pragma once
 #include <cuda_runtime.h>
