@@ -152,8 +152,9 @@ void expect_same_counters(const ParticleState& c, const ParticleState& g, const 
 // backend and compares every stage of `steps` more steps. resync: before each stage the CUDA
 // backend is given the CPU's state, so each stage is compared from identical inputs (tolerance
 // kStageTol); else the two run on their own and the table shows how far they drift (tol).
+// split_count: where given, the particles split in the compared steps (CPU count).
 void stage_parity(const Scene& scene, int warm_steps, int steps, const std::string& title,
-                  bool resync = true, double tol = kStageTol) {
+                  bool resync = true, double tol = kStageTol, long* split_count = nullptr) {
   validate_scene(scene);
   const SimConst c = make_sim_const(scene);
   const InitialState init = make_initial_state(scene, c);
@@ -206,6 +207,7 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
   compare_2d(t, "prime", sc, sg);
   t.add("prime.boundary_mass", rel_err_f(xc.boundary_mass, xg.boundary_mass));
   long spawned = 0, deleted = 0, ghosts = 0;
+  const long splits0 = cpu.counters().splits;
   for (int s = 0; s < steps; ++s) {
     sync(); cpu.build_grid_2d(); gpu.build_grid_2d();
     snap(); compare_2d(t, "grid_2d", sc, sg);
@@ -286,8 +288,10 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
     if (::testing::Test::HasFatalFailure()) break;
   }
   t.print(title + (resync ? " (each stage from the CPU's inputs)" : " (free running, drift)"));
-  std::printf("%s: over %d compared steps: %ld spawned, %ld deleted, %ld ghosts (CPU counts)\n",
-              title.c_str(), steps, spawned, deleted, ghosts);
+  const long splits = cpu.counters().splits - splits0;
+  if (split_count) *split_count = splits;
+  std::printf("%s: over %d compared steps: %ld spawned, %ld deleted, %ld ghosts, %ld splits "
+              "(CPU counts)\n", title.c_str(), steps, spawned, deleted, ghosts, splits);
 }
 
 // ---- run-time switch and errors: everywhere ----
@@ -392,22 +396,9 @@ TEST(CudaParity, VariableSupportAndShockStages) {
   Scene s = swsph_test::ritter_channel(0.3f, 0.02f, 2.0f, 0.3f, 0.0f);
   s.params.dt = 0.002f;
   ASSERT_EQ(s.params.smoothing_2d, Smoothing2D::Variable);
-  stage_parity(s, 150, 4, "dry-bed dam break, variable support");
-  // the thin water splits (splitting.h) in the steps compared above: in one run, steps 151 to
-  // 154 split some (the parity run starts them with every level at 0: no fewer candidates)
-  {
-    CpuBackend probe;
-    const SimConst c = make_sim_const(s);
-    const InitialState init = make_initial_state(s, c);
-    probe.upload(init, c);
-    prime(probe);
-    const StepPlan plan = plan_of(c, init);
-    ASSERT_TRUE(plan.splitting);
-    for (int k = 0; k < 150; ++k) step_sequence(probe, plan);
-    const auto before = probe.live_counters().splits;
-    for (int k = 0; k < 4; ++k) step_sequence(probe, plan);
-    EXPECT_GT(probe.live_counters().splits, before) << "the compared steps split nothing";
-  }
+  long splits = 0;
+  stage_parity(s, 150, 4, "dry-bed dam break, variable support", true, kStageTol, &splits);
+  EXPECT_GT(splits, 0) << "the compared steps split nothing (splitting.h)";
   stage_parity(s, 150, 6, "dry-bed dam break, variable support", false, 1e-3);
   s.params.grid_buckets = 64;
   stage_parity(s, 150, 4, "dry-bed dam break, variable support, 64-bucket tables");
@@ -513,9 +504,12 @@ TEST(CudaLanding, FollowsTheCpuBitwise) {
                 60 * (k + 1), ca.landed, cb.landed, ca.n2d, cb.n2d, ca.n3d, cb.n3d);
   }
   EXPECT_GT(cpu.counters().landed, 0);
-  // room for 10 landings: the refused ones stay 3D particles, in the same slots on both
+  // room for 10 landings (splitting off, so that no split takes the room): the refused ones stay
+  // 3D particles, in the same slots on both
   Scene small = s;
-  small.params.max_particles_2d = int(cpu.counters().n2d - cpu.counters().landed) + 10;
+  small.params.split_ratio_2d = 0.0f;
+  const Counters k = cpu.counters();
+  small.params.max_particles_2d = int(k.n2d - k.landed - k.splits) + 10;
   Solver cpu2(small, "cpu"), gpu2(small, "cuda");
   cpu2.run(120);
   gpu2.run(120);
