@@ -123,11 +123,14 @@ __global__ void k_bucket_reach(GridView2D g, const float* __restrict__ support, 
   if (c < nc) reach[c] = bucket_reach(g, support, c);
 }
 
-// The same two passes with one thread per particle (SWSPH_CUDA_THREAD_2D=1): the CPU's
-// sequential walk (shallow_water.h's GridNeighbors2D, plus the bucket-reach skip of the force
-// pass) and LaneSum's partition kept in registers (reduce.h: RotatingLaneSum), so the sums are
-// the CPU's to the bit. At the scale scenes' millions of particles one thread per particle
-// fills the GPU as well as a group does; whether it is faster is what the switch measures.
+// The same two passes with one thread per particle: the CPU's sequential walk (shallow_water.h's
+// GridNeighbors2D, plus the bucket-reach skip of the force pass) and LaneSum's partition kept in
+// registers (reduce.h: RotatingLaneSum), so the sums are the CPU's to the bit. At millions of
+// particles one thread per particle fills the GPU as well as a group does, with none of the
+// group's rounds: at 4.2M 2D particles (scale_4m, H100) the step ran 1.44x faster (87.6 against
+// 60.8 steps/s), so from kThread2DFrom 2D slots on these passes run here
+// (SWSPH_CUDA_THREAD_2D=1 or 0 forces either; docs/cuda.md).
+constexpr int kThread2DFrom = 1 << 21;
 struct ThreadNeighbors2D : GridNeighbors2D {
   using GridNeighbors2D::within;
   template <class Hit, class F>
@@ -257,7 +260,7 @@ CudaBackend::CudaBackend(const CudaOptions& opt) {
     own_stream_ = true;
   }
   graph_on_ = opt.graph && !env_flag_off("SWSPH_CUDA_GRAPH");
-  if (const char* v = std::getenv("SWSPH_CUDA_THREAD_2D")) thread_2d_ = std::strcmp(v, "1") == 0;
+  if (const char* v = std::getenv("SWSPH_CUDA_THREAD_2D")) thread_2d_forced_ = std::strcmp(v, "1") == 0;
   side_on_ = graph_on_;  // with plain stream launches everything stays in order on one stream
   if (side_on_) SWSPH_CUDA(cudaStreamCreateWithFlags(&side_, cudaStreamNonBlocking));
   for (cudaEvent_t& e : ev_side_) SWSPH_CUDA(cudaEventCreateWithFlags(&e, cudaEventDisableTiming));
@@ -402,6 +405,7 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   n2_ = int(s.x2.size());
   cap2_ = s.capacity_2d;
   grow2_ = cap2_ > n2_;
+  thread_2d_ = thread_2d_forced_ >= 0 ? thread_2d_forced_ == 1 : cap2_ >= kThread2DFrom;
   const size_t n2 = size_t(cap2_);
   {
     CountBytes count(&bytes_2d);

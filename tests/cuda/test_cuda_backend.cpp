@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <string>
@@ -405,6 +406,21 @@ TEST(CudaParity, VariableSupportAndShockStages) {
   s.params.grid_buckets = 0;
   s.params.smoothing_2d = Smoothing2D::Fixed;
   stage_parity(s, 150, 4, "dry-bed dam break, fixed support and shock term");
+}
+
+// The variable support's 2D passes with one thread per particle, which run from 2M 2D slots on
+// (cuda_backend.cu: kThread2DFrom), forced here on the dam break: every stage from the CPU's
+// inputs, as with the groups.
+TEST(CudaParity, OneThreadPerParticlePasses) {
+  REQUIRE_GPU();
+  Scene s = swsph_test::ritter_channel(0.3f, 0.02f, 2.0f, 0.3f, 0.0f);
+  s.params.dt = 0.002f;
+  struct Forced {  // the backends made while it lives take the one-thread passes
+    Forced() { setenv("SWSPH_CUDA_THREAD_2D", "1", 1); }
+    ~Forced() { unsetenv("SWSPH_CUDA_THREAD_2D"); }
+  } forced;
+  stage_parity(s, 150, 4, "dry-bed dam break, one thread per particle");
+  stage_parity(splash_basin(false), 40, 6, "flat splash basin, one thread per particle");
 }
 
 // Tables smaller than the domain (grid.h): with grid_buckets = 64 the 2D grid has 8 x 8 buckets
