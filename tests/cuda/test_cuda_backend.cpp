@@ -408,9 +408,9 @@ TEST(CudaParity, VariableSupportAndShockStages) {
   stage_parity(s, 150, 4, "dry-bed dam break, fixed support and shock term");
 }
 
-// The variable support's 2D passes with one thread per particle, which run from 2M 2D slots on
-// (cuda_backend.cu: kThread2DFrom), forced here on the dam break: every stage from the CPU's
-// inputs, as with the groups.
+// The variable support's 2D passes with one thread per particle (SWSPH_CUDA_THREAD_2D=1; by
+// count from cuda_backend.cu's kThread2DFrom), forced here on the dam break and a splash basin:
+// every stage from the CPU's inputs, as with the groups.
 TEST(CudaParity, OneThreadPerParticlePasses) {
   REQUIRE_GPU();
   Scene s = swsph_test::ritter_channel(0.3f, 0.02f, 2.0f, 0.3f, 0.0f);
