@@ -45,13 +45,19 @@ SWSPH_HD LiveCounters initial_counters(int n2, int n3) {
   return k;
 }
 
+// The rule of every stage that appends particles (spawns, emitters, splits, landings): of
+// `wanted` new ones after the `count` live ones, those that fit the arrays' `capacity`.
+SWSPH_HD int accepted_in_room(int count, int wanted, int capacity) {
+  const int room = capacity - count;
+  return wanted < room ? wanted : room;
+}
+
 // ---- spawning (docs/paper.md §3) ----
 // A step's candidates, ranked in 2D-particle order (slot = exclusive scan of the spawn flags),
 // are appended at [n3, n3 + accepted): the first `accepted` of `wanted` fit the capacity, the
 // rest of the step's spawns are refused and counted.
 SWSPH_HD int spawns_accepted(const LiveCounters& k, int wanted, int capacity) {
-  const int room = capacity - k.n3;
-  return wanted < room ? wanted : room;
+  return accepted_in_room(k.n3, wanted, capacity);
 }
 SWSPH_HD bool spawn_slot_accepted(int slot, int accepted) { return slot < accepted; }
 SWSPH_HD int spawn_index(const LiveCounters& k, int slot) { return k.n3 + slot; }
@@ -69,8 +75,7 @@ SWSPH_HD void commit_spawns(LiveCounters& k, int wanted, int accepted) {
 // flags), append their second halves at [n2, n2 + accepted) with the next ids: the first
 // `accepted` of `wanted` fit the 2D capacity, the rest are refused this step and counted.
 SWSPH_HD int splits_accepted(const LiveCounters& k, int wanted, int capacity_2d) {
-  const int room = capacity_2d - k.n2;
-  return wanted < room ? wanted : room;
+  return accepted_in_room(k.n2, wanted, capacity_2d);
 }
 SWSPH_HD int split_index(const LiveCounters& k, int slot) { return k.n2 + slot; }
 SWSPH_HD int split_id(const LiveCounters& k, int slot) { return k.next_id + slot; }
@@ -105,8 +110,7 @@ SWSPH_HD void count_source_mass(double& added, double& removed, float dm) {
 // kept ones, and are counted.
 // n2: the 2D particles before the step's landings.
 SWSPH_HD int landings_accepted(int n2, int wanted, int capacity_2d) {
-  const int room = capacity_2d - n2;
-  return wanted < room ? wanted : room;
+  return accepted_in_room(n2, wanted, capacity_2d);
 }
 // The refused landings before k (land_before counts accepted and refused alike).
 SWSPH_HD int refused_before(int land_before, int accepted) {

@@ -90,7 +90,7 @@ void CpuBackend::split_2d() {
 #pragma omp parallel for schedule(static) if (n > kSerialBelow)
   for (int i = 0; i < n; ++i) {
     const int slot = spawn_slot_[size_t(i)];
-    if (!spawn_flag_[size_t(i)] || slot >= accepted) continue;
+    if (!spawn_flag_[size_t(i)] || !spawn_slot_accepted(slot, accepted)) continue;
     ::swsph::split_2d(all, i, split_index(counters_, slot), split_direction_2d(f, g, gb, b, i),
              split_id(counters_, slot));
   }

@@ -128,10 +128,8 @@ __global__ void k_bucket_reach(GridView2D g, const float* __restrict__ support, 
 // registers (reduce.h: RotatingLaneSum), so the sums are the CPU's to the bit. At millions of
 // particles one thread per particle fills the GPU as well as a group does, with none of the
 // group's rounds: at 4.2M 2D particles (scale_4m, H100) the step ran 1.44x faster (87.6 against
-// 60.8 steps/s). SWSPH_CUDA_THREAD_2D=1 or 0 forces either; by default they run from
-// kThread2DFrom 2D slots on, 0 (never) until CudaParity.OneThreadPerParticlePasses has run on a
-// GPU (then 1 << 21; docs/cuda.md).
-constexpr int kThread2DFrom = 0;
+// 60.8 steps/s). A switch (SWSPH_CUDA_THREAD_2D=1) until CudaParity.OneThreadPerParticlePasses
+// has run on a GPU; then a rule by the 2D count (docs/cuda.md).
 struct ThreadNeighbors2D : GridNeighbors2D {
   using GridNeighbors2D::within;
   template <class Hit, class F>
@@ -261,7 +259,7 @@ CudaBackend::CudaBackend(const CudaOptions& opt) {
     own_stream_ = true;
   }
   graph_on_ = opt.graph && !env_flag_off("SWSPH_CUDA_GRAPH");
-  if (const char* v = std::getenv("SWSPH_CUDA_THREAD_2D")) thread_2d_forced_ = std::strcmp(v, "1") == 0;
+  if (const char* v = std::getenv("SWSPH_CUDA_THREAD_2D")) thread_2d_ = std::strcmp(v, "1") == 0;
   side_on_ = graph_on_;  // with plain stream launches everything stays in order on one stream
   if (side_on_) SWSPH_CUDA(cudaStreamCreateWithFlags(&side_, cudaStreamNonBlocking));
   for (cudaEvent_t& e : ev_side_) SWSPH_CUDA(cudaEventCreateWithFlags(&e, cudaEventDisableTiming));
@@ -406,7 +404,6 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   n2_ = int(s.x2.size());
   cap2_ = s.capacity_2d;
   grow2_ = cap2_ > n2_;
-  thread_2d_ = thread_2d_forced_ >= 0 ? thread_2d_forced_ == 1 : kThread2DFrom > 0 && cap2_ >= kThread2DFrom;
   const size_t n2 = size_t(cap2_);
   {
     CountBytes count(&bytes_2d);

@@ -188,9 +188,8 @@ class CudaBackend final : public Backend {
   DeviceArray<unsigned char> cub_temp_side_;
   bool graph_on_ = true;
   // the variable support's 2D density and force passes with one thread per particle
-  // (SWSPH_CUDA_THREAD_2D=1 or 0 forces either; by count from kThread2DFrom; cuda_backend.cu)
+  // (SWSPH_CUDA_THREAD_2D=1; cuda_backend.cu)
   bool thread_2d_ = false;
-  int thread_2d_forced_ = -1;  // -1: by the 2D capacity
   bool capturing_ = false;
   int device_ = 0;
 

@@ -78,7 +78,7 @@ __global__ void k_split_append(Fluid2D f, GridView2D g, GridView2D gb, Boundary2
   if (i >= n || !flag[i]) return;
   const LiveCounters k = kc->live;
   const int s = slot[i];
-  if (s >= splits_accepted(k, slot[n - 1] + flag[n - 1], n)) return;
+  if (!spawn_slot_accepted(s, splits_accepted(k, slot[n - 1] + flag[n - 1], n))) return;
   ::swsph::split_2d(f, i, split_index(k, s), split_direction_2d(f, g, gb, b, i), split_id(k, s));
 }
 

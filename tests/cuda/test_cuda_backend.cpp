@@ -408,8 +408,8 @@ TEST(CudaParity, VariableSupportAndShockStages) {
   stage_parity(s, 150, 4, "dry-bed dam break, fixed support and shock term");
 }
 
-// The variable support's 2D passes with one thread per particle (SWSPH_CUDA_THREAD_2D=1; by
-// count from cuda_backend.cu's kThread2DFrom), forced here on the dam break and a splash basin:
+// The variable support's 2D passes with one thread per particle (SWSPH_CUDA_THREAD_2D=1),
+// forced here on the dam break and a splash basin:
 // every stage from the CPU's inputs, as with the groups.
 TEST(CudaParity, OneThreadPerParticlePasses) {
   REQUIRE_GPU();
