@@ -101,6 +101,17 @@ inline float pbf_lattice_grad2(float s, float R, int spiky_gradient) {
   return float(g2 / (wsum * wsum));
 }
 
+// The walk behind every backend's neighbour list of the PBF passes: f(j, rank) for the
+// particles j != i within R of p[i], in grid.h's cell order (ranks 0, 1, ...). Returns their count.
+template <class F>
+SWSPH_HD int pbf_list_walk(const GridView3D& grid, const Vec3* p, int i, float R, F&& f) {
+  int n = 0;
+  for_each_neighbor(grid, p, p[i], R, [&](int j, Vec3, float) {
+    if (j != i) f(j, n++);
+  });
+  return n;
+}
+
 // Calls f(k, j, d, r2, g) for the neighbours j with 0 < r2 = |d|^2 < R^2, d = p_i - p_j, k the
 // rank of j in the visitor's sequence (reduce.h), and g the gradient factor: read from `gfac`
 // when given (one entry per visited neighbour, as the density and vorticity passes write them),

@@ -74,27 +74,10 @@ void CpuBackend::build_grid_3d() {
   build_neighbors_3d();
 }
 
-namespace {
-// Neighbour search over the sorted grid, in the cell order of grid.h. Calls f(j) for j != i
-// within R.
-template <class F>
-void grid_cells(const GridView3D& gv, const Vec3* p, int i, float R2, F&& f) {
-  const Vec3 pi = p[i];
-  for_each_cell(gv.g, neighbor_block(gv.g, pi), [&](int c) {
-    const int e = gv.cell_end[c];
-    for (int j = gv.cell_start[c]; j < e; ++j) {
-      if (j == i) continue;
-      if (length2(pi - p[j]) < R2) f(j);
-    }
-  });
-}
-}  // namespace
-
 void CpuBackend::build_neighbors_3d() {
   const int n = counters_.n3;
   const GridView3D gv = grid3d_view();
   const Vec3* p = f3_.p.data();
-  const float R2 = c_.support_3d * c_.support_3d;
   if (nb_count3_.size() < size_t(n)) nb_count3_.resize(size_t(n));
   if (nb_start3_.size() < size_t(n) + 1) nb_start3_.resize(size_t(n) + 1);
   int* count = nb_count3_.data();
@@ -109,10 +92,8 @@ void CpuBackend::build_neighbors_3d() {
 #pragma omp parallel for schedule(static) reduction(max : most) if (n >= kParallelMinNeighbors)
     for (int i = 0; i < n; ++i) {
       int* l = rows + size_t(i) * stride;
-      int k = 0;
-      grid_cells(gv, p, i, R2, [&](int j) {
-        if (size_t(k) < stride) l[k] = j;
-        ++k;
+      const int k = pbf_list_walk(gv, p, i, c_.support_3d, [&](int j, int rank) {
+        if (size_t(rank) < stride) l[rank] = j;
       });
       count[i] = k;
       most = std::max(most, k);

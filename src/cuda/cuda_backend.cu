@@ -260,6 +260,7 @@ CudaBackend::CudaBackend(const CudaOptions& opt) {
   }
   graph_on_ = opt.graph && !env_flag_off("SWSPH_CUDA_GRAPH");
   if (const char* v = std::getenv("SWSPH_CUDA_THREAD_2D")) thread_2d_ = std::strcmp(v, "1") == 0;
+  if (const char* v = std::getenv("SWSPH_CUDA_THREAD_3D")) thread_3d_ = std::strcmp(v, "1") == 0;
   side_on_ = graph_on_;  // with plain stream launches everything stays in order on one stream
   if (side_on_) SWSPH_CUDA(cudaStreamCreateWithFlags(&side_, cudaStreamNonBlocking));
   for (cudaEvent_t& e : ev_side_) SWSPH_CUDA(cudaEventCreateWithFlags(&e, cudaEventDisableTiming));

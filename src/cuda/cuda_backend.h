@@ -190,6 +190,9 @@ class CudaBackend final : public Backend {
   // the variable support's 2D density and force passes with one thread per particle
   // (SWSPH_CUDA_THREAD_2D=1; cuda_backend.cu)
   bool thread_2d_ = false;
+  // one thread per particle in the 3D neighbour passes (SWSPH_CUDA_THREAD_3D=1;
+  // cuda_backend_pbf.cu), else a group of kSumLanes
+  bool thread_3d_ = false;
   bool capturing_ = false;
   int device_ = 0;
 

@@ -4,11 +4,15 @@
 // walks the sorted grid over a copy p0 of those same positions, which gives exactly the CPU
 // list's candidates in its order (cells in z, y, x order, ascending index within a cell,
 // |p0_i - p0_j| < R); every pbf.h function re-tests the distance on the current p. The first
-// pass of a step that needs neighbours records them while it walks (RecordingNeighbors) into a
-// row-major list of up to kListK per particle; later passes read the list (ListNeighbors). A
-// particle with more neighbours than kListK walks the grid again in every pass: slower, never
-// wrong, nothing overflows. Each neighbour kernel gives a particle a group of G threads
-// (cuda_group.cuh) that split its neighbours and sum with warp shuffles.
+// pass of a step that needs neighbours records them while it walks (the visitors' kRecord) into a
+// list of up to kListK per particle; later passes read the list. A particle
+// with more neighbours than kListK walks the grid again in every pass: slower, never wrong,
+// nothing overflows. Each neighbour kernel gives a particle either a group of G threads
+// (cuda_group.cuh) that split its neighbours and sum with warp shuffles, the list row-major
+// (idx[i * K + k], a group's lanes read neighbouring entries), or one thread that walks them
+// in order and keeps LaneSum's partition in registers (reduce.h: RotatingLaneSum), the list
+// column-major (idx[k * cap + i], neighbouring threads read neighbouring entries). Both give the
+// CPU's sums to the bit; the backend picks one for all the 3D passes of a scene (thread_3d_).
 //
 // Kernels run over the capacity and read the live count from device memory.
 #include <cub/device/device_radix_sort.cuh>
@@ -47,46 +51,66 @@ __device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3*
       own);
 }
 
-// The first neighbour pass of a step walks the cells and records the neighbours: the lane
-// that owns rank k writes slot k of particle i's row (up to kListK, row-major idx[i * K + k]);
-// the count is always the true one.
-struct RecordingNeighbors {
+// What the neighbour visitors of a pass need (the step's grid over p0 and its list).
+struct PbfListArgs {
   GridView3D grid;
-  const Vec3* pos;  // p0
+  const Vec3* p0;
   float R;
   int* cnt;
   int* idx;
   int K;
+};
+
+// A group per particle. The first neighbour pass of a step (kRecord) walks the cells and
+// records the neighbours: the lane that owns rank k writes slot k of particle i's row (up to K,
+// row-major idx[i * K + k]); the count is always the true one. Later passes read entries lane,
+// lane + G, ... of the row; a particle with more than K neighbours walks the cells again (the
+// same ranks): slower, never wrong.
+template <bool kRecord>
+struct GroupNeighbors3D {
+  PbfListArgs a;
   cuda::GroupIndex t;
   template <class F>
   __device__ void operator()(int i, F&& f) const {
-    const int n = walk_cells_3d(grid, pos, R, i, t, [&](int j, int k) {
-      if (k < K) idx[size_t(i) * K + k] = j;
-      f(j);
-    });
-    if (t.lane == 0) cnt[i] = n;
+    if (kRecord) {
+      const int n = walk_cells_3d(a.grid, a.p0, a.R, i, t, [&](int j, int k) {
+        if (k < a.K) a.idx[size_t(i) * a.K + k] = j;
+        f(j);
+      });
+      if (t.lane == 0) a.cnt[i] = n;
+      return;
+    }
+    const int n = a.cnt[i];
+    if (n > a.K) {
+      walk_cells_3d(a.grid, a.p0, a.R, i, t, [&](int j, int) { f(j); });
+      return;
+    }
+    const int* row = a.idx + size_t(i) * a.K;
+    for (int k = t.lane; k < n; k += G) f(row[k]);
   }
 };
 
-// Later passes: entries lane, lane + G, ... of the recorded row; a particle with more than K
-// neighbours walks the cells again (the same ranks): slower, never wrong.
-struct ListNeighbors {
-  GridView3D grid;
-  const Vec3* pos;  // p0
-  float R;
-  const int* cnt;
-  const int* idx;
-  int K;
-  cuda::GroupIndex t;
+// One thread per particle: the CPU's walk (pbf_list_walk over p0), recording the neighbours
+// column-major (idx[k * cap + i]) when kRecord, else reading them back.
+template <bool kRecord>
+struct ThreadNeighbors3D {
+  PbfListArgs a;
+  int cap;  // the column length
   template <class F>
   __device__ void operator()(int i, F&& f) const {
-    const int n = cnt[i];
-    if (n > K) {
-      walk_cells_3d(grid, pos, R, i, t, [&](int j, int) { f(j); });
+    if (kRecord) {
+      a.cnt[i] = pbf_list_walk(a.grid, a.p0, i, a.R, [&](int j, int k) {
+        if (k < a.K) a.idx[size_t(k) * cap + i] = j;
+        f(j);
+      });
       return;
     }
-    const int* row = idx + size_t(i) * K;
-    for (int k = t.lane; k < n; k += G) f(row[k]);
+    const int n = a.cnt[i];
+    if (n > a.K) {
+      pbf_list_walk(a.grid, a.p0, i, a.R, [&](int j, int) { f(j); });
+      return;
+    }
+    for (int k = 0; k < n; ++k) f(a.idx[size_t(k) * cap + i]);
   }
 };
 
@@ -137,37 +161,53 @@ __global__ void k_gather_3d(Fluid3D s, Fluid3D d, Vec3* p0, const int* __restric
   cuda::mark_cell_range(keys, k, s.capacity, cs, ce);
 }
 
-// What the neighbour visitors of a pass need (the step's grid over p0 and its list).
-struct PbfListArgs {
-  GridView3D grid;
-  const Vec3* p0;
-  float R;
-  int* cnt;
-  int* idx;
-  int K;
+// Who works on a particle in a neighbour pass: PassGroup (G threads) or PassThread (one). item()
+// is the particle, writer() the thread that stores the results, sum() the summing policy,
+// nb<kRecord>(a) the neighbour visitor (recording the list in the step's first pass).
+struct PassGroup {
+  cuda::GroupIndex t = cuda::group_index<G>();
+  __device__ int item() const { return t.item; }
+  __device__ bool writer() const { return t.lane == 0; }
+  __device__ cuda::GroupSum<G> sum() const { return {t.mask}; }
+  template <bool kRecord>
+  __device__ GroupNeighbors3D<kRecord> nb(const PbfListArgs& a) const {
+    return {a, t};
+  }
 };
-__device__ __forceinline__ ListNeighbors list_nb(const PbfListArgs& a, const cuda::GroupIndex& t) {
-  return {a.grid, a.p0, a.R, a.cnt, a.idx, a.K, t};
+struct PassThread {
+  int i = blockIdx.x * blockDim.x + threadIdx.x;
+  int cap;  // the 3D capacity (the list's column length)
+  __device__ int item() const { return i; }
+  __device__ bool writer() const { return true; }
+  __device__ RotatingLaneSum<G> sum() const { return {}; }
+  template <bool kRecord>
+  __device__ ThreadNeighbors3D<kRecord> nb(const PbfListArgs& a) const {
+    return {a, cap};
+  }
+};
+template <class Pass>
+__device__ __forceinline__ Pass pass_of(const Fluid3D& f);
+template <>
+__device__ __forceinline__ PassGroup pass_of<PassGroup>(const Fluid3D&) {
+  return {};
 }
-__device__ __forceinline__ RecordingNeighbors recording_nb(const PbfListArgs& a,
-                                                           const cuda::GroupIndex& t) {
-  return {a.grid, a.p0, a.R, a.cnt, a.idx, a.K, t};
+template <>
+__device__ __forceinline__ PassThread pass_of<PassThread>(const Fluid3D& f) {
+  PassThread w;
+  w.cap = f.capacity;
+  return w;
 }
 
 // Density and lambda; the step's first neighbour pass records the list on the way.
-template <bool kRecord>
+template <bool kRecord, class Pass>
 __global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                                      const DeviceCounters* __restrict__ kc, Vec3* bgrad) {
-  const cuda::GroupIndex t = cuda::group_index<G>();
-  const int i = t.item;
+  const Pass w = pass_of<Pass>(f);
+  const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
-  const cuda::GroupSum<G> sum{t.mask};
-  PbfDensityLambda r;
-  if (kRecord)
-    r = pbf_density_lambda(*cp, f.p, i, recording_nb(la, t), nullptr, sum);
-  else
-    r = pbf_density_lambda(*cp, f.p, i, list_nb(la, t), nullptr, sum);
-  if (t.lane != 0) return;
+  const PbfDensityLambda r =
+      pbf_density_lambda(*cp, f.p, i, w.template nb<kRecord>(la), nullptr, w.sum());
+  if (!w.writer()) return;
   f.rho[i] = r.rho;
   f.lambda[i] = r.lambda;
   bgrad[i] = r.bgrad;
@@ -175,17 +215,17 @@ __global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f,
 
 // Correction and collision in one pass: the corrected position goes to the dp buffer (the CPU's
 // dp_i then p_i = collide(p_i + dp_i)), and the host swaps the p and dp views afterwards.
+template <class Pass>
 __global__ void k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                               const DeviceCounters* __restrict__ kc,
                               const Vec3* __restrict__ bgrad, BodyShare* bodies_out) {
-  const cuda::GroupIndex t = cuda::group_index<G>();
-  const int i = t.item;
+  const Pass w = pass_of<Pass>(f);
+  const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
-  const Vec3 dp = pbf_correction(c, f.p, f.lambda, bgrad[i], i, list_nb(la, t), nullptr,
-                                 cuda::GroupSum<G>{t.mask});
+  const Vec3 dp = pbf_correction(c, f.p, f.lambda, bgrad[i], i, w.template nb<false>(la), nullptr, w.sum());
   const cuda::ImpactAtomics hits{*c.bodies, c.mass_3d, c.params.dt, bodies_out};
-  if (t.lane == 0) f.dp[i] = pbf_collide(c, f.p[i] + dp, f.x[i], nullptr, 0.0f, hits);
+  if (w.writer()) f.dp[i] = pbf_collide(c, f.p[i] + dp, f.x[i], nullptr, 0.0f, hits);
 }
 
 __global__ void k_pbf_velocity(const SimConst* __restrict__ cp, Fluid3D f,
@@ -195,37 +235,46 @@ __global__ void k_pbf_velocity(const SimConst* __restrict__ cp, Fluid3D f,
   f.v[i] = pbf_velocity(*cp, f.x[i], f.p[i], f.v[i]);
 }
 
-template <bool kRecord>
+template <bool kRecord, class Pass>
 __global__ void k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                                 const DeviceCounters* __restrict__ kc) {
-  const cuda::GroupIndex t = cuda::group_index<G>();
-  const int i = t.item;
+  const Pass w = pass_of<Pass>(f);
+  const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
-  const cuda::GroupSum<G> sum{t.mask};
-  PbfVortXsph r;
-  if (kRecord)
-    r = pbf_vorticity_xsph(c, f.p, f.v, i, recording_nb(la, t), nullptr, sum);
-  else
-    r = pbf_vorticity_xsph(c, f.p, f.v, i, list_nb(la, t), nullptr, sum);
-  if (t.lane != 0) return;
+  const PbfVortXsph r =
+      pbf_vorticity_xsph(c, f.p, f.v, i, w.template nb<kRecord>(la), nullptr, w.sum());
+  if (!w.writer()) return;
   f.omega[i] = r.omega;
   f.dp[i] = c.params.xsph_c * r.xsph;  // dv, as on the CPU
 }
 
+template <class Pass>
 __global__ void k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                             const DeviceCounters* __restrict__ kc) {
-  const cuda::GroupIndex t = cuda::group_index<G>();
-  const int i = t.item;
+  const Pass w = pass_of<Pass>(f);
+  const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
   Vec3 d = f.dp[i];
   if (c.params.vorticity_eps > 0.0f)  // uniform: the whole group walks or none
-    d += c.params.dt * pbf_vorticity_accel(c, f.p, f.omega, i, list_nb(la, t), nullptr, nullptr,
-                                    cuda::GroupSum<G>{t.mask});
-  if (t.lane != 0) return;
+    d += c.params.dt * pbf_vorticity_accel(c, f.p, f.omega, i, w.template nb<false>(la), nullptr, nullptr,
+                                           w.sum());
+  if (!w.writer()) return;
   f.v[i] += d;
   f.x[i] = f.p[i];
+}
+
+// Launches a neighbour pass over the 3D capacity: by_thread with one thread a particle, else
+// by_group with a group of G (the same kernel with PassThread or PassGroup).
+template <class... P, class... A>
+void launch_pass3(bool thread, void (*by_thread)(P...), void (*by_group)(P...), int cap,
+                  cudaStream_t stream, A&&... args) {
+  if (thread)
+    by_thread<<<cuda::blocks_for(cap), cuda::kBlock, 0, stream>>>(std::forward<A>(args)...);
+  else
+    by_group<<<cuda::blocks_for(long(cap) * G, cuda::kGroupBlock), cuda::kGroupBlock, 0,
+               stream>>>(std::forward<A>(args)...);
 }
 
 }  // namespace
@@ -270,14 +319,18 @@ void CudaBackend::pbf_iterate() {
   const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.support_3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
   // the first neighbour pass of the step records the list
   if (!list_ready_)
-    SWSPH_LAUNCH_GROUP(k_pbf_density_lambda<true>, cap3_, c_d_.get(), f3_[cur3_], la,
-                       counters_d_.get(), bgrad3_.get());
+    launch_pass3(thread_3d_, k_pbf_density_lambda<true, PassThread>,
+                 k_pbf_density_lambda<true, PassGroup>, cap3_, stream_, c_d_.get(), f3_[cur3_],
+                 la, counters_d_.get(), bgrad3_.get());
   else
-    SWSPH_LAUNCH_GROUP(k_pbf_density_lambda<false>, cap3_, c_d_.get(), f3_[cur3_], la,
-                       counters_d_.get(), bgrad3_.get());
+    launch_pass3(thread_3d_, k_pbf_density_lambda<false, PassThread>,
+                 k_pbf_density_lambda<false, PassGroup>, cap3_, stream_, c_d_.get(), f3_[cur3_],
+                 la, counters_d_.get(), bgrad3_.get());
+  check_launch("launch of k_pbf_density_lambda");
   list_ready_ = true;
-  SWSPH_LAUNCH_GROUP(k_pbf_correct, cap3_, c_d_.get(), f3_[cur3_], la, counters_d_.get(),
-                     bgrad3_.get(), body_out_d_.get());
+  launch_pass3(thread_3d_, k_pbf_correct<PassThread>, k_pbf_correct<PassGroup>, cap3_, stream_,
+               c_d_.get(), f3_[cur3_], la, counters_d_.get(), bgrad3_.get(), body_out_d_.get());
+  check_launch("launch of k_pbf_correct");
   swap_p_dp(cur3_);
 }
 
@@ -286,13 +339,17 @@ void CudaBackend::pbf_finalize() {
   const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.support_3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
   SWSPH_LAUNCH3(k_pbf_velocity, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
   if (!list_ready_)
-    SWSPH_LAUNCH_GROUP(k_pbf_vort_xsph<true>, cap3_, c_d_.get(), f3_[cur3_], la,
-                       counters_d_.get());
+    launch_pass3(thread_3d_, k_pbf_vort_xsph<true, PassThread>, k_pbf_vort_xsph<true, PassGroup>,
+                 cap3_, stream_, c_d_.get(), f3_[cur3_], la, counters_d_.get());
   else
-    SWSPH_LAUNCH_GROUP(k_pbf_vort_xsph<false>, cap3_, c_d_.get(), f3_[cur3_], la,
-                       counters_d_.get());
+    launch_pass3(thread_3d_, k_pbf_vort_xsph<false, PassThread>,
+                 k_pbf_vort_xsph<false, PassGroup>, cap3_, stream_, c_d_.get(), f3_[cur3_], la,
+                 counters_d_.get());
+  check_launch("launch of k_pbf_vort_xsph");
   list_ready_ = true;
-  SWSPH_LAUNCH_GROUP(k_pbf_apply, cap3_, c_d_.get(), f3_[cur3_], la, counters_d_.get());
+  launch_pass3(thread_3d_, k_pbf_apply<PassThread>, k_pbf_apply<PassGroup>, cap3_, stream_,
+               c_d_.get(), f3_[cur3_], la, counters_d_.get());
+  check_launch("launch of k_pbf_apply");
 }
 
 }  // namespace swsph

@@ -363,6 +363,20 @@ TEST(CudaErrors, FailedCallBecomesErrorNamingTheCall) {
 
 // ---- GPU: stage parity ----
 
+// An excerpt of scenes/scale_4m.json at its spacings: a 6 m pool with a 0.6 m cube of 3D water
+// dropped into it, tables of 4096 buckets.
+Scene scale_excerpt() {
+  Scene s = load_scene(swsph_test::scene_path("scale_4m.json"));
+  s.domain_max = {6.0f, 8.5f, 6.0f};
+  s.water_2d[0].max_x = 6.0f;
+  s.water_2d[0].max_z = 6.0f;
+  s.water_3d[0].min = {2.7f, 1.0f, 2.7f};
+  s.water_3d[0].max = {3.3f, 1.6f, 3.3f};
+  s.params.max_particles_3d = 20000;
+  s.params.grid_buckets = 4096;
+  return s;
+}
+
 TEST(CudaParity, EveryStageMatchesCpuFlatTerrain) {
   REQUIRE_GPU();
   stage_parity(splash_basin(false), 40, 6, "flat splash basin");
@@ -408,19 +422,29 @@ TEST(CudaParity, VariableSupportAndShockStages) {
   stage_parity(s, 150, 4, "dry-bed dam break, fixed support and shock term");
 }
 
-// The variable support's 2D passes with one thread per particle (SWSPH_CUDA_THREAD_2D=1),
-// forced here on the dam break and a splash basin:
-// every stage from the CPU's inputs, as with the groups.
+// The one-thread neighbour passes, forced here: the variable support's 2D passes
+// (SWSPH_CUDA_THREAD_2D=1) and the 3D PBF passes with their column-major list
+// (SWSPH_CUDA_THREAD_3D=1), on the dam break, a splash basin (spawns, vorticity and XSPH) and
+// the scale excerpt: every stage from the CPU's inputs, as with the groups.
 TEST(CudaParity, OneThreadPerParticlePasses) {
   REQUIRE_GPU();
   Scene s = swsph_test::ritter_channel(0.3f, 0.02f, 2.0f, 0.3f, 0.0f);
   s.params.dt = 0.002f;
   struct Forced {  // the backends made while it lives take the one-thread passes
-    Forced() { setenv("SWSPH_CUDA_THREAD_2D", "1", 1); }
-    ~Forced() { unsetenv("SWSPH_CUDA_THREAD_2D"); }
+    Forced() {
+      setenv("SWSPH_CUDA_THREAD_2D", "1", 1);
+      setenv("SWSPH_CUDA_THREAD_3D", "1", 1);
+    }
+    ~Forced() {
+      unsetenv("SWSPH_CUDA_THREAD_2D");
+      unsetenv("SWSPH_CUDA_THREAD_3D");
+    }
   } forced;
   stage_parity(s, 150, 4, "dry-bed dam break, one thread per particle");
   stage_parity(splash_basin(false), 40, 6, "flat splash basin, one thread per particle");
+  stage_parity(splash_basin(false), 40, 6, "flat splash basin, one thread per particle", false,
+               1e-3);
+  stage_parity(scale_excerpt(), 30, 3, "scale_4m excerpt, one thread per particle");
 }
 
 // Tables smaller than the domain (grid.h): with grid_buckets = 64 the 2D grid has 8 x 8 buckets
@@ -434,19 +458,10 @@ TEST(CudaParity, SharedBucketsEveryStage) {
   stage_parity(s, 40, 6, "flat splash basin, 64-bucket tables", false, 1e-3);
 }
 
-// An excerpt of scenes/scale_4m.json at its spacings: a 6 m pool with a 0.6 m cube of 3D water
-// dropped into it, tables of 4096 buckets (the 3D domain has 60 x 85 x 60 cells).
+// The scale excerpt (the 3D domain has 60 x 85 x 60 cells in 4096 buckets): every stage.
 TEST(CudaParity, ScaleSceneExcerpt) {
   REQUIRE_GPU();
-  Scene s = load_scene(swsph_test::scene_path("scale_4m.json"));
-  s.domain_max = {6.0f, 8.5f, 6.0f};
-  s.water_2d[0].max_x = 6.0f;
-  s.water_2d[0].max_z = 6.0f;
-  s.water_3d[0].min = {2.7f, 1.0f, 2.7f};
-  s.water_3d[0].max = {3.3f, 1.6f, 3.3f};
-  s.params.max_particles_3d = 20000;
-  s.params.grid_buckets = 4096;
-  stage_parity(s, 30, 3, "scale_4m excerpt, 4096-bucket tables");
+  stage_parity(scale_excerpt(), 30, 3, "scale_4m excerpt, 4096-bucket tables");
 }
 
 // Without re-synchronisation the GPU must stay with the CPU over several steps: bitwise on flat
