@@ -228,6 +228,14 @@ __global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f, Devic
   if (removed != 0.0) atomicAdd(&kc->live.mass_removed_2d, removed);
 }
 
+// 1 or 0 where the variable is set to 1 or 0, else -1.
+int env_switch(const char* name) {
+  const char* v = std::getenv(name);
+  if (!v) return -1;
+  if (std::strcmp(v, "1") == 0) return 1;
+  return std::strcmp(v, "0") == 0 ? 0 : -1;
+}
+
 bool env_flag_off(const char* name) {
   const char* v = std::getenv(name);
   return v && (std::strcmp(v, "0") == 0 || std::strcmp(v, "off") == 0 ||
@@ -259,8 +267,8 @@ CudaBackend::CudaBackend(const CudaOptions& opt) {
     own_stream_ = true;
   }
   graph_on_ = opt.graph && !env_flag_off("SWSPH_CUDA_GRAPH");
-  if (const char* v = std::getenv("SWSPH_CUDA_THREAD_2D")) thread_2d_ = std::strcmp(v, "1") == 0;
-  if (const char* v = std::getenv("SWSPH_CUDA_THREAD_3D")) thread_3d_ = std::strcmp(v, "1") == 0;
+  force_thread_2d_ = env_switch("SWSPH_CUDA_THREAD_2D");
+  force_thread_3d_ = env_switch("SWSPH_CUDA_THREAD_3D");
   side_on_ = graph_on_;  // with plain stream launches everything stays in order on one stream
   if (side_on_) SWSPH_CUDA(cudaStreamCreateWithFlags(&side_, cudaStreamNonBlocking));
   for (cudaEvent_t& e : ev_side_) SWSPH_CUDA(cudaEventCreateWithFlags(&e, cudaEventDisableTiming));
@@ -455,6 +463,8 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
 
   // 3D fluid at capacity, two buffer sets
   cap3_ = c_.params.max_particles_3d;
+  thread_2d_ = force_thread_2d_ >= 0 ? force_thread_2d_ == 1 : cap2_ >= kThread2DFrom;
+  thread_3d_ = force_thread_3d_ >= 0 ? force_thread_3d_ == 1 : cap3_ >= kThread3DFrom;
   const size_t cap = size_t(cap3_);
   {
     CountBytes count(&bytes_3d);

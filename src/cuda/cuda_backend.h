@@ -79,6 +79,7 @@ struct DeviceCounters {
   int n3_built;    // 3D particles at the last 3D grid build (their cells are cleared next time)
   int n2_step;     // the 2D particles of this step (live.n2 at its 2D sort; Fluid2D::n_step)
   int n2_landing;  // where this step's landings append: live.n2 after its splits (k_delete_flags)
+  unsigned ticket;  // blocks done of the kernel running cuda::last_block (0 between kernels)
 };
 
 struct CudaOptions {
@@ -187,11 +188,14 @@ class CudaBackend final : public Backend {
   cudaEvent_t ev_join_ = nullptr;
   DeviceArray<unsigned char> cub_temp_side_;
   bool graph_on_ = true;
-  // the variable support's 2D density and force passes with one thread per particle
-  // (SWSPH_CUDA_THREAD_2D=1; cuda_backend.cu)
+  // One thread per particle, else a group of kSumLanes, in the variable support's 2D density
+  // and force passes (cuda_backend.cu) and in the 3D neighbour passes (cuda_backend_pbf.cu):
+  // chosen at upload by the capacities (kThread2DFrom, kThread3DFrom), or forced by
+  // SWSPH_CUDA_THREAD_2D / SWSPH_CUDA_THREAD_3D = 1 or 0 (force_*: -1 where not set).
+  static constexpr long kThread2DFrom = 2000000;
+  static constexpr long kThread3DFrom = 1000000;
+  int force_thread_2d_ = -1, force_thread_3d_ = -1;
   bool thread_2d_ = false;
-  // one thread per particle in the 3D neighbour passes (SWSPH_CUDA_THREAD_3D=1;
-  // cuda_backend_pbf.cu), else a group of kSumLanes
   bool thread_3d_ = false;
   bool capturing_ = false;
   int device_ = 0;

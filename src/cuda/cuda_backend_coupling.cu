@@ -36,26 +36,25 @@ __global__ void k_spawn_candidates(const SimConst* __restrict__ cp, GridView2D g
   }
 }
 
-// Appends the accepted spawns at [n3, n3 + accepted) (bookkeeping.h); the counts are committed
-// by the next kernel (every thread here reads them).
+// Appends the accepted spawns at [n3, n3 + accepted) (bookkeeping.h); the last block commits
+// the counts once every thread has read them (cuda::last_block).
 __global__ void k_spawn_append(const SimConst* __restrict__ cp, Fluid2D f,
                                const int* __restrict__ flag, const int* __restrict__ slot,
                                const Vec3* __restrict__ sx, const Vec3* __restrict__ sv, Fluid3D d,
-                               const DeviceCounters* __restrict__ kc) {
+                               DeviceCounters* kc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   const int n = f.n;
-  if (i >= n || !flag[i]) return;
-  const LiveCounters& k = kc->live;
-  const int s = slot[i];
-  if (!spawn_slot_accepted(s, spawns_accepted(k, slot[n - 1] + flag[n - 1], d.capacity))) return;
-  init_particle_3d(d, spawn_index(k, s), sx[i], sv[i], spawn_id(k, s));
-  if (conserves_mass(*cp)) f.m[i] -= cp->mass_3d;
-}
-
-__global__ void k_spawn_commit(const int* __restrict__ flag, const int* __restrict__ slot, int n,
-                               int capacity, DeviceCounters* kc) {
   const int wanted = slot[n - 1] + flag[n - 1];
-  commit_spawns(kc->live, wanted, spawns_accepted(kc->live, wanted, capacity));
+  if (i < n && flag[i]) {
+    const LiveCounters k = kc->live;
+    const int s = slot[i];
+    if (spawn_slot_accepted(s, spawns_accepted(k, wanted, d.capacity))) {
+      init_particle_3d(d, spawn_index(k, s), sx[i], sv[i], spawn_id(k, s));
+      if (conserves_mass(*cp)) f.m[i] -= cp->mass_3d;
+    }
+  }
+  if (cuda::last_block(&kc->ticket) && threadIdx.x == 0)
+    commit_spawns(kc->live, wanted, spawns_accepted(kc->live, wanted, d.capacity));
 }
 
 // ---- particle splitting (splitting.h) ----
@@ -69,23 +68,22 @@ __global__ void k_split_flags(const SimConst* __restrict__ cp, Fluid2D f, GridVi
 
 // The accepted splits' second halves at [n2, n2 + accepted) (bookkeeping.h); each thread writes
 // its own particle and its slot, and reads only the surface points and supports, which no split
-// writes. The counts are committed by k_split_commit.
+// writes. The last block commits the counts (cuda::last_block).
 __global__ void k_split_append(Fluid2D f, GridView2D g, GridView2D gb, Boundary2D b,
                                const int* __restrict__ flag, const int* __restrict__ slot,
-                               const DeviceCounters* __restrict__ kc) {
+                               DeviceCounters* kc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   const int n = f.n;
-  if (i >= n || !flag[i]) return;
-  const LiveCounters k = kc->live;
-  const int s = slot[i];
-  if (!spawn_slot_accepted(s, splits_accepted(k, slot[n - 1] + flag[n - 1], n))) return;
-  ::swsph::split_2d(f, i, split_index(k, s), split_direction_2d(f, g, gb, b, i), split_id(k, s));
-}
-
-__global__ void k_split_commit(const int* __restrict__ flag, const int* __restrict__ slot, int n,
-                               DeviceCounters* kc) {
   const int wanted = slot[n - 1] + flag[n - 1];
-  commit_splits(kc->live, wanted, splits_accepted(kc->live, wanted, n));
+  if (i < n && flag[i]) {
+    const LiveCounters k = kc->live;
+    const int s = slot[i];
+    if (spawn_slot_accepted(s, splits_accepted(k, wanted, n)))
+      ::swsph::split_2d(f, i, split_index(k, s), split_direction_2d(f, g, gb, b, i),
+                        split_id(k, s));
+  }
+  if (cuda::last_block(&kc->ticket) && threadIdx.x == 0)
+    commit_splits(kc->live, wanted, splits_accepted(kc->live, wanted, n));
 }
 
 // ---- deletion ----
@@ -293,9 +291,6 @@ void CudaBackend::spawn_3d() {
                                            spawn_slot_.get(), cap2_, stream_));
   SWSPH_LAUNCH(k_spawn_append, cap2_, c_d_.get(), f, spawn_flag_.get(), spawn_slot_.get(),
                spawn_x_.get(), spawn_v_.get(), f3_[cur3_], counters_d_.get());
-  k_spawn_commit<<<1, 1, 0, stream_>>>(spawn_flag_.get(), spawn_slot_.get(), cap2_, cap3_,
-                                       counters_d_.get());
-  check_launch("launch of k_spawn_commit");
 }
 
 void CudaBackend::split_2d() {
@@ -308,9 +303,6 @@ void CudaBackend::split_2d() {
                                            spawn_slot_.get(), cap2_, stream_));
   SWSPH_LAUNCH(k_split_append, cap2_, f, grid2d_view(), boundary_grid_view(), boundary_view(),
                spawn_flag_.get(), spawn_slot_.get(), counters_d_.get());
-  k_split_commit<<<1, 1, 0, stream_>>>(spawn_flag_.get(), spawn_slot_.get(), cap2_,
-                                       counters_d_.get());
-  check_launch("launch of k_split_commit");
 }
 
 void CudaBackend::delete_and_couple() {

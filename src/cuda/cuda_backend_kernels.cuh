@@ -33,6 +33,23 @@ __device__ __forceinline__ void mark_cell_range(const unsigned* keys, int k, int
   if (k == n - 1 || keys[k + 1] != key) ce[key] = k + 1;
 }
 
+// Whether this block is the last of its grid to arrive here. Every thread of every block calls
+// it once, after its last read of what the last block then writes (a count's commit, run as the
+// kernel's tail instead of a one-thread kernel after it: one graph node fewer). The ticket is
+// back at 0 when the kernel ends.
+__device__ __forceinline__ bool last_block(unsigned* ticket) {
+  __shared__ bool last;
+  __syncthreads();  // this block's reads are done
+  if (threadIdx.x == 0) {
+    __threadfence();
+    last = atomicAdd(ticket, 1u) == gridDim.x - 1;
+    if (last) *ticket = 0u;
+  }
+  __syncthreads();
+  if (last) __threadfence();  // the other blocks' writes before the tail's reads
+  return last;
+}
+
 // Adds a share to a body's totals (atomics: the totals' last bits depend on the order of the
 // additions, the particles do not).
 __device__ __forceinline__ void atomic_add_share(BodyShare* out, const BodyShare& s) {
