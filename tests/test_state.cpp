@@ -78,6 +78,41 @@ TEST(ParticleState, WrittenBackIntoAFreshBackendContinuesBitForBit) {
   expect_same_state(ea, eb);
 }
 
+// A state read in the middle of a step, after its splits appended particles, and written into a
+// second backend resumes that step exactly: the appended halves join at the next 2D grid build
+// on both (ParticleState::n2_step), so the ghost stage counts the same particles. (Written back
+// as all n2 of the step, the halves' surface points of one step before would count as risen.)
+TEST(ParticleState, WrittenBackMidStepResumesThatStep) {
+  const Scene s = load_scene(swsph_test::scene_path("dam_break_2d.json"));
+  CpuRun a(s), b(s);
+  ASSERT_TRUE(a.plan.splitting && a.plan.ghosts);
+  a.steps(20);
+  long appended = 0;
+  auto copy = [&] {
+    ParticleState st;
+    a.b.read_state(st, StateParts{});
+    b.b.write_state(st);
+  };
+  for (int k = 0; k < 3; ++k) {
+    copy(); a.b.build_grid_2d(); b.b.build_grid_2d();
+    copy(); a.b.boundary_mass_2d(); b.b.boundary_mass_2d();
+    copy(); a.b.density_2d(); b.b.density_2d();
+    copy(); a.b.forces_2d(); b.b.forces_2d();
+    copy(); a.b.integrate_2d(); b.b.integrate_2d();
+    const int before = a.b.live_counters().n2;
+    copy(); a.b.split_2d(); b.b.split_2d();
+    appended += a.b.live_counters().n2 - before;
+    copy(); a.b.ghosts(); b.b.ghosts();
+    ParticleState ea, eb;
+    a.b.read_state(ea, StateParts{});
+    b.b.read_state(eb, StateParts{});
+    EXPECT_EQ(ea.n2_step, eb.n2_step) << "step " << k;
+    expect_same_state(ea, eb);
+  }
+  EXPECT_GT(appended, 0) << "the compared steps split nothing";
+  EXPECT_GT(a.b.live_counters().n_ghosts, 0) << "no ghosts to compare";
+}
+
 TEST(ParticleState, AStateThatDoesNotFitIsRefusedByName) {
   const Scene s = basin();
   CpuRun a(s);
@@ -104,6 +139,9 @@ TEST(ParticleState, AStateThatDoesNotFitIsRefusedByName) {
   ParticleState bmass = st;
   bmass.boundary_mass.pop_back();
   refused(bmass, "boundary");
+  ParticleState step = st;
+  step.n2_step = st.n2 + 1;
+  refused(step, "step's 2D count");
   ParticleState ragged = st;
   ragged.f2.h.pop_back();
   refused(ragged, "length");

@@ -23,6 +23,10 @@ struct StateParts {
 
 struct ParticleState {
   int n2 = 0;                          // 2D particles (f2 arrays hold n2 entries)
+  // The 2D particles of the running step: those before the particles a step's splits and
+  // landings append (which join at the next 2D grid build). -1: all n2 (the state files, a new
+  // state). A state read mid-step and written back so resumes that step exactly.
+  int n2_step = -1;
   Fluid2DArrays<HostVector> f2;
   int n3 = 0;                          // live 3D particles (f3 arrays hold n3 entries)
   Fluid3DArrays<HostVector> f3;

@@ -124,6 +124,7 @@ void CpuBackend::body_forces(BodyShare* out, int count) const {
 void CpuBackend::read_state(ParticleState& o, const StateParts& parts) const {
   const int n2 = counters_.n2, n3 = counters_.n3;
   o.resize(n2, n3, parts.fields_2d, parts.fields_3d);
+  o.n2_step = n2_;
   visit_fields_2d(
       [&](FieldInfo fi, auto& to, const auto& from) {
         if (parts.fields_2d & field_bit(fi.index))
@@ -156,7 +157,7 @@ void CpuBackend::write_state(const ParticleState& s) {
   mb_ = s.boundary_mass;
   std::copy(s.ghosts.begin(), s.ghosts.end(), ghosts_.begin());
   counters_ = s.counters;
-  n2_ = s.n2;
+  n2_ = s.n2_step >= 0 ? s.n2_step : s.n2;
 }
 
 namespace {

@@ -128,8 +128,7 @@ __global__ void k_bucket_reach(GridView2D g, const float* __restrict__ support, 
 // registers (reduce.h: RotatingLaneSum), so the sums are the CPU's to the bit. At millions of
 // particles one thread per particle fills the GPU as well as a group does, with none of the
 // group's rounds: at 4.2M 2D particles (scale_4m, H100) the step ran 1.44x faster (87.6 against
-// 60.8 steps/s). A switch (SWSPH_CUDA_THREAD_2D=1) until CudaParity.OneThreadPerParticlePasses
-// has run on a GPU; then a rule by the 2D count (docs/cuda.md).
+// 60.8 steps/s). The backend takes them from kThread2DFrom 2D slots on (cuda_backend.h).
 struct ThreadNeighbors2D : GridNeighbors2D {
   using GridNeighbors2D::within;
   template <class Hit, class F>
@@ -597,6 +596,10 @@ void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
 
   o.resize(n2, n3, parts.fields_2d, parts.fields_3d);
+  o.n2_step = n2_;  // (on the device where the 2D count can grow)
+  if (grow2_)
+    SWSPH_CUDA(cudaMemcpy(&o.n2_step, &counters_d_.get()->n2_step, sizeof(int),
+                          cudaMemcpyDeviceToHost));
   off = 0;
   auto take = [&](void* dst, size_t nbytes) {
     if (nbytes) std::memcpy(dst, p + off, nbytes);
@@ -636,8 +639,8 @@ void CudaBackend::write_state(const ParticleState& s) {
   put(ghost_x_.get(), s.ghosts.data(), s.ghosts.size() * sizeof(Vec3));
   DeviceCounters k{};
   k.live = s.counters;
-  k.n2_step = s.n2;
-  n2_ = s.n2;
+  k.n2_step = s.n2_step >= 0 ? s.n2_step : s.n2;
+  n2_ = k.n2_step;
   // the 3D grid's cell ranges are cleared from the cells of the last build: keep that count
   SWSPH_CUDA(cudaMemcpy(&k.n3_built, &counters_d_.get()->n3_built, sizeof(int),
                         cudaMemcpyDeviceToHost));

@@ -190,10 +190,11 @@ class CudaBackend final : public Backend {
   bool graph_on_ = true;
   // One thread per particle, else a group of kSumLanes, in the variable support's 2D density
   // and force passes (cuda_backend.cu) and in the 3D neighbour passes (cuda_backend_pbf.cu):
-  // chosen at upload by the capacities (kThread2DFrom, kThread3DFrom), or forced by
+  // chosen at upload by the capacities (kThread2DFrom, kThread3DFrom: the scale_1m scene's,
+  // where one thread a particle ran 1.34x faster on an H200, docs/cuda.md), or forced by
   // SWSPH_CUDA_THREAD_2D / SWSPH_CUDA_THREAD_3D = 1 or 0 (force_*: -1 where not set).
-  static constexpr long kThread2DFrom = 2000000;
-  static constexpr long kThread3DFrom = 1000000;
+  static constexpr long kThread2DFrom = 1000000;
+  static constexpr long kThread3DFrom = 500000;
   int force_thread_2d_ = -1, force_thread_3d_ = -1;
   bool thread_2d_ = false;
   bool thread_3d_ = false;
