@@ -6,7 +6,9 @@
 // Per node: its depth (the nodes on the longest chain of capture edges that ends at it), its
 // kind, and for a kernel its name and launch size (blocks x threads). Then the totals, the
 // longest chain, and the mean step time of 1,000 replays after 200 warm-up steps (events on the
-// backend's stream). Needs a GPU; scenes default to scenes/paper_scene1..5.json.
+// backend's stream). A step of 1 to 3 that replays a graph already captured prints nothing. Needs
+// a GPU and CUDA 13 (the graph queries' signatures); scenes default to
+// scenes/paper_scene1..5.json.
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -70,7 +72,10 @@ Census census(cudaGraph_t g, bool list) {
       cudaKernelNodeParams p;
       check(cudaGraphKernelNodeGetParams(nodes[i], &p), "cudaGraphKernelNodeGetParams");
       const char* name = "?";
-      cudaFuncGetName(&name, p.func);
+      if (cudaFuncGetName(&name, p.func) != cudaSuccess) {
+        name = "?";
+        cudaGetLastError();  // (not left for the backend's next launch check)
+      }
       if (list)
         std::printf("  %3d  kernel  %7u x %4u  %s\n", depth[i], p.gridDim.x * p.gridDim.y * p.gridDim.z,
                     p.blockDim.x, name);

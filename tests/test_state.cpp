@@ -142,6 +142,14 @@ TEST(ParticleState, AStateThatDoesNotFitIsRefusedByName) {
   ParticleState step = st;
   step.n2_step = st.n2 + 1;
   refused(step, "step's 2D count");
+  // where the 2D count cannot grow, the step's count is all of it
+  ParticleState fixed = st;
+  fixed.n2_step = st.n2 - 1;
+  swsph_test::expect_error(
+      [&] { check_state_fits(fixed, {long(st.n2), long(st.boundary_mass.size()),
+                                     long(s.params.max_particles_3d), long(s.params.max_ghosts),
+                                     true}); },
+      "cannot grow");
   ParticleState ragged = st;
   ragged.f2.h.pop_back();
   refused(ragged, "length");

@@ -47,9 +47,11 @@ void check_state_fits(const ParticleState& s, const StateLimits& lim) {
   check_counts_fit(what, s.n2, long(s.boundary_mass.size()), s.n3, long(s.ghosts.size()), lim);
   if (s.counters.n2 != s.n2 || s.counters.n3 != s.n3 || s.counters.n_ghosts != int(s.ghosts.size()))
     throw Error(what + ": its counters do not match its particle counts");
-  if (s.n2_step < -1 || s.n2_step > s.n2)
+  if (s.n2_step < -1 || s.n2_step > s.n2 || (lim.fixed_2d && s.n2_step >= 0 && s.n2_step != s.n2))
     throw Error(what + ": its step's 2D count " + std::to_string(s.n2_step) +
-                " lies outside [0, " + std::to_string(s.n2) + "]");
+                (lim.fixed_2d ? " is neither -1 nor its 2D count " + std::to_string(s.n2) +
+                                    " (the 2D count cannot grow here)"
+                              : " lies outside [-1, " + std::to_string(s.n2) + "]"));
   bool sized = true;
   visit_fields_2d([&](FieldInfo, const auto& a) { sized &= long(a.size()) == long(s.n2); }, s.f2);
   visit_fields_3d([&](FieldInfo, const auto& a) { sized &= long(a.size()) == long(s.n3); }, s.f3);

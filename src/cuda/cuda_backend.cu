@@ -227,18 +227,20 @@ __global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f, Devic
   if (removed != 0.0) atomicAdd(&kc->live.mass_removed_2d, removed);
 }
 
-// 1 or 0 where the variable is set to 1 or 0, else -1.
-int env_switch(const char* name) {
-  const char* v = std::getenv(name);
-  if (!v) return -1;
-  if (std::strcmp(v, "1") == 0) return 1;
-  return std::strcmp(v, "0") == 0 ? 0 : -1;
-}
-
+// Whether an environment variable says off: 0, off, OFF or false.
 bool env_flag_off(const char* name) {
   const char* v = std::getenv(name);
   return v && (std::strcmp(v, "0") == 0 || std::strcmp(v, "off") == 0 ||
                std::strcmp(v, "OFF") == 0 || std::strcmp(v, "false") == 0);
+}
+// 1 where it says on (1, on, ON, true), 0 where it says off, -1 where unset or neither.
+int env_switch(const char* name) {
+  const char* v = std::getenv(name);
+  if (!v) return -1;
+  if (std::strcmp(v, "1") == 0 || std::strcmp(v, "on") == 0 || std::strcmp(v, "ON") == 0 ||
+      std::strcmp(v, "true") == 0)
+    return 1;
+  return env_flag_off(name) ? 0 : -1;
 }
 }  // namespace
 
