@@ -85,36 +85,30 @@ struct LaneSum {
 // that walks its neighbours alone keeps them in registers. Bit for bit LaneSum's result.
 template <class T, int G>
 struct RotatingLaneAccumulator {
-  T part[G];  // part[t] is lane (head + t) mod G's partial sum
+  LaneAccumulator<T, G> lanes;  // lanes.part[t] is lane (head + t) mod G's partial sum
   int head;
   SWSPH_HD T& at(int k) {
     while (head != (k & (G - 1))) turn();
-    return part[0];
+    return lanes.part[0];
   }
   SWSPH_HD T total() {
     while (head != 0) turn();
-    LaneAccumulator<T, G> lanes;
-    for (int l = 0; l < G; ++l) lanes.part[l] = part[l];
     return lanes.total();
   }
 
  private:
   SWSPH_HD void turn() {
-    const T first = part[0];
-    for (int t = 0; t + 1 < G; ++t) part[t] = part[t + 1];
-    part[G - 1] = first;
+    const T first = lanes.part[0];
+    for (int t = 0; t + 1 < G; ++t) lanes.part[t] = lanes.part[t + 1];
+    lanes.part[G - 1] = first;
     head = (head + 1) & (G - 1);
   }
 };
 template <int G>
 struct RotatingLaneSum {
-  static_assert(G >= 1 && G <= 32 && (G & (G - 1)) == 0, "G: a power of two up to 32");
   template <class T>
   SWSPH_HD RotatingLaneAccumulator<T, G> start(const T& zero) const {
-    RotatingLaneAccumulator<T, G> a;
-    for (int l = 0; l < G; ++l) a.part[l] = zero;
-    a.head = 0;
-    return a;
+    return {LaneSum<G>{}.start(zero), 0};
   }
 };
 

@@ -123,6 +123,12 @@ __global__ void k_bucket_reach(GridView2D g, const float* __restrict__ support, 
   if (c < nc) reach[c] = bucket_reach(g, support, c);
 }
 
+// The grad-h force pass's bound on the pairs' radii: the largest support of this step's density
+// pass (*bound, at most support_max_2d) with the variable support, else R0.
+__device__ __forceinline__ float gradh_pair_bound(const SimConst& c, const float* bound) {
+  return variable_smoothing(c) ? fminf(*bound, c.support_max_2d) : c.support_2d;
+}
+
 // The same two passes with one thread per particle: the CPU's sequential walk (shallow_water.h's
 // GridNeighbors2D, plus the bucket-reach skip of the force pass) and LaneSum's partition kept in
 // registers (reduce.h: RotatingLaneSum), so the sums are the CPU's to the bit. At millions of
@@ -158,7 +164,7 @@ __global__ void k_forces_2d_gradh_thread(const SimConst* __restrict__ cp, GridVi
   if (i >= step_count(f)) return;
   const SimConst& c = *cp;
   const ThreadNeighbors2D fnb{{g, f.x, c.support_2d}}, bnb{{gb, b.x, c.support_2d}};
-  const float Rs = variable_smoothing(c) ? fminf(*bound, c.support_max_2d) : c.support_2d;
+  const float Rs = gradh_pair_bound(c, bound);
   f.a[i] = acceleration_2d_gradh(c, fnb, f, bnb, b, i, Rs, ThreadSum{});
 }
 
@@ -198,7 +204,7 @@ __global__ void k_forces_2d_gradh(const SimConst* __restrict__ cp, GridView2D g,
   const SimConst& c = *cp;
   const Boundary2D b = bv;
   const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
-  const float Rs = variable_smoothing(c) ? fminf(*bound, c.support_max_2d) : c.support_2d;
+  const float Rs = gradh_pair_bound(c, bound);
   const Vec2 a = acceleration_2d_gradh(c, fnb, f, bnb, b, t.item, Rs, cuda::GroupSum<G>{t.mask});
   if (t.lane == 0) f.a[t.item] = a;
 }

@@ -166,6 +166,7 @@ __global__ void k_gather_3d(Fluid3D s, Fluid3D d, Vec3* p0, const int* __restric
 // nb<kRecord>(a) the neighbour visitor (recording the list in the step's first pass).
 struct PassGroup {
   cuda::GroupIndex t = cuda::group_index<G>();
+  __device__ explicit PassGroup(const Fluid3D&) {}
   __device__ int item() const { return t.item; }
   __device__ bool writer() const { return t.lane == 0; }
   __device__ cuda::GroupSum<G> sum() const { return {t.mask}; }
@@ -177,6 +178,7 @@ struct PassGroup {
 struct PassThread {
   int i = blockIdx.x * blockDim.x + threadIdx.x;
   int cap;  // the 3D capacity (the list's column length)
+  __device__ explicit PassThread(const Fluid3D& f) : cap(f.capacity) {}
   __device__ int item() const { return i; }
   __device__ bool writer() const { return true; }
   __device__ RotatingLaneSum<G> sum() const { return {}; }
@@ -185,24 +187,12 @@ struct PassThread {
     return {a, cap};
   }
 };
-template <class Pass>
-__device__ __forceinline__ Pass pass_of(const Fluid3D& f);
-template <>
-__device__ __forceinline__ PassGroup pass_of<PassGroup>(const Fluid3D&) {
-  return {};
-}
-template <>
-__device__ __forceinline__ PassThread pass_of<PassThread>(const Fluid3D& f) {
-  PassThread w;
-  w.cap = f.capacity;
-  return w;
-}
 
 // Density and lambda; the step's first neighbour pass records the list on the way.
 template <bool kRecord, class Pass>
 __global__ void k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                                      const DeviceCounters* __restrict__ kc, Vec3* bgrad) {
-  const Pass w = pass_of<Pass>(f);
+  const Pass w(f);
   const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
   const PbfDensityLambda r =
@@ -219,7 +209,7 @@ template <class Pass>
 __global__ void k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                               const DeviceCounters* __restrict__ kc,
                               const Vec3* __restrict__ bgrad, BodyShare* bodies_out) {
-  const Pass w = pass_of<Pass>(f);
+  const Pass w(f);
   const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
@@ -238,7 +228,7 @@ __global__ void k_pbf_velocity(const SimConst* __restrict__ cp, Fluid3D f,
 template <bool kRecord, class Pass>
 __global__ void k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                                 const DeviceCounters* __restrict__ kc) {
-  const Pass w = pass_of<Pass>(f);
+  const Pass w(f);
   const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
@@ -252,7 +242,7 @@ __global__ void k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f, PbfL
 template <class Pass>
 __global__ void k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
                             const DeviceCounters* __restrict__ kc) {
-  const Pass w = pass_of<Pass>(f);
+  const Pass w(f);
   const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
   const SimConst& c = *cp;
