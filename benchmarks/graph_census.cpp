@@ -46,7 +46,8 @@ Census census(cudaGraph_t g, bool list) {
   check(cudaGraphGetNodes(g, nodes.data(), &c.nodes), "cudaGraphGetNodes");
   check(cudaGraphGetEdges(g, nullptr, nullptr, nullptr, &c.edges), "cudaGraphGetEdges");
   std::vector<cudaGraphNode_t> from(c.edges), to(c.edges);
-  check(cudaGraphGetEdges(g, from.data(), to.data(), nullptr, &c.edges), "cudaGraphGetEdges");
+  std::vector<cudaGraphEdgeData> kind(c.edges);  // (programmatic edges cannot be read without)
+  check(cudaGraphGetEdges(g, from.data(), to.data(), kind.data(), &c.edges), "cudaGraphGetEdges");
   std::map<cudaGraphNode_t, size_t> index;
   for (size_t i = 0; i < nodes.size(); ++i) index[nodes[i]] = i;
   std::vector<std::vector<size_t>> next(nodes.size());
