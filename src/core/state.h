@@ -27,6 +27,7 @@ struct ParticleState {
   // landings append (which join at the next 2D grid build). -1: all n2 (the state files, a new
   // state). A state read mid-step and written back so resumes that step exactly.
   int n2_step = -1;
+  int step_count_2d() const { return n2_step >= 0 ? n2_step : n2; }  // n2_step, -1 read as n2
   Fluid2DArrays<HostVector> f2;
   int n3 = 0;                          // live 3D particles (f3 arrays hold n3 entries)
   Fluid3DArrays<HostVector> f3;

@@ -157,7 +157,7 @@ void CpuBackend::write_state(const ParticleState& s) {
   mb_ = s.boundary_mass;
   std::copy(s.ghosts.begin(), s.ghosts.end(), ghosts_.begin());
   counters_ = s.counters;
-  n2_ = s.n2_step >= 0 ? s.n2_step : s.n2;
+  n2_ = s.step_count_2d();
 }
 
 namespace {

@@ -604,10 +604,8 @@ void CudaBackend::read_state(ParticleState& o, const StateParts& parts) const {
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
 
   o.resize(n2, n3, parts.fields_2d, parts.fields_3d);
-  o.n2_step = n2_;  // (on the device where the 2D count can grow)
-  if (grow2_)
-    SWSPH_CUDA(cudaMemcpy(&o.n2_step, &counters_d_.get()->n2_step, sizeof(int),
-                          cudaMemcpyDeviceToHost));
+  // on the device where the 2D count can grow (live_counters above copied all the counters)
+  o.n2_step = grow2_ ? pinned_counters_->n2_step : n2_;
   off = 0;
   auto take = [&](void* dst, size_t nbytes) {
     if (nbytes) std::memcpy(dst, p + off, nbytes);
@@ -647,7 +645,7 @@ void CudaBackend::write_state(const ParticleState& s) {
   put(ghost_x_.get(), s.ghosts.data(), s.ghosts.size() * sizeof(Vec3));
   DeviceCounters k{};
   k.live = s.counters;
-  k.n2_step = s.n2_step >= 0 ? s.n2_step : s.n2;
+  k.n2_step = s.step_count_2d();
   n2_ = k.n2_step;
   // the 3D grid's cell ranges are cleared from the cells of the last build: keep that count
   SWSPH_CUDA(cudaMemcpy(&k.n3_built, &counters_d_.get()->n3_built, sizeof(int),
