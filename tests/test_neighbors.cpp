@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/host_grid.h"
+#include "core/shallow_water.h"
 #include "swsph/solver.hpp"
 #include "test_util.h"
 
@@ -311,4 +312,150 @@ TEST(GridTable, SharedBucketsFollowTheDenseGrid) {
   EXPECT_GT(moved, 0.5) << "the dam did not break";
   EXPECT_LT(worst, 1e-3);  // measured 1.9e-4: the order of the sums differs, the flow does not
   EXPECT_EQ(mass_a, mass_b);
+}
+
+// ---- 2D cells finer than the support, walked row by row ----
+// A 2D grid of cells R / k (cells_per_support_2d = k) walks max_rings = k rings. Its walks take
+// a row of cells as one range (grid.h, for_each_row_run, over the contiguous ranges of a 2D table)
+// and trim each row's ends to the cells that can hold a hit. Whatever k, on a dense table and on
+// one that wraps, they find exactly the brute-force neighbours, and in the order of a walk of
+// every cell of the block (for_each_cell, z then x, ascending index): the order the sums of
+// reduce.h rank.
+
+namespace {
+// The hits of a walk of every cell of the block within Rs of p, in its order: within Rs and
+// passing hit(j, r^2).
+template <class Hit>
+std::vector<int> cell_by_cell(const GridView2D& v, const std::vector<Vec2>& x, Vec2 p, float Rs,
+                              Hit&& hit) {
+  std::vector<int> out;
+  for_each_cell(v.g, neighbor_block_within(v.g, p, Rs), [&](int c) {
+    for (int j = v.cell_start[c]; j < v.cell_end[c]; ++j) {
+      const float r2 = length2(p - x[size_t(j)]);
+      if (r2 < Rs * Rs && hit(j, r2)) out.push_back(j);
+    }
+  });
+  return out;
+}
+
+void expect_fine_walks_equal_brute_force(const GridGeom2D& g, const std::vector<Vec2>& p, float R,
+                                         const char* what) {
+  SCOPED_TRACE(what);
+  HostGrid grid;
+  grid.build(g, p.data(), int(p.size()));
+  const std::vector<Vec2> x = reorder(p, grid.order);
+  const int nc = g.num_buckets(), n = int(x.size());
+  // contiguous ranges: every bucket's, the empty ones where the next one starts
+  ASSERT_EQ(grid.cell_start[0], 0);
+  for (int b = 0; b + 1 < nc; ++b) ASSERT_EQ(grid.cell_end[size_t(b)], grid.cell_start[size_t(b + 1)]);
+  ASSERT_EQ(grid.cell_end[size_t(nc - 1)], n);
+  // supports between R / 2 and R, and each bucket's largest (the GPU's reach)
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> share(0.5f, 1.0f);
+  std::vector<float> support(static_cast<size_t>(n)), reach(static_cast<size_t>(nc), 0.0f);
+  for (int j = 0; j < n; ++j) support[size_t(j)] = R * share(rng);
+  GridView2D v{g, grid.cell_start.data(), grid.cell_end.data()};
+  for (int b = 0; b < nc; ++b) reach[size_t(b)] = bucket_reach(v, support.data(), b);
+  int pairs = 0;
+  for (int i = 0; i < n; ++i) {
+    const Vec2 q = x[size_t(i)];
+    std::vector<int> fixed, near;
+    for_each_neighbor(v, x.data(), q, R, [&](int j, Vec2 d, float r2) {
+      EXPECT_EQ(r2, length2(d));
+      fixed.push_back(j);
+    });
+    std::vector<int> brute;
+    for (int j = 0; j < n; ++j)
+      if (length2(q - x[size_t(j)]) < R * R) brute.push_back(j);
+    std::vector<int> as_set = fixed;
+    std::sort(as_set.begin(), as_set.end());
+    ASSERT_EQ(as_set, brute) << "point " << i;
+    ASSERT_EQ(fixed, cell_by_cell(v, x, q, R, [](int, float) { return true; })) << "point " << i;
+    // the variable support's pairs, r < max(R_i, R_j), with the reach trim
+    const float Ri = support[size_t(i)];
+    auto pair = [&](int j, float r2) {
+      return r2 < Ri * Ri || r2 < support[size_t(j)] * support[size_t(j)];
+    };
+    GridView2D vr = v;
+    vr.reach = reach.data();
+    for_each_neighbor_near(vr, x.data(), q, R, Ri, pair, [&](int j, Vec2, float) { near.push_back(j); });
+    std::vector<int> brute_pairs;
+    for (int j = 0; j < n; ++j)
+      if (pair(j, length2(q - x[size_t(j)]))) brute_pairs.push_back(j);
+    as_set = near;
+    std::sort(as_set.begin(), as_set.end());
+    ASSERT_EQ(as_set, brute_pairs) << "point " << i;
+    ASSERT_EQ(near, cell_by_cell(v, x, q, R, pair)) << "point " << i;
+    pairs += int(fixed.size());
+  }
+  EXPECT_GT(pairs, 4 * n);  // the points have neighbours
+}
+
+std::vector<Vec2> clusters_and_spray(float half, int clusters, int per_cluster, float spread,
+                                     unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> wide(-half, half), local(-spread, spread);
+  std::vector<Vec2> p;
+  for (int k = 0; k < clusters; ++k) {
+    const Vec2 c{wide(rng), wide(rng)};
+    for (int i = 0; i < per_cluster; ++i) p.push_back({c.x + local(rng), c.z + local(rng)});
+  }
+  for (int i = 0; i < 200; ++i) p.push_back({wide(rng), wide(rng)});
+  return p;
+}
+}  // namespace
+
+TEST(NeighborSearch, FinerCellsWalkedByRowsEqualBruteForceInTheCellOrder) {
+  const float R = 0.4f;
+  for (int k = 1; k <= 4; ++k) {
+    const float cell = R / float(k);
+    // dense: a 6 m square, points on and beyond its edges and on cell borders
+    const int n_dense = int(std::ceil(6.0f / cell));
+    const GridGeom2D dense = make_grid_2d({-3.0f, -3.0f}, cell, n_dense, n_dense, 1 << 21, k);
+    ASSERT_EQ(dense.tx, dense.nx);
+    std::vector<Vec2> p = clusters_and_spray(2.5f, 6, 150, 0.6f, 40u + unsigned(k));
+    for (int i = 0; i <= 12; ++i) p.push_back({-3.0f + cell * float(i), -3.0f + cell * float(i)});
+    p.push_back({-3.2f, 0.0f});
+    p.push_back({3.5f, 3.5f});
+    expect_fine_walks_equal_brute_force(dense, p, R, ("dense, k = " + std::to_string(k)).c_str());
+    // wrapped: a kilometre square over a table of 4096 buckets; rows cross the table's edge
+    const int n_wide = int(1000.0f / cell);
+    const GridGeom2D wrapped = make_grid_2d({-500.0f, -500.0f}, cell, n_wide, n_wide, 4096, k);
+    ASSERT_LT(wrapped.tx, wrapped.nx);
+    ASSERT_GE(wrapped.tx, 2 * k + 1);
+    std::vector<Vec2> q = clusters_and_spray(500.0f, 8, 120, 0.8f, 60u + unsigned(k));
+    // a cluster on the table's seam along x (cells tx - 1 and tx, buckets tx - 1 and 0)
+    const float seam = -500.0f + cell * float(wrapped.tx);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> local(-0.8f, 0.8f);
+    for (int i = 0; i < 150; ++i) q.push_back({seam + local(rng), 10.0f + local(rng)});
+    expect_fine_walks_equal_brute_force(wrapped, q, R, ("wrapped, k = " + std::to_string(k)).c_str());
+  }
+}
+
+// The dam break on cells of R0 / 2, R0 / 3 and R0 / 4 moves as on cells of R0: only the order of
+// the neighbour sums differs (the measured differences are printed).
+TEST(NeighborSearch, FinerTwoDCellsRunTheSameFlow) {
+  Scene base = load_scene(swsph_test::scene_path("dam_break_2d.json"));
+  base.params.split_ratio_2d = 0.0f;  // (a split is a threshold on the support: see above)
+  Solver a(base, "cpu");
+  a.run(200);
+  const Snapshot sa = a.snapshot();
+  double mass_a = 0.0;
+  for (float m : sa.mass2) mass_a += m;
+  for (int k = 2; k <= 4; ++k) {
+    Scene fine = base;
+    fine.params.cells_per_support_2d = k;
+    Solver b(fine, "cpu");
+    b.run(200);
+    const Snapshot sb = b.snapshot();
+    const double worst = largest_difference(
+        sa.id2, sb.id2, {{&sa.x2, &sb.x2}, {&sa.z2, &sb.z2}, {&sa.depth2, &sb.depth2}});
+    double mass_b = 0.0;
+    for (float m : sb.mass2) mass_b += m;
+    std::printf("dam break, cells of R0 / %d vs R0, 200 steps: largest difference %.3g m\n", k,
+                worst);
+    EXPECT_LT(worst, 1e-3) << "k = " << k;
+    EXPECT_EQ(mass_a, mass_b) << "k = " << k;
+  }
 }

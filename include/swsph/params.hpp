@@ -56,6 +56,7 @@ struct Params {
   float collision_friction = 0.0f;   // Coulomb friction of 3D particles at solid contacts
   int max_particles_3d = 200000;     // capacity of the 3D particle arrays
   int grid_buckets = 0;              // most buckets of a neighbour grid's table (0: automatic)
+  int cells_per_support_2d = 2;      // 2D grid cells across the support R0 (cell = R0 / this)
   float body_stiffness = 5.0f;       // kappa of the bodies' pressure head (bodies.h)
 
   // --- spawning (docs/paper.md §3, Table 1; docs/hybrid.md §1) ---

@@ -70,7 +70,12 @@ GridGeom2D make_grid_2d(Vec2 origin, float cell, int nx, int nz, long long max_b
                         int max_rings = 1);
 GridGeom3D make_grid_3d(Vec3 origin, float cell, int nx, int ny, int nz, long long max_buckets);
 
-// A built grid: geometry plus the cell ranges of the particle arrays it indexes.
+// A built grid: geometry plus the cell ranges of the particle arrays it indexes. A 2D table's
+// ranges are contiguous: every bucket holds its range, an empty one included ([s, s) with s where
+// the next bucket starts), so cell_end[b] == cell_start[b + 1] and the particles of buckets b0 to
+// b1 are the one range [cell_start[b0], cell_end[b1]): a walk takes a row of cells as one range
+// (for_each_row_run). A 3D table marks only its occupied buckets (the others read [0, 0)): its
+// cells are mostly empty air.
 struct GridView2D {
   GridGeom2D g;
   const int* cell_start;
@@ -97,6 +102,8 @@ struct CellBlock2D {
 struct CellBlock3D {
   int x0, x1, y0, y1, z0, z1;
 };
+// The block of the 3 x 3 cells around p's own (clamped to the grid): the cells of a walk whose
+// radius is at most a cell (the absorption's walk over cells of the 2D support).
 SWSPH_HD CellBlock2D neighbor_block(const GridGeom2D& g, Vec2 p) {
   const int cx = g.cx(p.x), cz = g.cz(p.z);
   return {cx > 0 ? cx - 1 : 0, cx < g.nx - 1 ? cx + 1 : g.nx - 1, cz > 0 ? cz - 1 : 0,
@@ -154,7 +161,7 @@ SWSPH_HD bool for_each_cell(const GridGeom3D& g, const CellBlock3D& b, F&& cell)
 // The squared gap between p and the square of cell (x, z): no point sorted into the cell is
 // nearer p. The square is widened by a hundredth of a cell on every side (float rounding can sort
 // a point just outside it: the domain resolves a thousandth of a spacing, and a cell is at least
-// a spacing) and is open on the outer side of the grid's edge cells (cell_coord clamps points
+// a tenth of a spacing) and is open on the outer side of the grid's edge cells (cell_coord clamps points
 // beyond them into them); 0 for p inside.
 SWSPH_HD float cell_gap2(const GridGeom2D& g, Vec2 p, int x, int z) {
   const float slack = 0.01f * g.cell;
@@ -165,22 +172,42 @@ SWSPH_HD float cell_gap2(const GridGeom2D& g, Vec2 p, int x, int z) {
   return dx * dx + dz * dz;
 }
 
-// for_each_cell over the cells of the block that can hold a point nearer p than reach(b) (b the
-// cell's bucket: a radius per bucket), in the same order. The cells left out hold no such point,
-// so a walk gets the hits of the whole block, in the same order and ranks: the same sums to the
-// bit.
+// The rows of a 2D walk: run(b0, b1) (buckets b0 to b1, inclusive) for each row of block b, z
+// ascending, over the row's cells trimmed at both ends to those that can hold a point nearer p
+// than reach(c) (c the cell's bucket, a radius per bucket: cell_gap2 < reach(c)^2), as runs of
+// consecutive buckets: one, or two where the row wraps the table along x (a block spans at most
+// tx cells, so never more). A run's range (contiguous ranges, GridView2D) holds its cells'
+// candidates in for_each_cell's order. The cells trimmed off, and any interior cell of a run
+// that fails the test, hold no point within reach. So a walk gets every hit within reach of the
+// whole block, in the same order and ranks, at one range a row instead of one a cell.
 template <class Reach, class F>
-SWSPH_HD bool for_each_cell_near(const GridGeom2D& g, const CellBlock2D& b, Vec2 p,
-                                 const Reach& reach, F&& cell) {
-  for (int z = b.z0; z <= b.z1; ++z)
-    for (int x = b.x0; x <= b.x1; ++x) {
-      const int c = g.bucket(x, z);
-      const float r = reach(c);
-      if (cell_gap2(g, p, x, z) >= r * r) continue;
-      if (!detail::keep_going(cell, c)) return false;
+SWSPH_HD bool for_each_row_run(const GridGeom2D& g, const CellBlock2D& b, Vec2 p,
+                               const Reach& reach, F&& run) {
+  for (int z = b.z0; z <= b.z1; ++z) {
+    const int base = table_coord(z, g.tz) * g.tx;
+    auto far = [&](int x) {
+      const float r = reach(base + table_coord(x, g.tx));
+      return cell_gap2(g, p, x, z) >= r * r;
+    };
+    int x0 = b.x0, x1 = b.x1;
+    while (x0 <= x1 && far(x0)) ++x0;
+    while (x1 > x0 && far(x1)) --x1;
+    if (x0 > x1) continue;
+    const int t0 = table_coord(x0, g.tx), t1 = t0 + (x1 - x0);
+    if (t1 < g.tx) {
+      if (!detail::keep_going(run, base + t0, base + t1)) return false;
+    } else {
+      if (!detail::keep_going(run, base + t0, base + g.tx - 1)) return false;
+      if (!detail::keep_going(run, base, base + t1 - g.tx)) return false;
     }
+  }
   return true;
 }
+// A radius for every cell (for_each_row_run's reach): a walk within R.
+struct FixedReach {
+  float R;
+  SWSPH_HD float operator()(int) const { return R; }
+};
 
 namespace detail {
 // The xz position of a point of the 2D layer: a 2D particle's position, or its surface point
@@ -190,60 +217,57 @@ SWSPH_HD Vec2 xz_of(Vec3 p) { return {p.x, p.z}; }
 }  // namespace detail
 
 // Calls f(j, d, r2) for every point j with |p - pos[j]|^2 < R^2 in the xz plane, d = p - pos[j]
-// (pos: Vec2 positions or Vec3 surface points). f may return bool; false ends the search early.
-template <class P, class F>
-SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, float R, F&& f) {
-  const float R2 = R * R;
-  for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
-    const int end = grid.cell_end[c];
-    for (int j = grid.cell_start[c]; j < end; ++j) {
-      const Vec2 d = p - detail::xz_of(pos[j]);
-      const float r2 = length2(d);
-      if (r2 < R2 && !detail::keep_going(f, j, d, r2)) return false;
-    }
-    return true;
-  });
-}
-
-// The same within the rings that cover a radius Rs >= R, for the points that also pass
-// hit(j, r2): R is the search radius, hit the pair's own test (the variable smoothing length's
-// r < max(R_i, R_j)). The hits and their order do not depend on Rs (the larger blocks add cells,
-// never reorder them), so any bound on the pairs' radii gives the same sums.
+// (pos: Vec2 positions or Vec3 surface points), over the rows of the cells under [p - R, p + R]
+// (neighbor_block_within: R at most the grid's max_rings cells). f may return bool; false ends
+// the search early.
+// The variants with hit(j, r2) take only the points within R (the search radius) that also pass
+// the pair's own test (the variable smoothing length's r < max(R_i, R_j); then R, called Rs,
+// bounds every pair's radius). The hits and their order do not depend on Rs (a larger block adds
+// cells, never reorders them), so any bound on the pairs' radii gives the same sums.
 namespace detail {
-// f(j, d, r2) for the points of cell c within R2 of p that pass hit(j, r2); false if f ended
-// the walk
+// f(j, d, r^2) for the points of buckets b0..b1 within R2 of p that pass hit(j, r^2); false if f
+// ended the walk
 template <class P, class Hit, class F>
-SWSPH_HD bool neighbors_in_cell(const GridView2D& grid, const P* pos, Vec2 p, float R2, int c,
-                                Hit& hit, F& f) {
-  const int end = grid.cell_end[c];
-  for (int j = grid.cell_start[c]; j < end; ++j) {
+SWSPH_HD bool neighbors_in_run(const GridView2D& grid, const P* pos, Vec2 p, float R2, int b0,
+                               int b1, Hit& hit, F& f) {
+  const int end = grid.cell_end[b1];
+  for (int j = grid.cell_start[b0]; j < end; ++j) {
     const Vec2 d = p - xz_of(pos[j]);
     const float r2 = length2(d);
     if (r2 < R2 && hit(j, r2) && !keep_going(f, j, d, r2)) return false;
   }
   return true;
 }
+struct EveryPoint {
+  SWSPH_HD bool operator()(int, float) const { return true; }
+};
 }  // namespace detail
 
 template <class P, class Hit, class F>
 SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, float Rs, Hit&& hit,
                                 F&& f) {
   const float R2 = Rs * Rs;
-  for_each_cell(grid.g, neighbor_block_within(grid.g, p, Rs), [&](int c) {
-    return detail::neighbors_in_cell(grid, pos, p, R2, c, hit, f);
-  });
+  for_each_row_run(grid.g, neighbor_block_within(grid.g, p, Rs), p, FixedReach{Rs},
+                   [&](int b0, int b1) {
+                     return detail::neighbors_in_run(grid, pos, p, R2, b0, b1, hit, f);
+                   });
+}
+template <class P, class F>
+SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, float R, F&& f) {
+  for_each_neighbor(grid, pos, p, R, detail::EveryPoint{}, f);
 }
 // The same over the cells nearer p than max(own, the bucket's reach) (grid.reach, which must be
-// set; for_each_cell_near): the hits of for_each_neighbor, in the same order, where no pair
+// set; for_each_row_run): the hits of for_each_neighbor, in the same order, where no pair
 // reaches beyond the larger of the two supports.
 template <class P, class Hit, class F>
 SWSPH_HD void for_each_neighbor_near(const GridView2D& grid, const P* pos, Vec2 p, float Rs,
                                      float own, Hit&& hit, F&& f) {
   const float R2 = Rs * Rs;
   const float* reach = grid.reach;
-  for_each_cell_near(grid.g, neighbor_block_within(grid.g, p, Rs), p,
-                     [&](int c) { return fmaxf(own, reach[c]); },
-                     [&](int c) { return detail::neighbors_in_cell(grid, pos, p, R2, c, hit, f); });
+  for_each_row_run(grid.g, neighbor_block_within(grid.g, p, Rs), p,
+                   [&](int c) { return fmaxf(own, reach[c]); }, [&](int b0, int b1) {
+                     return detail::neighbors_in_run(grid, pos, p, R2, b0, b1, hit, f);
+                   });
 }
 
 template <class F>

@@ -1,10 +1,12 @@
-// Sort by cell on the host, at a cost that follows the particles, not the cells (a 3D grid over
-// a domain is mostly empty air): a stable LSD radix sort of (cell, index) pairs over the bits the
-// cell count needs, cell ranges marked for the occupied cells only, the ranges of the last
-// build's cells cleared first. Stable, so the order is exactly the GPU's stable radix sort of
-// (cell, index). Empty cells read [0, 0), as on the GPU. Used by the CPU backend's grids and by
-// setup (the boundary particles, sorted once for both backends).
+// Sort by cell on the host: a stable LSD radix sort of (cell, index) pairs over the bits the cell
+// count needs. Stable, so the order is exactly the GPU's stable radix sort of (cell, index). A 2D
+// table gets every bucket's range (contiguous ranges, grid.h's GridView2D: O(buckets), a 2D
+// table's buckets follow the lattice); a 3D table, at a cost that follows the particles, not the
+// cells (a 3D grid over a domain is mostly empty air), the ranges of its occupied buckets only,
+// those of the last build's cleared first (empty buckets read [0, 0), as on the GPU). Used by the
+// CPU backend's grids and by setup (the boundary particles, sorted once for both backends).
 #pragma once
+#include <type_traits>
 #include <vector>
 
 #include "grid.h"
@@ -51,6 +53,15 @@ struct HostGrid {
       }
       keys.swap(keys_tmp);
       order.swap(order_tmp);
+    }
+    if constexpr (std::is_same<Geom, GridGeom2D>::value) {
+      size_t k = 0;
+      for (size_t c = 0; c < nc; ++c) {
+        cell_start[c] = int(k);
+        while (k < m && keys[k] == unsigned(c)) ++k;
+        cell_end[c] = int(k);
+      }
+      return;
     }
     for (size_t k = 0; k < m; ++k) {
       const unsigned c = keys[k];

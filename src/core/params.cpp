@@ -138,6 +138,10 @@ const std::vector<Entry>& entries() {
     t.push_back(integer("grid_buckets", "1", &P::grid_buckets, 0, 1 << 30,
                         "most buckets of a neighbour grid's table (0: the larger of 2^21 and "
                         "twice the grid's particles); far cells beyond share buckets"));
+    t.push_back(integer("cells_per_support_2d", "1", &P::cells_per_support_2d, 1, 4,
+                        "2D neighbour grid cells across the support R0 (cell R0 / this): finer "
+                        "cells test fewer candidates a neighbour walk, coarser cells walk fewer "
+                        "rows; the physics is the same, the sums' rounding is not"));
 
     t.push_back(real("alpha_height", "1", &P::alpha_height, 0.0, 1.0,
                      "spawn height blend alpha_height of eq. 8 (paper: 0 to 0.3)"));

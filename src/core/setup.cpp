@@ -153,15 +153,19 @@ SimConst make_sim_const(const Scene& s) {
   c.terrain = make_terrain_view(s.terrain);
   c.obstacles = make_obstacles(s.obstacles);
 
-  // 2D grid: the domain plus the boundary layers, cells of the support radius.
+  // 2D grid: the domain plus the boundary layers, cells of the support radius over
+  // cells_per_support_2d; the absorption's grid, cells of the support radius.
   const float margin = boundary_margin(c, lattice);
-  const float cell2 = c.support_2d;
+  const float cell2 = c.support_2d / float(p.cells_per_support_2d);
+  const float cell2_absorb = c.support_2d;
   // cell counts in double first: a large domain must be refused, not overflow an int
   auto cells_along = [](float lo, float hi, float cell) {
     return std::max(1.0, std::ceil((double(hi) - double(lo)) / double(cell)));
   };
   const double nx2 = cells_along(c.domain_min.x - margin, c.domain_max.x + margin, cell2);
   const double nz2 = cells_along(c.domain_min.z - margin, c.domain_max.z + margin, cell2);
+  const double nxa = cells_along(c.domain_min.x - margin, c.domain_max.x + margin, cell2_absorb);
+  const double nza = cells_along(c.domain_min.z - margin, c.domain_max.z + margin, cell2_absorb);
   // 3D grid: the domain box; 3D particles are kept inside it.
   const float cell3 = c.support_3d;
   const double nx3 = cells_along(c.domain_min.x, c.domain_max.x, cell3);
@@ -213,11 +217,12 @@ SimConst make_sim_const(const Scene& s) {
                                                 : std::max(auto_floor, (long long)(2.0 * lattice2));
   const long long buckets3 = p.grid_buckets > 0 ? p.grid_buckets
                                                 : std::max(auto_floor, 2ll * p.max_particles_3d);
-  // cells of R0: a walk takes as many rings as its radius needs (the variable support's up to
-  // ceil(smoothing_max_2d))
+  // a walk takes as many rings of cells as its radius needs (the variable support's up to
+  // ceil(smoothing_max_2d) R0)
   const int rings2 = int(std::ceil(c.support_max_2d / cell2 - 1e-4f));
-  c.grid2d = make_grid_2d({c.domain_min.x - margin, c.domain_min.z - margin}, cell2, int(nx2),
-                          int(nz2), buckets2, std::max(1, rings2));
+  const Vec2 origin2{c.domain_min.x - margin, c.domain_min.z - margin};
+  c.grid2d = make_grid_2d(origin2, cell2, int(nx2), int(nz2), buckets2, std::max(1, rings2));
+  c.grid2d_absorb = make_grid_2d(origin2, cell2_absorb, int(nxa), int(nza), buckets2, 1);
   c.grid3d = make_grid_3d(c.domain_min, cell3, int(nx3), int(ny3), int(nz3), buckets3);
   return c;
 }

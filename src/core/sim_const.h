@@ -55,6 +55,9 @@ struct SimConst {
   const BodySet* bodies;   // the bodies (Solver::add_body): the backend's own copy, set between
                            // steps without touching the rest (null before upload)
   GridGeom2D grid2d;
+  // the 2D domain in cells of the support R0, the 3 x 3 around a point holding its neighbours
+  // within l2D <= R0: the grid of the deleted 3D particles that the GPU's absorption walks
+  GridGeom2D grid2d_absorb;
   GridGeom3D grid3d;
 };
 

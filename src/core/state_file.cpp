@@ -115,6 +115,9 @@ uint64_t scene_fingerprint(const Scene& s) {
   static const Params defaults;
   for (const ParamInfo& p : params_table()) {
     if (p.name == "spawn_thresholds") continue;
+    // the 2D grid's cell changes no physics (only the rounding of the neighbour sums): a file
+    // restores into the same scene on any grid
+    if (p.name == "cells_per_support_2d") continue;
     const bool added_in_v3 = p.name == "grid_buckets" || p.name == "body_stiffness" ||
                              p.name == "gamma_3d_ratio" || p.name == "gamma_top_ratio" ||
                              p.name == "gamma_steep_ratio";

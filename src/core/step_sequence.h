@@ -36,7 +36,7 @@ enum DataGroup : unsigned {
   kData2DSurface = 1u << 4,     // 2D s, s_prev
   kData2DAccel = 1u << 5,       // 2D a
   kData2DOrder = 1u << 6,       // the 2D arrays' order and the 2D grid's cell ranges
-  kData2DNextOrder = 1u << 7,   // the next step's 2D sort (keys, permutation, cleared ranges)
+  kData2DNextOrder = 1u << 7,   // the next step's 2D sort (keys, permutation)
   kDataBoundaryMass = 1u << 8,  // boundary masses
   kData3D = 1u << 9,            // every 3D field, the 3D grid and neighbour lists
   kDataSpawnCounts = 1u << 10,  // n3, next id and the counters (spawns, deletions, sources)

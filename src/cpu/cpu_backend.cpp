@@ -208,22 +208,25 @@ void CpuBackend::build_grid_2d() {
 }
 
 namespace {
-// The CPU's 2D grid walk: the cells in grid.h's order (for_each_cell), each cell's candidates
-// tested four at a time with SSE2. The test computes exactly length2(p - x_j) (the same float
-// subtractions, products and sum, no contraction), so the hits, their order and their (d, r^2)
-// are those of for_each_neighbor, to the bit: only the rejection of non-neighbours is faster.
-// The walk over a block of cells for the points within R that pass hit(j, r2) (grid.h's
+// The CPU's 2D grid walk: the rows of cells in grid.h's order (for_each_row_run), each row's
+// candidates tested four at a time with SSE2. The test computes exactly length2(p - x_j) (the
+// same float subtractions, products and sum, no contraction), so the hits, their order and their
+// (d, r^2) are those of for_each_neighbor, to the bit: only the rejection of non-neighbours is
+// faster. The walk over the rows within R for the points within R that pass hit(j, r2) (grid.h's
 // for_each_neighbor with a pair test).
-#ifdef __SSE2__
 template <class Hit, class F>
-void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, float R,
-                           const CellBlock2D& block, Hit&& hit, F&& f) {
-  static_assert(sizeof(Vec2) == 2 * sizeof(float), "Vec2 is two packed floats");
+void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, float R, Hit&& hit,
+                           F&& f) {
   const float R2 = R * R;
+#ifdef __SSE2__
+  static_assert(sizeof(Vec2) == 2 * sizeof(float), "Vec2 is two packed floats");
   const __m128 px = _mm_set1_ps(p.x), pz = _mm_set1_ps(p.z), rr = _mm_set1_ps(R2);
-  for_each_cell(grid.g, block, [&](int c) {
-    int j = grid.cell_start[c];
-    const int end = grid.cell_end[c];
+#endif
+  for_each_row_run(grid.g, neighbor_block_within(grid.g, p, R), p, FixedReach{R},
+                   [&](int b0, int b1) {
+    int j = grid.cell_start[b0];
+    const int end = grid.cell_end[b1];
+#ifdef __SSE2__
     for (; j + 4 <= end; j += 4) {
       const __m128 a = _mm_loadu_ps(&pos[j].x), b = _mm_loadu_ps(&pos[j + 2].x);
       const __m128 dx = _mm_sub_ps(px, _mm_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)));
@@ -241,6 +244,7 @@ void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, floa
         if (hit(j + t, ar[t])) f(j + t, Vec2{ax[t], az[t]}, ar[t]);
       }
     }
+#endif
     for (; j < end; ++j) {
       const Vec2 d = p - pos[j];
       const float r2 = length2(d);
@@ -248,20 +252,6 @@ void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, floa
     }
   });
 }
-#else
-template <class Hit, class F>
-void for_each_neighbor_sse(const GridView2D& grid, const Vec2* pos, Vec2 p, float R,
-                           const CellBlock2D& block, Hit&& hit, F&& f) {
-  // no SSE2 (not x86-64): the shared walk's test
-  for_each_cell(grid.g, block, [&](int c) {
-    for (int j = grid.cell_start[c]; j < grid.cell_end[c]; ++j) {
-      const Vec2 d = p - pos[j];
-      const float r2 = length2(d);
-      if (r2 < R * R && hit(j, r2)) f(j, d, r2);
-    }
-  });
-}
-#endif
 // The 2D neighbour visitor of the CPU stages (shallow_water.h's GridNeighbors2D, faster).
 struct CpuNeighbors2D {
   GridView2D grid;
@@ -269,11 +259,11 @@ struct CpuNeighbors2D {
   float R;
   template <class F>
   void operator()(Vec2 p, F&& f) const {
-    for_each_neighbor_sse(grid, x, p, R, neighbor_block(grid.g, p), AnyPair{}, f);
+    for_each_neighbor_sse(grid, x, p, R, AnyPair{}, f);
   }
   template <class Hit, class F>
   void within(Vec2 p, float Rs, Hit&& hit, F&& f) const {
-    for_each_neighbor_sse(grid, x, p, Rs, neighbor_block_within(grid.g, p, Rs), hit, f);
+    for_each_neighbor_sse(grid, x, p, Rs, hit, f);
   }
   // (own: the pair radius's lower bound, which the GPU's walk culls cells by; every cell here)
   template <class Hit, class F>

@@ -49,8 +49,7 @@ using cuda::kBlock;
 // other slots are keyed nc, past the last bucket, and sort last). n_step, where given, takes n:
 // the count this step's 2D stages run over.
 __global__ void k_keys_2d(const SimConst* __restrict__ c, const Vec2* __restrict__ x, int cap,
-                          const int* n_live, int* n_step, unsigned* keys, int* idx, int* cs,
-                          int* ce, int nc) {
+                          const int* n_live, int* n_step, unsigned* keys, int* idx, int nc) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   const int n = n_live ? *n_live : cap;
   if (i == 0 && n_step) *n_step = n;
@@ -58,19 +57,16 @@ __global__ void k_keys_2d(const SimConst* __restrict__ c, const Vec2* __restrict
     keys[i] = i < n ? unsigned(c->grid2d.bucket_of(x[i])) : unsigned(nc);
     idx[i] = i;
   }
-  if (i < nc) {
-    cs[i] = 0;
-    ce[i] = 0;
-  }
 }
 
+// The gather of the sorted order (k < n) and every bucket's range (k < nc; contiguous ranges,
+// grid.h): one kernel over max(cap, nc).
 __global__ void k_gather_2d(Fluid2D s, Fluid2D d, const int* __restrict__ order,
-                            const unsigned* __restrict__ keys, int* cs, int* ce) {
+                            const unsigned* __restrict__ keys, int* cs, int* ce, int nc) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   const int n = step_count(s);
-  if (k >= n) return;
-  copy_state_2d(d, k, s, order[k]);
-  cuda::mark_cell_range(keys, k, n, cs, ce);
+  if (k < nc) cuda::contiguous_range(keys, n, k, nc, cs, ce);
+  if (k < n) copy_state_2d(d, k, s, order[k]);
 }
 
 // The neighbour stages: a group of kSumLanes threads per particle (cuda_group.cuh), summing in
@@ -449,7 +445,8 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
 
   csb_.allocate(size_t(nc2));
   ceb_.allocate(size_t(nc2));
-  dcs_.allocate(size_t(nc2)); dce_.allocate(size_t(nc2));
+  const int nca = c_.grid2d_absorb.num_buckets();
+  dcs_.allocate(size_t(nca)); dce_.allocate(size_t(nca));
   const int nc3 = c_.grid3d.num_buckets();
   cs3_.allocate(size_t(nc3));
   ce3_.allocate(size_t(nc3));
@@ -498,7 +495,7 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   if (n2) {
     SWSPH_CUDA(cudaMemset(spawn_flag_.get(), 0, n2 * sizeof(int)));
   }
-  bits_del_ = cuda::bits_for(unsigned(std::max(nc2 - 1, 0)));
+  bits_del_ = cuda::bits_for(unsigned(std::max(nca - 1, 0)));
   seg_.allocate(2);
   SWSPH_CUDA(cudaMemset(seg_.get(), 0, 2 * sizeof(int)));
   capg_ = std::max(c_.params.max_ghosts, 0);
@@ -691,15 +688,14 @@ bool CudaBackend::device_arrays(DeviceArrays* out) const {
 // ---------------------------------------------------------------------------------------------
 // 2D shallow-water stages
 
-// Cell keys of the current positions and their stable radix sort into keys2_[1], order2_[1];
-// clears the cell ranges of the other buffer set, which the gather fills.
+// Cell keys of the current positions and their stable radix sort into keys2_[1], order2_[1]
+// (the gather then writes the cell ranges of the other buffer set).
 void CudaBackend::sort_keys_2d(cudaStream_t st, unsigned char* temp, size_t temp_bytes) {
   const int nc = c_.grid2d.num_buckets();
-  const int other = cur2_ ^ 1;
   DeviceCounters* kc = grow2_ ? counters_d_.get() : nullptr;
-  k_keys_2d<<<cuda::blocks_for(std::max(cap2_, nc)), cuda::kBlock, 0, st>>>(
+  k_keys_2d<<<cuda::blocks_for(cap2_), cuda::kBlock, 0, st>>>(
       c_d_.get(), f2_[cur2_].x, cap2_, kc ? &kc->live.n2 : nullptr, kc ? &kc->n2_step : nullptr,
-      keys2_[0].get(), order2_[0].get(), cs2_[other].get(), ce2_[other].get(), nc);
+      keys2_[0].get(), order2_[0].get(), nc);
   check_launch("launch of k_keys_2d");
   size_t bytes = temp_bytes;
   SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(temp, bytes, keys2_[0].get(), keys2_[1].get(),
@@ -715,8 +711,9 @@ void CudaBackend::build_grid_2d() {
     sort_keys_2d(stream_, cub_temp_.get(), cub_temp_bytes_);
   presorted_ = false;
   const int other = cur2_ ^ 1;
-  SWSPH_LAUNCH(k_gather_2d, cap2_, f2_[cur2_], f2_[other], order2_[1].get(), keys2_[1].get(),
-               cs2_[other].get(), ce2_[other].get());
+  const int nc = c_.grid2d.num_buckets();
+  SWSPH_LAUNCH(k_gather_2d, std::max(cap2_, nc), f2_[cur2_], f2_[other], order2_[1].get(),
+               keys2_[1].get(), cs2_[other].get(), ce2_[other].get(), nc);
   cur2_ = other;
 }
 
@@ -962,16 +959,17 @@ void CudaBackend::reset_timers() {
 
 namespace {
 __global__ void k_query_gather(Fluid2D s, const int* __restrict__ order,
-                               const unsigned* __restrict__ keys, Fluid2D q, int* cs, int* ce) {
+                               const unsigned* __restrict__ keys, Fluid2D q, int* cs, int* ce,
+                               int nc) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   const int n = step_count(s);
+  if (k < nc) cuda::contiguous_range(keys, n, k, nc, cs, ce);
   if (k >= n) return;
   const int j = order[k];
   q.x[k] = s.x[j];
   q.u[k] = s.u[j];
   q.m[k] = s.m[j];
   q.rho[k] = s.rho[j];
-  cuda::mark_cell_range(keys, k, n, cs, ce);
 }
 
 // Point i: xz[2i], xz[2i + 1], or node (i mod nx, i / nx) of a height field where xz is null.
@@ -1015,9 +1013,9 @@ void CudaBackend::sample_on_device(const float* xz, long n, int nx, int nz, Wate
   q.n = cap2_;
   q.n_step = n_live;
   if (cap2_ > 0) {
-    k_keys_2d<<<cuda::blocks_for(std::max(cap2_, nc)), cuda::kBlock, 0, stream_>>>(
+    k_keys_2d<<<cuda::blocks_for(cap2_), cuda::kBlock, 0, stream_>>>(
         c_d_.get(), f2_[cur2_].x, cap2_, n_live, nullptr, q_keys_[0].get(), q_order_[0].get(),
-        q_cs_.get(), q_ce_.get(), nc);
+        nc);
     check_launch("launch of k_keys_2d (queries)");
     size_t bytes = cub_temp_bytes_;
     SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(cub_temp_.get(), bytes, q_keys_[0].get(),
@@ -1025,8 +1023,8 @@ void CudaBackend::sample_on_device(const float* xz, long n, int nx, int nz, Wate
                                                q_order_[1].get(), cap2_, 0, bits2_, stream_));
     Fluid2D from = f2_[cur2_];
     from.n_step = n_live;
-    SWSPH_LAUNCH(k_query_gather, cap2_, from, q_order_[1].get(), q_keys_[1].get(), q, q_cs_.get(),
-                 q_ce_.get());
+    SWSPH_LAUNCH(k_query_gather, std::max(cap2_, nc), from, q_order_[1].get(), q_keys_[1].get(),
+                 q, q_cs_.get(), q_ce_.get(), nc);
   }
   const GridView2D qg{c_.grid2d, q_cs_.get(), q_ce_.get()};
   SWSPH_LAUNCH(k_sample_water, n, c_d_.get(), qg, q, boundary_grid_view(), boundary_view(), xz, n,

@@ -156,7 +156,7 @@ __global__ void k_delete_compact(const SimConst* __restrict__ cp, Fluid3D s, Flu
   } else if (nn > 0) {
     const int r = deletion_slot(k, kb, lb);
     const Vec3 x = s.x[k];
-    del_key[r] = unsigned(cp->grid2d.bucket_of(Vec2{x.x, x.z}));
+    del_key[r] = unsigned(cp->grid2d_absorb.bucket_of(Vec2{x.x, x.z}));
     del_idx[r] = k;
   }
 }
@@ -308,7 +308,7 @@ void CudaBackend::split_2d() {
 void CudaBackend::delete_and_couple() {
   if (cap2_ == 0 || cap3_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
-  const int nc2 = c_.grid2d.num_buckets();
+  const int nc2 = c_.grid2d_absorb.num_buckets();  // the deleted particles' cells
   const Fluid3D& src = f3_[cur3_];
   SWSPH_LAUNCH3(k_delete_flags, std::max(cap3_, nc2), c_d_.get(), grid2d_view(), f.s, src,
                 counters_d_.get(), keep3_.get(), del_nn_.get(), dcs_.get(), dce_.get(), nc2);
@@ -323,7 +323,7 @@ void CudaBackend::delete_and_couple() {
       cub_temp_.get(), bytes, keys3_[0].get(), keys3_[1].get(), order3_[0].get(),
       order3_[1].get(), cap3_, 1, seg_.get(), seg_.get() + 1, 0, bits_del_, stream_));
   SWSPH_LAUNCH(k_deleted_ranges, cap3_, keys3_[1].get(), seg_.get(), dcs_.get(), dce_.get());
-  SWSPH_LAUNCH(k_absorb, cap2_, c_d_.get(), c_.grid2d, f, src, del_nn_.get(), order3_[1].get(),
+  SWSPH_LAUNCH(k_absorb, cap2_, c_d_.get(), c_.grid2d_absorb, f, src, del_nn_.get(), order3_[1].get(),
                dcs_.get(), dce_.get());
   cur3_ ^= 1;
 }

@@ -24,13 +24,32 @@ inline int bits_for(unsigned max_key) {
   return b;
 }
 
-// After a stable sort of cell keys: the cell ranges, from the boundaries between equal keys
-// (cell_start/cell_end were cleared to 0 before the sort, so empty cells stay [0, 0)).
+// After a stable sort of cell keys: the cell ranges of the occupied cells, from the boundaries
+// between equal keys (cell_start/cell_end were cleared to 0 before the sort, so empty cells stay
+// [0, 0); the 3D grid and the deleted particles' cells).
 __device__ __forceinline__ void mark_cell_range(const unsigned* keys, int k, int n, int* cs,
                                                 int* ce) {
   const unsigned key = keys[k];
   if (k == 0 || keys[k - 1] != key) cs[key] = k;
   if (k == n - 1 || keys[k + 1] != key) ce[key] = k + 1;
+}
+
+// A 2D table's contiguous ranges (grid.h, GridView2D) from keys sorted ascending, the first n
+// below nc: bucket b starts at the first key not below b (a binary search); thread b writes that
+// start and the end of bucket b - 1, the last bucket's thread also its own end, n.
+__device__ __forceinline__ void contiguous_range(const unsigned* __restrict__ keys, int n, int b,
+                                                 int nc, int* cs, int* ce) {
+  int lo = 0, hi = n;
+  while (lo < hi) {
+    const int mid = int((unsigned(lo) + unsigned(hi)) >> 1);
+    if (keys[mid] < unsigned(b))
+      lo = mid + 1;
+    else
+      hi = mid;
+  }
+  cs[b] = lo;
+  if (b > 0) ce[b - 1] = lo;
+  if (b == nc - 1) ce[b] = n;
 }
 
 // Whether this block is the last of its grid to arrive here. Every thread of every block calls

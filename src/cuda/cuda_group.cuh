@@ -114,9 +114,9 @@ struct GroupRanker {
   __device__ __forceinline__ bool complete() const { return n <= first + kGroupHits; }
 };
 
-// The candidate ranges of a walk's cells, in the walk's order, merged where a range starts where
-// the last one ended (the neighbouring buckets of a row are neighbours in the sorted arrays):
-// the same candidates in the same order, in fewer and fuller rounds of the group.
+// The candidate ranges of a walk's rows, in the walk's order, merged where a range starts where
+// the last one ended (a row that ends at the table's edge and the next row's start): the same
+// candidates in the same order, in fewer and fuller rounds of the group.
 struct RangeRun {
   int begin = 0, end = 0;
   // [b, e) after the run so far; walk(begin, end) for the run it cannot extend
@@ -158,32 +158,27 @@ struct GroupNeighbors2D {
   float R;
   GroupIndex t;
   template <class F>
-  __device__ __forceinline__ void operator()(Vec2 p, F&& f) const {  // (R <= the cell)
-    const CellBlock2D block = neighbor_block(grid.g, p);
-    walk(p, R, [](int, float) { return true; }, f,
-         [&](auto&& cell) { for_each_cell(grid.g, block, cell); });
+  __device__ __forceinline__ void operator()(Vec2 p, F&& f) const {
+    within(p, R, [](int, float) { return true; }, f);
   }
   // f for this lane's ranks among the particles within Rs of p that pass hit(j, r^2)
   // (shallow_water.h's GridNeighbors2D::within)
   template <class Hit, class F>
   __device__ __forceinline__ void within(Vec2 p, float Rs, Hit&& hit, F&& f) const {
-    const CellBlock2D block = neighbor_block_within(grid.g, p, Rs);
-    walk(p, Rs, hit, f, [&](auto&& cell) { for_each_cell(grid.g, block, cell); });
+    walk(p, Rs, hit, f, FixedReach{Rs});
   }
   // The same for pairs within max(own, R_j) (hit's test): where the grid holds each bucket's
-  // largest support, a cell is walked only if it is nearer p than max(own, that support).
+  // largest support, a row is trimmed to the cells nearer p than max(own, that support).
   template <class Hit, class F>
   __device__ __forceinline__ void within(Vec2 p, float Rs, Hit&& hit, F&& f, float own) const {
     if (!grid.reach) return within(p, Rs, hit, f);
-    const CellBlock2D block = neighbor_block_within(grid.g, p, Rs);
     const float* reach = grid.reach;
-    walk(p, Rs, hit, f, [&](auto&& cell) {
-      for_each_cell_near(grid.g, block, p, [&](int c) { return fmaxf(own, reach[c]); }, cell);
-    });
+    walk(p, Rs, hit, f, [&](int c) { return fmaxf(own, reach[c]); });
   }
-  // cells(cell) calls cell(c) for the cells to walk, in order
-  template <class Hit, class F, class Cells>
-  __device__ __forceinline__ void walk(Vec2 p, float Rs, Hit&& hit, F&& f, Cells&& cells) const {
+  // the rows of the block under [p - Rs, p + Rs], trimmed by reach (grid.h, for_each_row_run)
+  template <class Hit, class F, class Reach>
+  __device__ __forceinline__ void walk(Vec2 p, float Rs, Hit&& hit, F&& f,
+                                       const Reach& reach) const {
     const float R2 = Rs * Rs;
     walk_ranked<G>(
         t,
@@ -195,7 +190,10 @@ struct GroupNeighbors2D {
             });
           };
           RangeRun run;
-          cells([&](int c) { run.add(grid.cell_start[c], grid.cell_end[c], candidates); });
+          for_each_row_run(grid.g, neighbor_block_within(grid.g, p, Rs), p, reach,
+                           [&](int b0, int b1) {
+                             run.add(grid.cell_start[b0], grid.cell_end[b1], candidates);
+                           });
           run.finish(candidates);
         },
         [&](int j, int) {

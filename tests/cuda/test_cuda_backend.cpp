@@ -447,6 +447,28 @@ TEST(CudaParity, OneThreadPerParticlePasses) {
   stage_parity(scale_excerpt(), 30, 3, "scale_4m excerpt, one thread per particle");
 }
 
+// 2D cells finer than the support (cells_per_support_2d 2 and 3; grid.h's row walks): every
+// stage from the CPU's inputs, with the group passes and with the one-thread passes, on the
+// dry-bed dam break (variable support, shock term, splits) and the splash basin (spawns,
+// deletion and its absorption over the cells of R0), on dense and on 64-bucket tables.
+TEST(CudaParity, FinerTwoDCellsEveryStage) {
+  REQUIRE_GPU();
+  Scene dam = swsph_test::ritter_channel(0.3f, 0.02f, 2.0f, 0.3f, 0.0f);
+  dam.params.dt = 0.002f;
+  for (int k = 2; k <= 3; ++k) {
+    const std::string cells = ", cells of R0 / " + std::to_string(k);
+    Scene d = dam, b = splash_basin(false);
+    d.params.cells_per_support_2d = b.params.cells_per_support_2d = k;
+    stage_parity(d, 150, 4, ("dry-bed dam break" + cells).c_str());
+    stage_parity(b, 40, 6, ("flat splash basin" + cells).c_str());
+    b.params.grid_buckets = 64;
+    stage_parity(b, 40, 4, ("flat splash basin, 64-bucket tables" + cells).c_str());
+    setenv("SWSPH_CUDA_THREAD_2D", "1", 1);
+    stage_parity(d, 150, 4, ("dry-bed dam break, one thread per particle" + cells).c_str());
+    unsetenv("SWSPH_CUDA_THREAD_2D");
+  }
+}
+
 // Tables smaller than the domain (grid.h): with grid_buckets = 64 the 2D grid has 8 x 8 buckets
 // and the 3D grid 4 x 4 x 4, so far cells share buckets on both backends; every stage stays
 // bitwise, and so does a free run.
