@@ -40,13 +40,10 @@ __device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3*
   return cuda::walk_ranked<G>(
       t,
       [&](cuda::GroupRanker<G>& rank) {
-        auto candidates = [&](int b, int e) {
-          rank.range(b, e, [&](int j) { return j != i && length2(p - pos[j]) < R2; });
-        };
-        cuda::RangeRun run;
+        auto test = [&](int j) { return j != i && length2(p - pos[j]) < R2; };
         for_each_cell(grid.g, neighbor_block(grid.g, p),
-                      [&](int c) { run.add(grid.cell_start[c], grid.cell_end[c], candidates); });
-        run.finish(candidates);
+                      [&](int c) { rank.add(grid.cell_start[c], grid.cell_end[c], test); });
+        rank.flush(test);
       },
       own);
 }

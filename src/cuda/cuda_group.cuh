@@ -72,37 +72,54 @@ __device__ __forceinline__ int* group_hit_buffer() {
   return hits + (threadIdx.x / G) * kGroupHits;
 }
 
-// Ranks the hits among candidate ranges walked by the whole group (every lane calls range()
-// with the same bounds, in the same order) and keeps those of ranks first .. first + kGroupHits
-// - 1 in the group's buffer; hand_over(own) then calls own(j, rank) on lane rank mod G, in rank
-// order on each lane, for each kept hit j.
+// Ranks the hits among candidate ranges walked by the whole group (every lane calls add() with
+// the same bounds, in the same order, then flush()) and keeps those of ranks first .. first +
+// kGroupHits - 1 in the group's buffer; hand_over(own) then calls own(j, rank) on lane rank mod
+// G, in rank order on each lane, for each kept hit j.
 // The group tests G candidates a round and only writes its hits down; the lanes evaluate them
 // afterwards, G at a time, so a term costs one round of the group whatever the rounds' hit
 // counts (a quarter to a half of the candidates hit), and the candidate loop does not hold the
-// terms' registers. A walk with more hits than the buffer holds walks again for the next ones
-// (walk_ranked): slower, never wrong.
+// terms' registers. A round takes the next G candidates of the walk across its ranges (each lane
+// holds its candidate of the round being filled), so a walk of c candidates takes ceil(c / G)
+// rounds however its rows or cells cut them. A walk with more hits than the buffer holds walks
+// again for the next ones (walk_ranked): slower, never wrong.
 template <int G>
 struct GroupRanker {
   int lane;
   unsigned mask;
   int first;  // the rank of buf[0] (a multiple of G)
   int* buf = group_hit_buffer<G>();
-  int n = 0;  // hits so far (the same on every lane)
+  int n = 0;     // hits so far (the same on every lane)
+  int fill = 0;  // candidates of the round being filled (the same on every lane)
+  int mine = 0;  // this lane's candidate of that round, where lane < fill
   __device__ __forceinline__ GroupRanker(int lane_, unsigned mask_, int first_)
       : lane(lane_), mask(mask_), first(first_) {
     __syncwarp(mask);  // the buffer's last walk has read it
   }
+  // candidates [b, e), after those added so far
   template <class Hit>
-  __device__ __forceinline__ void range(int begin, int end, Hit&& hit) {
-    const unsigned below = (1u << (threadIdx.x & 31)) - 1u;  // the warp's lanes before this one
-    for (int base = begin; base < end; base += G) {
-      const int j = base + lane;
-      const bool h = j < end && hit(j);
-      const unsigned bits = __ballot_sync(mask, h) & mask;
-      const int k = n + __popc(bits & below) - first;
-      if (h && k >= 0 && k < kGroupHits) buf[k] = j;
-      n += __popc(bits);
+  __device__ __forceinline__ void add(int b, int e, Hit&& hit) {
+    if (b >= e) return;
+    if (fill > 0) {  // top up the round being filled
+      const int take = min(e - b, G - fill);
+      if (lane >= fill && lane < fill + take) mine = b + lane - fill;
+      fill += take;
+      b += take;
+      if (fill < G) return;
+      round(mine, true, hit);
+      fill = 0;
     }
+    for (; b + G <= e; b += G) round(b + lane, true, hit);
+    if (b < e) {
+      fill = e - b;
+      if (lane < fill) mine = b + lane;
+    }
+  }
+  // the last round, however full
+  template <class Hit>
+  __device__ __forceinline__ void flush(Hit&& hit) {
+    if (fill > 0) round(mine, lane < fill, hit);
+    fill = 0;
   }
   template <class Own>
   __device__ __forceinline__ void hand_over(Own&& own) {
@@ -112,28 +129,17 @@ struct GroupRanker {
   }
   // every hit handed over (else the walk goes again from first + kGroupHits)
   __device__ __forceinline__ bool complete() const { return n <= first + kGroupHits; }
-};
 
-// The candidate ranges of a walk's rows, in the walk's order, merged where a range starts where
-// the last one ended (a row that ends at the table's edge and the next row's start): the same
-// candidates in the same order, in fewer and fuller rounds of the group.
-struct RangeRun {
-  int begin = 0, end = 0;
-  // [b, e) after the run so far; walk(begin, end) for the run it cannot extend
-  template <class Walk>
-  __device__ __forceinline__ void add(int b, int e, Walk&& walk) {
-    if (b == e) return;
-    if (b == end && end > begin) {
-      end = e;
-      return;
-    }
-    if (end > begin) walk(begin, end);
-    begin = b;
-    end = e;
-  }
-  template <class Walk>
-  __device__ __forceinline__ void finish(Walk&& walk) {
-    if (end > begin) walk(begin, end);
+ private:
+  // one round: lane order is the walk's order, so a hit's rank is the hits before it
+  template <class Hit>
+  __device__ __forceinline__ void round(int j, bool valid, Hit& hit) {
+    const unsigned below = (1u << (threadIdx.x & 31)) - 1u;  // the warp's lanes before this one
+    const bool h = valid && hit(j);
+    const unsigned bits = __ballot_sync(mask, h) & mask;
+    const int k = n + __popc(bits & below) - first;
+    if (h && k >= 0 && k < kGroupHits) buf[k] = j;
+    n += __popc(bits);
   }
 };
 
@@ -183,18 +189,15 @@ struct GroupNeighbors2D {
     walk_ranked<G>(
         t,
         [&](GroupRanker<G>& rank) {
-          auto candidates = [&](int b, int e) {
-            rank.range(b, e, [&](int j) {
-              const float r2 = length2(p - x[j]);
-              return r2 < R2 && hit(j, r2);
-            });
+          auto test = [&](int j) {
+            const float r2 = length2(p - x[j]);
+            return r2 < R2 && hit(j, r2);
           };
-          RangeRun run;
           for_each_row_run(grid.g, neighbor_block_within(grid.g, p, Rs), p, reach,
                            [&](int b0, int b1) {
-                             run.add(grid.cell_start[b0], grid.cell_end[b1], candidates);
+                             rank.add(grid.cell_start[b0], grid.cell_end[b1], test);
                            });
-          run.finish(candidates);
+          rank.flush(test);
         },
         [&](int j, int) {
           const Vec2 d = p - x[j];
