@@ -141,7 +141,7 @@ struct ThreadNeighbors2D : GridNeighbors2D {
 };
 using ThreadSum = RotatingLaneSum<kSumLanes>;
 
-__global__ void k_density_support_2d_thread(const SimConst* __restrict__ cp, GridView2D g,
+__global__ void SWSPH_PASS_BOUNDS k_density_support_2d_thread(const SimConst* __restrict__ cp, GridView2D g,
                                             Fluid2D f, GridView2D gb, Boundary2D b,
                                             float* bound) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
@@ -153,7 +153,7 @@ __global__ void k_density_support_2d_thread(const SimConst* __restrict__ cp, Gri
   atomicMax(reinterpret_cast<int*>(bound), __float_as_int(d.R));
 }
 
-__global__ void k_forces_2d_gradh_thread(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f,
+__global__ void SWSPH_PASS_BOUNDS k_forces_2d_gradh_thread(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f,
                                          GridView2D gb, Boundary2D b,
                                          const float* __restrict__ bound) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;

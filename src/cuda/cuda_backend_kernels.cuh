@@ -17,6 +17,11 @@ inline unsigned blocks_for(long n, int block = kBlock) {
   return unsigned(n > 0 ? (n + block - 1) / block : 1);
 }
 
+// The register cap of the neighbour passes that run one thread a particle at scale: 64 a thread
+// (blocks of up to 128 threads, at least 8 of them resident on an SM), so an SM holds 32 warps of
+// them; uncapped they take 70 to 99 registers, 20 to 29 warps an SM.
+#define SWSPH_PASS_BOUNDS __launch_bounds__(128, 8)
+
 // Bits a radix sort needs for keys 0..max_key.
 inline int bits_for(unsigned max_key) {
   int b = 1;
