@@ -347,7 +347,8 @@ void expect_fine_walks_equal_brute_force(const GridGeom2D& g, const std::vector<
   const int nc = g.num_buckets(), n = int(x.size());
   // contiguous ranges: every bucket's, the empty ones where the next one starts
   ASSERT_EQ(grid.cell_start[0], 0);
-  for (int b = 0; b + 1 < nc; ++b) ASSERT_EQ(grid.cell_end[size_t(b)], grid.cell_start[size_t(b + 1)]);
+  for (int b = 0; b + 1 < nc; ++b)
+    ASSERT_EQ(grid.cell_end[size_t(b)], grid.cell_start[size_t(b + 1)]);
   ASSERT_EQ(grid.cell_end[size_t(nc - 1)], n);
   // supports between R / 2 and R, and each bucket's largest (the GPU's reach)
   std::mt19937 rng(17);
@@ -378,7 +379,8 @@ void expect_fine_walks_equal_brute_force(const GridGeom2D& g, const std::vector<
     };
     GridView2D vr = v;
     vr.reach = reach.data();
-    for_each_neighbor_near(vr, x.data(), q, R, Ri, pair, [&](int j, Vec2, float) { near.push_back(j); });
+    for_each_neighbor_near(vr, x.data(), q, R, Ri, pair,
+                           [&](int j, Vec2, float) { near.push_back(j); });
     std::vector<int> brute_pairs;
     for (int j = 0; j < n; ++j)
       if (pair(j, length2(q - x[size_t(j)]))) brute_pairs.push_back(j);
@@ -429,7 +431,8 @@ TEST(NeighborSearch, FinerCellsWalkedByRowsEqualBruteForceInTheCellOrder) {
     std::mt19937 rng(7);
     std::uniform_real_distribution<float> local(-0.8f, 0.8f);
     for (int i = 0; i < 150; ++i) q.push_back({seam + local(rng), 10.0f + local(rng)});
-    expect_fine_walks_equal_brute_force(wrapped, q, R, ("wrapped, k = " + std::to_string(k)).c_str());
+    expect_fine_walks_equal_brute_force(wrapped, q, R,
+                                        ("wrapped, k = " + std::to_string(k)).c_str());
   }
 }
 

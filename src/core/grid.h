@@ -161,8 +161,8 @@ SWSPH_HD bool for_each_cell(const GridGeom3D& g, const CellBlock3D& b, F&& cell)
 // The squared gap between p and the square of cell (x, z): no point sorted into the cell is
 // nearer p. The square is widened by a hundredth of a cell on every side (float rounding can sort
 // a point just outside it: the domain resolves a thousandth of a spacing, and a cell is at least
-// a tenth of a spacing) and is open on the outer side of the grid's edge cells (cell_coord clamps points
-// beyond them into them); 0 for p inside.
+// a tenth of a spacing) and is open on the outer side of the grid's edge cells (cell_coord clamps
+// points beyond them into them); 0 for p inside.
 SWSPH_HD float cell_gap2(const GridGeom2D& g, Vec2 p, int x, int z) {
   const float slack = 0.01f * g.cell;
   const float x0 = g.origin.x + float(x) * g.cell - slack, x1 = x0 + g.cell + 2.0f * slack;

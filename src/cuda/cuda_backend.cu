@@ -141,9 +141,10 @@ struct ThreadNeighbors2D : GridNeighbors2D {
 };
 using ThreadSum = RotatingLaneSum<kSumLanes>;
 
-__global__ void SWSPH_PASS_BOUNDS k_density_support_2d_thread(const SimConst* __restrict__ cp, GridView2D g,
-                                            Fluid2D f, GridView2D gb, Boundary2D b,
-                                            float* bound) {
+__global__ void SWSPH_PASS_BOUNDS k_density_support_2d_thread(const SimConst* __restrict__ cp,
+                                                              GridView2D g, Fluid2D f,
+                                                              GridView2D gb, Boundary2D b,
+                                                              float* bound) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= step_count(f)) return;
   const SimConst& c = *cp;
@@ -153,9 +154,10 @@ __global__ void SWSPH_PASS_BOUNDS k_density_support_2d_thread(const SimConst* __
   atomicMax(reinterpret_cast<int*>(bound), __float_as_int(d.R));
 }
 
-__global__ void SWSPH_PASS_BOUNDS k_forces_2d_gradh_thread(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f,
-                                         GridView2D gb, Boundary2D b,
-                                         const float* __restrict__ bound) {
+__global__ void SWSPH_PASS_BOUNDS k_forces_2d_gradh_thread(const SimConst* __restrict__ cp,
+                                                           GridView2D g, Fluid2D f, GridView2D gb,
+                                                           Boundary2D b,
+                                                           const float* __restrict__ bound) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= step_count(f)) return;
   const SimConst& c = *cp;

@@ -323,8 +323,8 @@ void CudaBackend::delete_and_couple() {
       cub_temp_.get(), bytes, keys3_[0].get(), keys3_[1].get(), order3_[0].get(),
       order3_[1].get(), cap3_, 1, seg_.get(), seg_.get() + 1, 0, bits_del_, stream_));
   SWSPH_LAUNCH(k_deleted_ranges, cap3_, keys3_[1].get(), seg_.get(), dcs_.get(), dce_.get());
-  SWSPH_LAUNCH(k_absorb, cap2_, c_d_.get(), c_.grid2d_absorb, f, src, del_nn_.get(), order3_[1].get(),
-               dcs_.get(), dce_.get());
+  SWSPH_LAUNCH(k_absorb, cap2_, c_d_.get(), c_.grid2d_absorb, f, src, del_nn_.get(),
+               order3_[1].get(), dcs_.get(), dce_.get());
   cur3_ ^= 1;
 }
 

@@ -187,8 +187,10 @@ struct PassThread {
 
 // Density and lambda; the step's first neighbour pass records the list on the way.
 template <bool kRecord, class Pass>
-__global__ void SWSPH_PASS_BOUNDS k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
-                                     const DeviceCounters* __restrict__ kc, Vec3* bgrad) {
+__global__ void SWSPH_PASS_BOUNDS k_pbf_density_lambda(const SimConst* __restrict__ cp, Fluid3D f,
+                                                       PbfListArgs la,
+                                                       const DeviceCounters* __restrict__ kc,
+                                                       Vec3* bgrad) {
   const Pass w(f);
   const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
@@ -203,9 +205,11 @@ __global__ void SWSPH_PASS_BOUNDS k_pbf_density_lambda(const SimConst* __restric
 // Correction and collision in one pass: the corrected position goes to the dp buffer (the CPU's
 // dp_i then p_i = collide(p_i + dp_i)), and the host swaps the p and dp views afterwards.
 template <class Pass>
-__global__ void SWSPH_PASS_BOUNDS k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
-                              const DeviceCounters* __restrict__ kc,
-                              const Vec3* __restrict__ bgrad, BodyShare* bodies_out) {
+__global__ void SWSPH_PASS_BOUNDS k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f,
+                                                PbfListArgs la,
+                                                const DeviceCounters* __restrict__ kc,
+                                                const Vec3* __restrict__ bgrad,
+                                                BodyShare* bodies_out) {
   const Pass w(f);
   const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
@@ -223,8 +227,9 @@ __global__ void k_pbf_velocity(const SimConst* __restrict__ cp, Fluid3D f,
 }
 
 template <bool kRecord, class Pass>
-__global__ void SWSPH_PASS_BOUNDS k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
-                                const DeviceCounters* __restrict__ kc) {
+__global__ void SWSPH_PASS_BOUNDS k_pbf_vort_xsph(const SimConst* __restrict__ cp, Fluid3D f,
+                                                  PbfListArgs la,
+                                                  const DeviceCounters* __restrict__ kc) {
   const Pass w(f);
   const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
@@ -237,8 +242,9 @@ __global__ void SWSPH_PASS_BOUNDS k_pbf_vort_xsph(const SimConst* __restrict__ c
 }
 
 template <class Pass>
-__global__ void SWSPH_PASS_BOUNDS k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f, PbfListArgs la,
-                            const DeviceCounters* __restrict__ kc) {
+__global__ void SWSPH_PASS_BOUNDS k_pbf_apply(const SimConst* __restrict__ cp, Fluid3D f,
+                                              PbfListArgs la,
+                                              const DeviceCounters* __restrict__ kc) {
   const Pass w(f);
   const int i = w.item();
   if (i >= f.capacity || i >= live3(kc)) return;
