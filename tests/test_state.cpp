@@ -3,10 +3,13 @@
 // and the generated operations follow the table's roles.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <vector>
 
 #include "core/setup.h"
 #include "core/state_file.h"
@@ -212,6 +215,46 @@ TEST(SaveRestore, ABadFileIsRefusedByNameAndChangesNothing) {
   Solver elsewhere(other, "cpu");
   swsph_test::expect_error([&] { elsewhere.restore(path); }, "another scene");
   swsph_test::expect_error([&] { dst.restore(temp_path("no_such_state_file.bin")); }, "cannot open");
+  std::remove(path.c_str());
+}
+
+// A state file holds the boundary masses in the boundary's order on cells of R0 (setup.cpp), so a
+// file saved on one 2D cell restores on another with every mass on its own particle: the water
+// sampled along the walls of a dam break (wet on the left, dry on the right, so masses put on the
+// wrong particles would move it) is the same after the restore to float rounding (the cells
+// change the order of the sums), on cells of R0 from cells of R0 / 2 and back.
+TEST(SaveRestore, BoundaryMassesKeepTheirParticlesAcrossTheTwoDCell) {
+  Scene fine = load_scene(swsph_test::scene_path("dam_break_2d.json"));
+  fine.params.split_ratio_2d = 0.0f;
+  fine.params.cells_per_support_2d = 2;
+  Scene coarse = fine;
+  coarse.params.cells_per_support_2d = 1;
+  std::vector<float> xz;  // along the left wall and the bottom and top walls of the wet half
+  for (int k = 0; k < 24; ++k) {
+    const float t = float(k) / 23.0f;
+    xz.insert(xz.end(), {-1.985f, 0.02f + 0.46f * t, -1.9f + 1.6f * t, 0.012f,
+                         -1.9f + 1.6f * t, 0.488f});
+  }
+  const size_t n = xz.size() / 2;
+  const std::string path = temp_path("swsph_state_cells.bin");
+  for (const auto& [from, to] : {std::make_pair(fine, coarse), std::make_pair(coarse, fine)}) {
+    Solver a(from, "cpu");
+    a.run(20);
+    std::vector<WaterSample> before(n), after(n);
+    a.sample_water(xz.data(), n, before.data());
+    a.save(path);
+    Solver b(to, "cpu");
+    b.restore(path);
+    b.sample_water(xz.data(), n, after.data());
+    double worst = 0.0, least = 1e9;
+    for (size_t i = 0; i < n; ++i) {
+      worst = std::max(worst, std::fabs(double(after[i].depth) - before[i].depth));
+      least = std::min(least, double(before[i].depth));
+    }
+    EXPECT_GT(least, 0.1) << "the samples are in the water";
+    EXPECT_LT(worst, 1e-5) << "cells_per_support_2d " << from.params.cells_per_support_2d
+                           << " -> " << to.params.cells_per_support_2d;
+  }
   std::remove(path.c_str());
 }
 

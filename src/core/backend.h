@@ -22,6 +22,7 @@ struct InitialState {
   std::vector<Vec2> boundary;                 // sorted by 2D cell
   std::vector<int> boundary_cell_start;       // its cell ranges (grid.h), one per 2D cell
   std::vector<int> boundary_cell_end;
+  std::vector<int> boundary_file_slot;        // each one's slot in a state file (setup.cpp)
   std::vector<Vec3> x3, v3;
   std::vector<float> height_map;  // samples the TerrainView of SimConst refers to
   int capacity_2d = 0;            // entries of the 2D arrays, at least x2.size() (capacity_2d)

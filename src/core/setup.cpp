@@ -126,9 +126,11 @@ SimConst make_sim_const(const Scene& s) {
   c.mass_per_depth = p.rest_density * c.boundary_area;
   const bool variable = p.smoothing_2d == Smoothing2D::Variable;
   c.support_min_2d = variable ? kSupportMinRatio2D * c.support_2d : c.support_2d;
-  // the walks take whole rings of R0 cells (below): a bound a hair above a whole number of cells
-  // is taken as that number, so that no pair within it lies beyond the rings walked
-  const float rings_max = std::ceil(p.smoothing_max_2d - 1e-4f);
+  // the walks take whole rings of 2D cells (R0 / cells_per_support_2d; below): a bound a hair
+  // above a whole number of cells is taken as that number, so that no pair within it lies beyond
+  // the rings walked
+  const float per_r0 = float(p.cells_per_support_2d);
+  const float rings_max = std::ceil(p.smoothing_max_2d * per_r0 - 1e-4f) / per_r0;
   c.support_max_2d =
       variable ? std::min(p.smoothing_max_2d, rings_max) * c.support_2d : c.support_2d;
   c.support_area_2d = c.support_2d * c.support_2d / c.boundary_area;
@@ -218,11 +220,14 @@ SimConst make_sim_const(const Scene& s) {
   const long long buckets3 = p.grid_buckets > 0 ? p.grid_buckets
                                                 : std::max(auto_floor, 2ll * p.max_particles_3d);
   // a walk takes as many rings of cells as its radius needs (the variable support's up to
-  // ceil(smoothing_max_2d) R0)
+  // support_max_2d); the absorption's grid has the table of the 2D grid of cells of R0 that every
+  // build had before the cells were finer (the boundary's order in state files: below)
   const int rings2 = int(std::ceil(c.support_max_2d / cell2 - 1e-4f));
+  const int rings_r0 = int(std::ceil(c.support_max_2d / cell2_absorb - 1e-4f));
   const Vec2 origin2{c.domain_min.x - margin, c.domain_min.z - margin};
   c.grid2d = make_grid_2d(origin2, cell2, int(nx2), int(nz2), buckets2, std::max(1, rings2));
-  c.grid2d_absorb = make_grid_2d(origin2, cell2_absorb, int(nxa), int(nza), buckets2, 1);
+  c.grid2d_absorb = make_grid_2d(origin2, cell2_absorb, int(nxa), int(nza), buckets2,
+                                 std::max(1, rings_r0));
   c.grid3d = make_grid_3d(c.domain_min, cell3, int(nx3), int(ny3), int(nz3), buckets3);
   return c;
 }
@@ -393,11 +398,20 @@ InitialState make_initial_state(const Scene& scene, const SimConst& c) {
 
   st.capacity_2d = capacity_2d(c.params, int(st.x2.size()));
 
-  // Boundary particles never move: sorted by cell here, once, for both backends.
-  HostGrid gb;
+  // Boundary particles never move: sorted by cell here, once, for both backends. A state file
+  // holds their masses in their order on cells of R0 (grid2d_absorb's), whatever the 2D cell, so
+  // files keep their masses across cells_per_support_2d and builds.
+  HostGrid gb, g_file;
   gb.build(c.grid2d, st.boundary.data(), int(st.boundary.size()));
+  g_file.build(c.grid2d_absorb, st.boundary.data(), int(st.boundary.size()));
+  std::vector<int> file_slot_of(st.boundary.size());
+  for (size_t k = 0; k < file_slot_of.size(); ++k) file_slot_of[size_t(g_file.order[k])] = int(k);
   std::vector<Vec2> sorted(st.boundary.size());
-  for (size_t k = 0; k < sorted.size(); ++k) sorted[k] = st.boundary[size_t(gb.order[k])];
+  st.boundary_file_slot.resize(st.boundary.size());
+  for (size_t k = 0; k < sorted.size(); ++k) {
+    sorted[k] = st.boundary[size_t(gb.order[k])];
+    st.boundary_file_slot[k] = file_slot_of[size_t(gb.order[k])];
+  }
   st.boundary.swap(sorted);
   st.boundary_cell_start = std::move(gb.cell_start);
   st.boundary_cell_end = std::move(gb.cell_end);

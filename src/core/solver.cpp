@@ -91,15 +91,33 @@ void require_run_time(const std::string& name) {
     }
   throw Error("set_param: unknown parameter '" + name + "' (see `swsph params`)");
 }
+
+// The boundary masses between the solver's order and a state file's (setup.cpp: slot[k] is
+// particle k's slot in the file): to the file's where to_file, else back. A count that is not
+// the boundary's is left as it is (read_state_file refuses it by name).
+std::vector<float> permuted(const std::vector<float>& m, const std::vector<int>& slot,
+                            bool to_file) {
+  if (m.size() != slot.size()) return m;
+  std::vector<float> out(m.size());
+  for (size_t k = 0; k < m.size(); ++k) {
+    if (to_file)
+      out[size_t(slot[k])] = m[k];
+    else
+      out[k] = m[size_t(slot[k])];
+  }
+  return out;
+}
 }  // namespace
 
 // The water queries' own copy of what does not change while the solver runs: the constants
-// (terrain pointing at its own height samples) and the boundary particles, sorted by cell.
+// (terrain pointing at its own height samples) and the boundary particles, sorted by cell, with
+// each one's slot in a state file (save and restore).
 struct Solver::QueryData {
   SimConst c;
   std::vector<float> height_map;
   std::vector<Vec2> boundary;
   std::vector<int> boundary_start, boundary_end;
+  std::vector<int> boundary_file_slot;
   void point_terrain_here() { c.terrain.map = height_map.empty() ? nullptr : height_map.data(); }
 };
 
@@ -126,6 +144,7 @@ Solver::Solver(const Scene& scene, const SolverOptions& options) : scene_(scene)
   query_->boundary = init.boundary;
   query_->boundary_start = init.boundary_cell_start;
   query_->boundary_end = init.boundary_cell_end;
+  query_->boundary_file_slot = init.boundary_file_slot;
   backend_ = make_backend(options);
   const DeviceScope on(*backend_);
   backend_->upload(init, c);
@@ -225,6 +244,7 @@ void Solver::save(const std::string& path) const {
   ParticleState s;
   const DeviceScope on(*backend_);
   backend_->read_state(s, StateParts{});
+  s.boundary_mass = permuted(s.boundary_mass, query_->boundary_file_slot, true);
   StateFileHeader h;
   h.scene_fingerprint = fingerprint_;
   h.time = time_;
@@ -253,7 +273,8 @@ void Solver::restore(const std::string& path) {
   StateFileHeader h;
   const StateLimits limits{backend_->capacity_2d(), backend_->count_boundary(),
                            scene_.params.max_particles_3d, scene_.params.max_ghosts};
-  const ParticleState s = read_state_file(in, fingerprint_, limits, &h, "restore: " + path);
+  ParticleState s = read_state_file(in, fingerprint_, limits, &h, "restore: " + path);
+  s.boundary_mass = permuted(s.boundary_mass, query_->boundary_file_slot, false);
   Params p = built_params_;  // the saved run-time parameters, checked before anything changes
   // a file of an earlier build, whose spawn thresholds had the paper's form only, holds no form:
   // it continues under the paper's, as it ran

@@ -143,8 +143,8 @@ struct GroupRanker {
   }
 };
 
-// The whole ranked walk: walk(rank) calls rank.range(...) over the candidate ranges, then
-// own(j, rank) for every hit, on lane rank mod G. Returns the hit count.
+// The whole ranked walk: walk(rank) calls rank.add(...) over the candidate ranges and then
+// rank.flush(...); own(j, rank) follows for every hit, on lane rank mod G. Returns the hit count.
 template <int G, class Walk, class Own>
 __device__ __forceinline__ int walk_ranked(const GroupIndex& t, Walk&& walk, Own&& own) {
   for (int first = 0;; first += kGroupHits) {

@@ -463,9 +463,11 @@ TEST(CudaParity, FinerTwoDCellsEveryStage) {
     stage_parity(b, 40, 6, ("flat splash basin" + cells).c_str());
     b.params.grid_buckets = 64;
     stage_parity(b, 40, 4, ("flat splash basin, 64-bucket tables" + cells).c_str());
-    setenv("SWSPH_CUDA_THREAD_2D", "1", 1);
-    stage_parity(d, 150, 4, ("dry-bed dam break, one thread per particle" + cells).c_str());
-    unsetenv("SWSPH_CUDA_THREAD_2D");
+    struct Forced {  // the backends made while it lives take the one-thread 2D passes
+      Forced() { setenv("SWSPH_CUDA_THREAD_2D", "1", 1); }
+      ~Forced() { unsetenv("SWSPH_CUDA_THREAD_2D"); }
+    } forced;
+    stage_parity(d, 150, 4, "dry-bed dam break, one thread per particle" + cells);
   }
 }
 
