@@ -238,10 +238,11 @@ SWSPH_HD bool neighbors_in_run(const GridView2D& grid, const P* pos, Vec2 p, flo
   }
   return true;
 }
-struct EveryPoint {
+}  // namespace detail
+// hit for a walk whose radius is the pair's: every point within it
+struct AnyPair {
   SWSPH_HD bool operator()(int, float) const { return true; }
 };
-}  // namespace detail
 
 template <class P, class Hit, class F>
 SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, float Rs, Hit&& hit,
@@ -254,7 +255,7 @@ SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, fl
 }
 template <class P, class F>
 SWSPH_HD void for_each_neighbor(const GridView2D& grid, const P* pos, Vec2 p, float R, F&& f) {
-  for_each_neighbor(grid, pos, p, R, detail::EveryPoint{}, f);
+  for_each_neighbor(grid, pos, p, R, AnyPair{}, f);
 }
 // The same over the cells nearer p than max(own, the bucket's reach) (grid.reach, which must be
 // set; for_each_row_run): the hits of for_each_neighbor, in the same order, where no pair

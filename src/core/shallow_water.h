@@ -47,10 +47,6 @@ SWSPH_HD float bucket_reach(const GridView2D& g, const float* support, int c) {
   for (int j = g.cell_start[c]; j < g.cell_end[c]; ++j) r = fmaxf(r, support[j]);
   return r;
 }
-// hit for a walk whose radius is the pair's: every particle within it
-struct AnyPair {
-  SWSPH_HD bool operator()(int, float) const { return true; }
-};
 
 // Boundary mass: Shepard average of the neighbouring fluid depth, h_b = sum V_j h_j W / sum V_j W
 // with V_j = m_j / rho_j, then m_b = rho0 h_b A_b.

@@ -49,10 +49,9 @@ SWSPH_HD Vec2 split_direction_2d(const Fluid2D& f, const GridView2D& fluid_grid,
     mxz += w * d.x * d.z;
     mzz += w * d.z * d.z;
   };
-  // the rings of cells that cover R_i (above R0: the block of one ring would miss some)
-  auto every = [](int, float) { return true; };
-  for_each_neighbor(fluid_grid, f.s, p, R, every, add);
-  for_each_neighbor(boundary_grid, b.x, p, R, every, add);
+  // (the rings of cells that cover R_i, above R0 too)
+  for_each_neighbor(fluid_grid, f.s, p, R, add);
+  for_each_neighbor(boundary_grid, b.x, p, R, add);
   const float half = 0.5f * (mxx - mzz);
   const float lo = 0.5f * (mxx + mzz) - sqrtf(half * half + mxz * mxz);
   // (M - lo I) e = 0: either row gives e; the longer one is the better conditioned

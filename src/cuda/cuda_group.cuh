@@ -165,7 +165,7 @@ struct GroupNeighbors2D {
   GroupIndex t;
   template <class F>
   __device__ __forceinline__ void operator()(Vec2 p, F&& f) const {
-    within(p, R, [](int, float) { return true; }, f);
+    within(p, R, AnyPair{}, f);
   }
   // f for this lane's ranks among the particles within Rs of p that pass hit(j, r^2)
   // (shallow_water.h's GridNeighbors2D::within)
