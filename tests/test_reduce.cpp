@@ -68,26 +68,6 @@ TEST(SummationOrder, LaneSumIsTheGpuButterflyBitForBit) {
   }
 }
 
-// The one-thread-per-particle form (ranks asked in order, with restarts at 0 as the shared
-// functions' second neighbour sequence does): LaneSum's bits.
-TEST(SummationOrder, RotatingLaneSumIsLaneSumBitForBit) {
-  for (int n : {0, 1, 3, 8, 9, 17, 40, 64, 129}) {
-    for (int restart : {-1, 0, 5, 13}) {
-      const std::vector<Three> terms = random_terms(n, 4321u + unsigned(n));
-      auto a = BackendSum{}.start(Three{0, 0, 0});
-      auto b = RotatingLaneSum<kSumLanes>{}.start(Three{0, 0, 0});
-      int k = 0;
-      for (int t = 0; t < n; ++t) {
-        if (t == restart) k = 0;  // a second sequence starts (rank 0 again)
-        add_floats(a.at(k), terms[size_t(t)]);
-        add_floats(b.at(k), terms[size_t(t)]);
-        ++k;
-      }
-      EXPECT_TRUE(same_bits(a.total(), b.total())) << "n = " << n << ", restart " << restart;
-    }
-  }
-}
-
 TEST(SummationOrder, DiffersFromTheSequentialSumOnlyByRounding) {
   int differ = 0;
   for (int n : {5, 40, 129}) {

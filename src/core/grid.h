@@ -172,6 +172,32 @@ SWSPH_HD float cell_gap2(const GridGeom2D& g, Vec2 p, int x, int z) {
   return dx * dx + dz * dz;
 }
 
+// The same in 3D: the squared gap between p and the box of cell (x, y, z), widened alike.
+SWSPH_HD float cell_gap2(const GridGeom3D& g, Vec3 p, int x, int y, int z) {
+  const float slack = 0.01f * g.cell, w = g.cell + 2.0f * slack;
+  auto gap = [&](float q, float o, int k, int n) {
+    const float lo = o + float(k) * g.cell - slack, hi = lo + w;
+    return k > 0 && q < lo ? lo - q : (k < n - 1 && q > hi ? q - hi : 0.0f);
+  };
+  const float dx = gap(p.x, g.origin.x, x, g.nx), dy = gap(p.y, g.origin.y, y, g.ny);
+  const float dz = gap(p.z, g.origin.z, z, g.nz);
+  return dx * dx + dy * dy + dz * dz;
+}
+// for_each_cell's cells of block b that can hold a point nearer p than R (cell_gap2 < R^2), in
+// its order: every hit of a walk within R, in the same order. For cells of R about a quarter of
+// the 27 lie farther (of the 8 corner cells about half, of the 12 edge cells a fifth).
+template <class F>
+SWSPH_HD bool for_each_cell_within(const GridGeom3D& g, const CellBlock3D& b, Vec3 p, float R,
+                                   F&& cell) {
+  const float R2 = R * R;
+  for (int z = b.z0; z <= b.z1; ++z)
+    for (int y = b.y0; y <= b.y1; ++y)
+      for (int x = b.x0; x <= b.x1; ++x)
+        if (cell_gap2(g, p, x, y, z) < R2 && !detail::keep_going(cell, g.bucket(x, y, z)))
+          return false;
+  return true;
+}
+
 // The rows of a 2D walk: run(b0, b1) (buckets b0 to b1, inclusive) for each row of block b, z
 // ascending, over the row's cells trimmed at both ends to those that can hold a point nearer p
 // than reach(c) (c the cell's bucket, a radius per bucket: cell_gap2 < reach(c)^2), as runs of
@@ -274,7 +300,7 @@ SWSPH_HD void for_each_neighbor_near(const GridView2D& grid, const P* pos, Vec2 
 template <class F>
 SWSPH_HD void for_each_neighbor(const GridView3D& grid, const Vec3* pos, Vec3 p, float R, F&& f) {
   const float R2 = R * R;
-  for_each_cell(grid.g, neighbor_block(grid.g, p), [&](int c) {
+  for_each_cell_within(grid.g, neighbor_block(grid.g, p), p, R, [&](int c) {
     const int end = grid.cell_end[c];
     for (int j = grid.cell_start[c]; j < end; ++j) {
       const Vec3 d = p - pos[j];

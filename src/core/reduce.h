@@ -79,39 +79,6 @@ struct LaneSum {
   }
 };
 
-// LaneSum's partition and butterfly for callers that ask for ranks in order (0, 1, 2, ..., a
-// restart at 0 allowed: the shared functions' rank counters), without an indexed array: the
-// partial sums turn so that the one the next rank needs is always part[0], so a GPU thread
-// that walks its neighbours alone keeps them in registers. Bit for bit LaneSum's result.
-template <class T, int G>
-struct RotatingLaneAccumulator {
-  LaneAccumulator<T, G> lanes;  // lanes.part[t] is lane (head + t) mod G's partial sum
-  int head;
-  SWSPH_HD T& at(int k) {
-    while (head != (k & (G - 1))) turn();
-    return lanes.part[0];
-  }
-  SWSPH_HD T total() {
-    while (head != 0) turn();
-    return lanes.total();
-  }
-
- private:
-  SWSPH_HD void turn() {
-    const T first = lanes.part[0];
-    for (int t = 0; t + 1 < G; ++t) lanes.part[t] = lanes.part[t + 1];
-    lanes.part[G - 1] = first;
-    head = (head + 1) & (G - 1);
-  }
-};
-template <int G>
-struct RotatingLaneSum {
-  template <class T>
-  SWSPH_HD RotatingLaneAccumulator<T, G> start(const T& zero) const {
-    return {LaneSum<G>{}.start(zero), 0};
-  }
-};
-
 // The CPU backend's policy: the GPU's lane partition, summed on one thread.
 using BackendSum = LaneSum<kSumLanes>;
 

@@ -12,6 +12,7 @@
 #include "cuda_backend.h"
 #include "cuda_backend_kernels.cuh"
 #include "cuda_group.cuh"
+#include "cuda_thread.cuh"
 #include "../core/queries.h"
 #include "swsph/error.hpp"
 
@@ -127,10 +128,10 @@ __device__ __forceinline__ float gradh_pair_bound(const SimConst& c, const float
 
 // The same two passes with one thread per particle: the CPU's sequential walk (shallow_water.h's
 // GridNeighbors2D, plus the bucket-reach skip of the force pass) and LaneSum's partition kept in
-// registers (reduce.h: RotatingLaneSum), so the sums are the CPU's to the bit. At millions of
-// particles one thread per particle fills the GPU as well as a group does, with none of the
-// group's rounds: at 4.2M 2D particles (scale_4m, H100) the step ran 1.44x faster (87.6 against
-// 60.8 steps/s). The backend takes them from kThread2DFrom 2D slots on (cuda_backend.h).
+// shared memory (cuda_thread.cuh: SharedLaneSum), so the sums are the CPU's to the bit. At
+// millions of particles one thread per particle fills the GPU as well as a group does, with none
+// of the group's rounds: at 4.2M 2D particles (scale_4m, H100) the step ran 1.44x faster (87.6
+// against 60.8 steps/s). The backend takes them from kThread2DFrom 2D slots on (cuda_backend.h).
 struct ThreadNeighbors2D : GridNeighbors2D {
   using GridNeighbors2D::within;
   template <class Hit, class F>
@@ -139,7 +140,7 @@ struct ThreadNeighbors2D : GridNeighbors2D {
     for_each_neighbor_near(grid, x, p, Rs, own, hit, f);
   }
 };
-using ThreadSum = RotatingLaneSum<kSumLanes>;
+using ThreadSum = cuda::SharedLaneSum<kSumLanes>;
 
 __global__ void SWSPH_PASS_BOUNDS k_density_support_2d_thread(const SimConst* __restrict__ cp,
                                                               GridView2D g, Fluid2D f,

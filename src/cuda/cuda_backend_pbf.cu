@@ -10,7 +10,7 @@
 // nothing overflows. Each neighbour kernel gives a particle either a group of G threads
 // (cuda_group.cuh) that split its neighbours and sum with warp shuffles, the list row-major
 // (idx[i * K + k], a group's lanes read neighbouring entries), or one thread that walks them
-// in order and keeps LaneSum's partition in registers (reduce.h: RotatingLaneSum), the list
+// in order and keeps LaneSum's partition in shared memory (cuda_thread.cuh), the list
 // column-major (idx[k * cap + i], neighbouring threads read neighbouring entries). Both give the
 // CPU's sums to the bit; the backend picks one for all the 3D passes of a scene (thread_3d_).
 //
@@ -23,6 +23,7 @@
 #include "cuda_backend.h"
 #include "cuda_backend_kernels.cuh"
 #include "cuda_group.cuh"
+#include "cuda_thread.cuh"
 
 namespace swsph {
 
@@ -41,8 +42,9 @@ __device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3*
       t,
       [&](cuda::GroupRanker<G>& rank) {
         auto test = [&](int j) { return j != i && length2(p - pos[j]) < R2; };
-        for_each_cell(grid.g, neighbor_block(grid.g, p),
-                      [&](int c) { rank.add(grid.cell_start[c], grid.cell_end[c], test); });
+        for_each_cell_within(grid.g, neighbor_block(grid.g, p), p, R, [&](int c) {
+          rank.add(grid.cell_start[c], grid.cell_end[c], test);
+        });
         rank.flush(test);
       },
       own);
@@ -178,7 +180,7 @@ struct PassThread {
   __device__ explicit PassThread(const Fluid3D& f) : cap(f.capacity) {}
   __device__ int item() const { return i; }
   __device__ bool writer() const { return true; }
-  __device__ RotatingLaneSum<G> sum() const { return {}; }
+  __device__ cuda::SharedLaneSum<G> sum() const { return {}; }
   template <bool kRecord>
   __device__ ThreadNeighbors3D<kRecord> nb(const PbfListArgs& a) const {
     return {a, cap};
