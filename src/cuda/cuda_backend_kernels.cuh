@@ -17,10 +17,12 @@ inline unsigned blocks_for(long n, int block = kBlock) {
   return unsigned(n > 0 ? (n + block - 1) / block : 1);
 }
 
-// The register cap of the neighbour passes that run one thread a particle at scale: 64 a thread
-// (blocks of up to 128 threads, at least 8 of them resident on an SM), so an SM holds 32 warps of
-// them; uncapped they take 70 to 99 registers, 20 to 29 warps an SM.
-#define SWSPH_PASS_BOUNDS __launch_bounds__(128, 8)
+// The register cap of the neighbour passes that run one thread a particle at scale: 48 a thread
+// (blocks of up to 128 threads, at least 10 of them resident on an SM), so an SM holds 40 warps of
+// them. With the lane partials in shared memory (cuda_thread.cuh) they spill little there; at
+// scale_4m (H100) 48 ran 3.3% faster than 64 (145.4 against 140.7 steps/s), 40 (12 blocks) 0.8%
+// slower than 64.
+#define SWSPH_PASS_BOUNDS __launch_bounds__(128, 10)
 
 // Bits a radix sort needs for keys 0..max_key.
 inline int bits_for(unsigned max_key) {
