@@ -198,6 +198,10 @@ class CudaBackend final : public Backend {
   int force_thread_2d_ = -1, force_thread_3d_ = -1;
   bool thread_2d_ = false;
   bool thread_3d_ = false;
+  // Threads a block of the kernels over the 3D capacity (SWSPH_LAUNCH3): cuda::kBlock3 (one
+  // warp, so a live prefix of 10^4 spreads over the SMs), cuda::kBlock3Wide from kThread3DFrom
+  // on, where one-warp blocks ran at 11 to 13% of the SMs' warps (ncu, scale_4m).
+  int block3_ = 0;
   bool capturing_ = false;
   int device_ = 0;
 

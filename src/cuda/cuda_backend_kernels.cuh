@@ -13,6 +13,7 @@ namespace cuda {
 // 3D arrays (launched over the capacity) use the smallest blocks so the live ones spread out.
 constexpr int kBlock = 64;
 constexpr int kBlock3 = 32;
+constexpr int kBlock3Wide = 256;  // the same kernels at millions of 3D slots (block3_)
 inline unsigned blocks_for(long n, int block = kBlock) {
   return unsigned(n > 0 ? (n + block - 1) / block : 1);
 }
@@ -111,6 +112,6 @@ struct ImpactAtomics {
   } while (0)
 #define SWSPH_LAUNCH3(kernel, n, ...)                                                        \
   do {                                                                                       \
-    kernel<<<cuda::blocks_for(n, cuda::kBlock3), cuda::kBlock3, 0, stream_>>>(__VA_ARGS__);  \
+    kernel<<<cuda::blocks_for(n, block3_), block3_, 0, stream_>>>(__VA_ARGS__);              \
     check_launch("launch of " #kernel);                                                      \
   } while (0)
