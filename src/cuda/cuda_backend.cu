@@ -632,6 +632,7 @@ void CudaBackend::write_state(const ParticleState& s) {
   SWSPH_CUDA(cudaMemsetAsync(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare), stream_));
   presorted_ = false;
   list_ready_ = false;
+  velocity_done_ = false;
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
   const Fluid2D& f = f2_[cur2_];
   const Fluid3D& g = f3_[cur3_];

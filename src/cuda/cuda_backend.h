@@ -243,6 +243,10 @@ class CudaBackend final : public Backend {
   DeviceArray<int> nbr_cnt_, nbr_idx_;
   DeviceArray<Vec3> bgrad3_;  // solids' part of grad C_i, density pass -> correction pass
   bool list_ready_ = false;  // the list holds this step's neighbours
+  // The iterations since the last prediction; the step's last one (pbf_iterations) also takes
+  // the velocities (velocity_done_), so that pbf_finalize does not launch a pass for them.
+  int iterations_done_ = 0;
+  bool velocity_done_ = false;
   int bits3_ = 1;
 
   // coupling scratch

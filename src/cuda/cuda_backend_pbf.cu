@@ -206,8 +206,10 @@ __global__ void SWSPH_PASS_BOUNDS k_pbf_density_lambda(const SimConst* __restric
 }
 
 // Correction and collision in one pass: the corrected position goes to the dp buffer (the CPU's
-// dp_i then p_i = collide(p_i + dp_i)), and the host swaps the p and dp views afterwards.
-template <class Pass>
+// dp_i then p_i = collide(p_i + dp_i)), and the host swaps the p and dp views afterwards. In the
+// step's last iteration (kVelocity) the pass also takes the particle's velocity from it, as
+// pbf_finalize's first pass would (pbf_velocity: particle i's own x, p and v only).
+template <class Pass, bool kVelocity>
 __global__ void SWSPH_PASS_BOUNDS k_pbf_correct(const SimConst* __restrict__ cp, Fluid3D f,
                                                 PbfListArgs la,
                                                 const DeviceCounters* __restrict__ kc,
@@ -219,7 +221,10 @@ __global__ void SWSPH_PASS_BOUNDS k_pbf_correct(const SimConst* __restrict__ cp,
   const SimConst& c = *cp;
   const Vec3 dp = pbf_correction(c, f.p, f.lambda, bgrad[i], i, w.template nb<false>(la), nullptr, w.sum());
   const cuda::ImpactAtomics hits{*c.bodies, c.mass_3d, c.params.dt, bodies_out};
-  if (w.writer()) f.dp[i] = pbf_collide(c, f.p[i] + dp, f.x[i], nullptr, 0.0f, hits);
+  if (!w.writer()) return;
+  const Vec3 q = pbf_collide(c, f.p[i] + dp, f.x[i], nullptr, 0.0f, hits);
+  f.dp[i] = q;
+  if (kVelocity) f.v[i] = pbf_velocity(c, f.x[i], q, f.v[i]);
 }
 
 __global__ void k_pbf_velocity(const SimConst* __restrict__ cp, Fluid3D f,
@@ -289,6 +294,8 @@ void CudaBackend::set_buffer_state(int s) {
 }
 
 void CudaBackend::pbf_predict() {
+  iterations_done_ = 0;
+  velocity_done_ = false;
   if (cap3_ == 0) return;
   SWSPH_LAUNCH3(k_pbf_predict, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get(), body_out_d_.get());
 }
@@ -324,8 +331,15 @@ void CudaBackend::pbf_iterate() {
                  la, counters_d_.get(), bgrad3_.get());
   check_launch("launch of k_pbf_density_lambda");
   list_ready_ = true;
-  launch_pass3(thread_3d_, k_pbf_correct<PassThread>, k_pbf_correct<PassGroup>, cap3_, stream_,
-               c_d_.get(), f3_[cur3_], la, counters_d_.get(), bgrad3_.get(), body_out_d_.get());
+  velocity_done_ = ++iterations_done_ == c_.params.pbf_iterations;
+  if (velocity_done_)
+    launch_pass3(thread_3d_, k_pbf_correct<PassThread, true>, k_pbf_correct<PassGroup, true>,
+                 cap3_, stream_, c_d_.get(), f3_[cur3_], la, counters_d_.get(), bgrad3_.get(),
+                 body_out_d_.get());
+  else
+    launch_pass3(thread_3d_, k_pbf_correct<PassThread, false>, k_pbf_correct<PassGroup, false>,
+                 cap3_, stream_, c_d_.get(), f3_[cur3_], la, counters_d_.get(), bgrad3_.get(),
+                 body_out_d_.get());
   check_launch("launch of k_pbf_correct");
   swap_p_dp(cur3_);
 }
@@ -333,7 +347,9 @@ void CudaBackend::pbf_iterate() {
 void CudaBackend::pbf_finalize() {
   if (cap3_ == 0) return;
   const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.support_3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
-  SWSPH_LAUNCH3(k_pbf_velocity, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
+  if (!velocity_done_)
+    SWSPH_LAUNCH3(k_pbf_velocity, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
+  velocity_done_ = false;
   if (!list_ready_)
     launch_pass3(thread_3d_, k_pbf_vort_xsph<true, PassThread>, k_pbf_vort_xsph<true, PassGroup>,
                  cap3_, stream_, c_d_.get(), f3_[cur3_], la, counters_d_.get());
