@@ -42,9 +42,10 @@ __device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3*
       t,
       [&](cuda::GroupRanker<G>& rank) {
         auto test = [&](int j) { return j != i && length2(p - pos[j]) < R2; };
-        for_each_cell_within(grid.g, neighbor_block(grid.g, p), p, R, [&](int c) {
-          rank.add(grid.cell_start[c], grid.cell_end[c], test);
-        });
+        // every cell of the 27: skipping the far ones (for_each_cell_within, each lane testing
+        // each cell) made the paper scenes up to 1.6% slower (docs/cuda.md)
+        for_each_cell(grid.g, neighbor_block(grid.g, p),
+                      [&](int c) { rank.add(grid.cell_start[c], grid.cell_end[c], test); });
         rank.flush(test);
       },
       own);
