@@ -11,8 +11,8 @@
 //
 // (Handing the neighbours over in rounds of G calls written out one after another makes every
 // index known when compiled, and keeps the partials in registers; but a walk that stops at each
-// round's end left the warps' threads apart, 4 to 17 of 32 active, and ran 1.6 to 6 times
-// slower. See docs/cuda.md, "Performance".)
+// round's end left the warps' threads apart, 4 to 17 of 32 active: the 2D passes ran 1.6 to 6
+// times slower, scale_4m 1.4 to 3.6 times. See docs/cuda.md, "Performance".)
 #pragma once
 #include <cuda_runtime.h>
 
