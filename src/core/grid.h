@@ -149,38 +149,45 @@ SWSPH_HD bool for_each_cell(const GridGeom2D& g, const CellBlock2D& b, F&& cell)
       if (!detail::keep_going(cell, g.bucket(x, z))) return false;
   return true;
 }
+namespace detail {
+// cell(x, y, z) for each cell of a 3D block, in the order above; false if cell ended the walk
 template <class F>
-SWSPH_HD bool for_each_cell(const GridGeom3D& g, const CellBlock3D& b, F&& cell) {
+SWSPH_HD bool for_each_cell_xyz(const CellBlock3D& b, F&& cell) {
   for (int z = b.z0; z <= b.z1; ++z)
     for (int y = b.y0; y <= b.y1; ++y)
       for (int x = b.x0; x <= b.x1; ++x)
-        if (!detail::keep_going(cell, g.bucket(x, y, z))) return false;
+        if (!cell(x, y, z)) return false;
   return true;
 }
-
-// The squared gap between p and the square of cell (x, z): no point sorted into the cell is
-// nearer p. The square is widened by a hundredth of a cell on every side (float rounding can sort
-// a point just outside it: the domain resolves a thousandth of a spacing, and a cell is at least
-// a tenth of a spacing) and is open on the outer side of the grid's edge cells (cell_coord clamps
-// points beyond them into them); 0 for p inside.
-SWSPH_HD float cell_gap2(const GridGeom2D& g, Vec2 p, int x, int z) {
-  const float slack = 0.01f * g.cell;
-  const float x0 = g.origin.x + float(x) * g.cell - slack, x1 = x0 + g.cell + 2.0f * slack;
-  const float z0 = g.origin.z + float(z) * g.cell - slack, z1 = z0 + g.cell + 2.0f * slack;
-  const float dx = x > 0 && p.x < x0 ? x0 - p.x : (x < g.nx - 1 && p.x > x1 ? p.x - x1 : 0.0f);
-  const float dz = z > 0 && p.z < z0 ? z0 - p.z : (z < g.nz - 1 && p.z > z1 ? p.z - z1 : 0.0f);
-  return dx * dx + dz * dz;
+}  // namespace detail
+template <class F>
+SWSPH_HD bool for_each_cell(const GridGeom3D& g, const CellBlock3D& b, F&& cell) {
+  return detail::for_each_cell_xyz(
+      b, [&](int x, int y, int z) { return detail::keep_going(cell, g.bucket(x, y, z)); });
 }
 
-// The same in 3D: the squared gap between p and the box of cell (x, y, z), widened alike.
+// The gap along one axis between coordinate q and cell k of n (cells of size `cell` from
+// origin): no point sorted into the cell is nearer q along the axis. The cell is widened by a
+// hundredth of a cell on every side (float rounding can sort a point just outside it: the domain
+// resolves a thousandth of a spacing, and a cell is at least a tenth of a spacing) and is open
+// on the outer side of the grid's edge cells (cell_coord clamps points beyond them into them);
+// 0 for q inside.
+SWSPH_HD float axis_gap(float q, float origin, float cell, int k, int n) {
+  const float slack = 0.01f * cell;
+  const float lo = origin + float(k) * cell - slack, hi = lo + cell + 2.0f * slack;
+  return k > 0 && q < lo ? lo - q : (k < n - 1 && q > hi ? q - hi : 0.0f);
+}
+// The squared gap between p and the square of cell (x, z) (axis_gap on each axis).
+SWSPH_HD float cell_gap2(const GridGeom2D& g, Vec2 p, int x, int z) {
+  const float dx = axis_gap(p.x, g.origin.x, g.cell, x, g.nx);
+  const float dz = axis_gap(p.z, g.origin.z, g.cell, z, g.nz);
+  return dx * dx + dz * dz;
+}
+// The same in 3D: the squared gap between p and the box of cell (x, y, z).
 SWSPH_HD float cell_gap2(const GridGeom3D& g, Vec3 p, int x, int y, int z) {
-  const float slack = 0.01f * g.cell, w = g.cell + 2.0f * slack;
-  auto gap = [&](float q, float o, int k, int n) {
-    const float lo = o + float(k) * g.cell - slack, hi = lo + w;
-    return k > 0 && q < lo ? lo - q : (k < n - 1 && q > hi ? q - hi : 0.0f);
-  };
-  const float dx = gap(p.x, g.origin.x, x, g.nx), dy = gap(p.y, g.origin.y, y, g.ny);
-  const float dz = gap(p.z, g.origin.z, z, g.nz);
+  const float dx = axis_gap(p.x, g.origin.x, g.cell, x, g.nx);
+  const float dy = axis_gap(p.y, g.origin.y, g.cell, y, g.ny);
+  const float dz = axis_gap(p.z, g.origin.z, g.cell, z, g.nz);
   return dx * dx + dy * dy + dz * dz;
 }
 // for_each_cell's cells of block b that can hold a point nearer p than R (cell_gap2 < R^2), in
@@ -190,12 +197,9 @@ template <class F>
 SWSPH_HD bool for_each_cell_within(const GridGeom3D& g, const CellBlock3D& b, Vec3 p, float R,
                                    F&& cell) {
   const float R2 = R * R;
-  for (int z = b.z0; z <= b.z1; ++z)
-    for (int y = b.y0; y <= b.y1; ++y)
-      for (int x = b.x0; x <= b.x1; ++x)
-        if (cell_gap2(g, p, x, y, z) < R2 && !detail::keep_going(cell, g.bucket(x, y, z)))
-          return false;
-  return true;
+  return detail::for_each_cell_xyz(b, [&](int x, int y, int z) {
+    return cell_gap2(g, p, x, y, z) >= R2 || detail::keep_going(cell, g.bucket(x, y, z));
+  });
 }
 
 // The rows of a 2D walk: run(b0, b1) (buckets b0 to b1, inclusive) for each row of block b, z
@@ -233,6 +237,13 @@ SWSPH_HD bool for_each_row_run(const GridGeom2D& g, const CellBlock2D& b, Vec2 p
 struct FixedReach {
   float R;
   SWSPH_HD float operator()(int) const { return R; }
+};
+// The reach of a walk whose pairs reach as far as the larger of the two supports: max(own, the
+// bucket's reach) (GridView2D::reach, which must be set).
+struct NearReach {
+  const float* reach;
+  float own;
+  SWSPH_HD float operator()(int c) const { return fmaxf(own, reach[c]); }
 };
 
 namespace detail {
@@ -290,9 +301,8 @@ template <class P, class Hit, class F>
 SWSPH_HD void for_each_neighbor_near(const GridView2D& grid, const P* pos, Vec2 p, float Rs,
                                      float own, Hit&& hit, F&& f) {
   const float R2 = Rs * Rs;
-  const float* reach = grid.reach;
-  for_each_row_run(grid.g, neighbor_block_within(grid.g, p, Rs), p,
-                   [&](int c) { return fmaxf(own, reach[c]); }, [&](int b0, int b1) {
+  for_each_row_run(grid.g, neighbor_block_within(grid.g, p, Rs), p, NearReach{grid.reach, own},
+                   [&](int b0, int b1) {
                      return detail::neighbors_in_run(grid, pos, p, R2, b0, b1, hit, f);
                    });
 }

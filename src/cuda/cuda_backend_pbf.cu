@@ -333,14 +333,11 @@ void CudaBackend::pbf_iterate() {
   check_launch("launch of k_pbf_density_lambda");
   list_ready_ = true;
   velocity_done_ = ++iterations_done_ == c_.params.pbf_iterations;
-  if (velocity_done_)
-    launch_pass3(thread_3d_, k_pbf_correct<PassThread, true>, k_pbf_correct<PassGroup, true>,
-                 cap3_, stream_, c_d_.get(), f3_[cur3_], la, counters_d_.get(), bgrad3_.get(),
-                 body_out_d_.get());
-  else
-    launch_pass3(thread_3d_, k_pbf_correct<PassThread, false>, k_pbf_correct<PassGroup, false>,
-                 cap3_, stream_, c_d_.get(), f3_[cur3_], la, counters_d_.get(), bgrad3_.get(),
-                 body_out_d_.get());
+  launch_pass3(thread_3d_,
+               velocity_done_ ? k_pbf_correct<PassThread, true> : k_pbf_correct<PassThread, false>,
+               velocity_done_ ? k_pbf_correct<PassGroup, true> : k_pbf_correct<PassGroup, false>,
+               cap3_, stream_, c_d_.get(), f3_[cur3_], la, counters_d_.get(), bgrad3_.get(),
+               body_out_d_.get());
   check_launch("launch of k_pbf_correct");
   swap_p_dp(cur3_);
 }

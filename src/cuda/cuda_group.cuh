@@ -178,8 +178,7 @@ struct GroupNeighbors2D {
   template <class Hit, class F>
   __device__ __forceinline__ void within(Vec2 p, float Rs, Hit&& hit, F&& f, float own) const {
     if (!grid.reach) return within(p, Rs, hit, f);
-    const float* reach = grid.reach;
-    walk(p, Rs, hit, f, [&](int c) { return fmaxf(own, reach[c]); });
+    walk(p, Rs, hit, f, NearReach{grid.reach, own});
   }
   // the rows of the block under [p - Rs, p + Rs], trimmed by reach (grid.h, for_each_row_run)
   template <class Hit, class F, class Reach>
