@@ -283,6 +283,55 @@ TEST(Delete, ShareIsEquation14) {
   EXPECT_FLOAT_EQ(d0.z, 0.125f * 0.5f);
 }
 
+// The shares sum in fixed point (DeletionGain): the same bits in any order, each share within
+// half a gain unit, NaN and huge shares held to the limit rather than overflowing.
+TEST(Delete, GainsSumToTheSameBitsInAnyOrder) {
+  Scene s = pool(1.0f, 0.2f, 0.05f, 16);
+  const SimConst c = make_sim_const(s);
+  const float units = gain_units_per_kg(c);
+  EXPECT_FLOAT_EQ(units * c.mass_3d, 4294967296.0f);
+  // shares of very different sizes, whose float sums depend on the order
+  std::vector<float> shares;
+  for (int k = 0; k < 200; ++k)
+    shares.push_back(c.mass_3d * (k % 3 == 0 ? 1e3f : 1e-4f) * std::sin(0.7f * float(k) + 0.1f));
+  auto fixed_sum = [&](const std::vector<float>& v) {
+    long long t = 0;
+    for (float x : v) t += gain_fixed(x, units);
+    return t;
+  };
+  auto float_sum = [](const std::vector<float>& v) {
+    float t = 0.0f;
+    for (float x : v) t += x;
+    return t;
+  };
+  std::vector<float> reversed(shares.rbegin(), shares.rend()), sorted = shares;
+  std::sort(sorted.begin(), sorted.end());
+  ASSERT_NE(float_sum(shares), float_sum(sorted)) << "the float sums were meant to differ";
+  EXPECT_EQ(fixed_sum(shares), fixed_sum(reversed));
+  EXPECT_EQ(fixed_sum(shares), fixed_sum(sorted));
+  double exact = 0.0;
+  for (float x : shares) {
+    const long long q = gain_fixed(x, units);
+    EXPECT_LE(std::abs(double(q) - double(x) * double(units)), 0.5) << x;  // rounded to nearest
+    exact += x;
+  }
+  EXPECT_NEAR(gain_value(fixed_sum(shares), units), exact, 1e-6 * std::abs(exact));
+  EXPECT_EQ(gain_fixed(1e30f, units), (long long)kGainLimit);
+  EXPECT_EQ(gain_fixed(-1e30f, units), -(long long)kGainLimit);
+  EXPECT_EQ(gain_fixed(std::nanf(""), units), -(long long)kGainLimit);
+  // no gain, no change; a gain applies eq. 14
+  float m = 2.0f;
+  Vec2 u{0.5f, -0.25f};
+  absorb_gain(c, m, u, DeletionGain{0, 0, 0});
+  EXPECT_EQ(m, 2.0f);
+  EXPECT_EQ(u.x, 0.5f);
+  const DeletionGain g{gain_fixed(1.0f, units), gain_fixed(-0.5f, units), gain_fixed(0.5f, units)};
+  absorb_gain(c, m, u, g);
+  EXPECT_FLOAT_EQ(m, 2.5f);
+  EXPECT_FLOAT_EQ(u.x, (2.0f * 0.5f + 1.0f) / 2.5f);
+  EXPECT_FLOAT_EQ(u.z, (2.0f * -0.25f - 0.5f) / 2.5f);
+}
+
 // ---- the CPU stages, driven one by one ----
 
 namespace {

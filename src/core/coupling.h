@@ -8,6 +8,8 @@
 // Neighbour queries of the 2D layer use the surface points s, which match the 2D grid of the
 // step (the 2D positions x move in integrate_2d after the grid was built).
 #pragma once
+#include <cmath>
+
 #include "shallow_water.h"
 
 namespace swsph {
@@ -192,14 +194,42 @@ SWSPH_HD float deletion_mass_share(const SimConst& c, int n_neigh) {
   return conserves_mass(c) ? c.mass_3d / float(n_neigh) : 0.0f;
 }
 
-// Calls f(j, dp, dm) for each 2D neighbour j of a deleted 3D particle (x, v) with N neighbours:
-// dp its momentum share, dm its mass share.
-template <class F>
-SWSPH_HD void for_each_deletion_share(const SimConst& c, const GridView2D& grid, const Vec3* s,
-                                      Vec3 x, Vec3 v, int n_neigh, F&& f) {
-  const float dm = deletion_mass_share(c, n_neigh);
+// The shares a 2D particle gathers in a step, summed in fixed point (docs/hybrid.md, "Sums in
+// fixed point"): each share is rounded to a whole number of gain units, 2^-32 m3D for the mass
+// and 2^-32 m3D m/s for the momentum, and the integers add exactly, in any order. So both backends
+// get the same sums whatever order their deletions add in (the GPU's by atomics). A share is held
+// to kGainLimit units (2^20 m3D m/s, far beyond any flow), so that sums of 2^11 of them cannot
+// overflow.
+struct DeletionGain {
+  long long px, pz, m;  // momentum (x, z) and mass, in gain units
+};
+constexpr float kGainUnitsPerMass3D = 4294967296.0f;  // 2^32
+constexpr float kGainLimit = 4503599627370496.0f;     // 2^52
+SWSPH_HD float gain_units_per_kg(const SimConst& c) { return kGainUnitsPerMass3D / c.mass_3d; }
+// A share in gain units: rounded to the nearest (ties to even, as both backends' conversion),
+// held within +-kGainLimit (NaN: -kGainLimit).
+SWSPH_HD long long gain_fixed(float share, float units_per_kg) {
+  const float q = fminf(fmaxf(share * units_per_kg, -kGainLimit), kGainLimit);
+#if defined(__CUDA_ARCH__)
+  return __float2ll_rn(q);
+#else
+  return std::llrint(q);
+#endif
+}
+SWSPH_HD float gain_value(long long units, float units_per_kg) {
+  return float(double(units) / double(units_per_kg));
+}
+
+// Calls add(j, gain) for each 2D neighbour j of a deleted 3D particle (x, v) with N neighbours:
+// its eq. 14 momentum share and (conserving mode) its mass share, in gain units.
+template <class Add>
+SWSPH_HD void for_each_deletion_gain(const SimConst& c, const GridView2D& grid, const Vec3* s,
+                                     Vec3 x, Vec3 v, int n_neigh, Add&& add) {
+  const float units = gain_units_per_kg(c);
+  const long long dm = gain_fixed(deletion_mass_share(c, n_neigh), units);
   for_each_neighbor(grid, s, Vec2{x.x, x.z}, c.delete_radius, [&](int j, Vec2 d, float) {
-    f(j, deletion_momentum_share(c.mass_3d, n_neigh, v, -d), dm);
+    const Vec2 dp = deletion_momentum_share(c.mass_3d, n_neigh, v, -d);
+    add(j, DeletionGain{gain_fixed(dp.x, units), gain_fixed(dp.z, units), dm});
   });
 }
 
@@ -210,6 +240,13 @@ SWSPH_HD void absorb_deletion(float& m, Vec2& u, Vec2 P, float M) {
   const float m_new = m + M;
   u = (1.0f / m_new) * (m * u + P);
   m = m_new;
+}
+// The same from a particle's gathered gain g (nothing where it gathered none).
+SWSPH_HD void absorb_gain(const SimConst& c, float& m, Vec2& u, const DeletionGain& g) {
+  if (g.px == 0 && g.pz == 0 && g.m == 0) return;
+  const float units = gain_units_per_kg(c);
+  absorb_deletion(m, u, Vec2{gain_value(g.px, units), gain_value(g.pz, units)},
+                  gain_value(g.m, units));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -175,7 +175,7 @@ size_t bytes_of(const V&... v) {
 MemoryUse CpuBackend::memory_use() const {
   size_t b2 = bytes_of(grid2_.order, grid2_.keys, grid2_.keys_tmp, grid2_.order_tmp, nb_thread_,
                        nb_begin_, nb_count_, spawn_flag_, spawn_slot_, spawn_x_, spawn_v_,
-                       gain_p_, gain_m_, ghost_count_, ghost_offset_);
+                       gain_, ghost_count_, ghost_offset_);
   visit_fields_2d([&](FieldInfo, const auto& a) { b2 += bytes_of(a); }, f2_);
   for (const std::vector<int>& l : nb_lists_) b2 += bytes_of(l);
   size_t b3 = bytes_of(grid3_.order, grid3_.keys, grid3_.keys_tmp, grid3_.order_tmp, nb_start3_,

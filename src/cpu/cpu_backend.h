@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "../core/backend.h"
+#include "../core/coupling.h"
 #include "../core/host_grid.h"
 #include "../core/shallow_water.h"
 
@@ -114,8 +115,7 @@ class CpuBackend final : public Backend {
   std::vector<int> spawn_flag_, spawn_slot_;
   std::vector<int> delete_flag_;
   std::vector<Vec3> spawn_x_, spawn_v_;  // candidate of each 2D particle (valid where flagged)
-  std::vector<Vec2> gain_p_;             // eq. 14 momentum gathered by each 2D particle
-  std::vector<float> gain_m_;            // mass gathered (conserving mode)
+  std::vector<DeletionGain> gain_;       // eq. 14 shares gathered by each 2D particle
   std::vector<int> ghost_count_, ghost_offset_;
   // ghosts
   std::vector<Vec3> ghosts_;

@@ -98,8 +98,8 @@ void CpuBackend::split_2d() {
 }
 
 // docs/paper.md §4: a 3D particle below the surface of every 2D neighbour within l2D is removed; its
-// momentum (eq. 14) and, in the conserving mode, its mass go to those neighbours. The gather is
-// serial over the deleted particles in array order, so the result does not depend on threads.
+// momentum (eq. 14) and, in the conserving mode, its mass go to those neighbours, summed in fixed
+// point (coupling.h: DeletionGain), which any order of the deletions sums to the same bits.
 // Dry landing (docs/hybrid.md): a 3D particle at rest on dry ground becomes a 2D particle,
 // appended after the step's 2D particles in 3D-index order while the 2D arrays have room.
 void CpuBackend::delete_and_couple() {
@@ -119,25 +119,21 @@ void CpuBackend::delete_and_couple() {
   if (changed == 0) return;
 
   const size_t n2 = size_t(n2_);
-  gain_p_.assign(n2, Vec2{0, 0});
-  gain_m_.assign(n2, 0.0f);
+  gain_.assign(n2, DeletionGain{0, 0, 0});
   int land_wanted = 0;
   for (int k = 0; k < n3; ++k) {
     const int nn = delete_flag_[size_t(k)];
     land_wanted += nn == kLands ? 1 : 0;
     if (nn <= 0) continue;
-    for_each_deletion_share(c_, g, s, p.x[k], p.v[k], nn,
-                            [&](int j, Vec2 dp, float dm) {
-                              gain_p_[size_t(j)] += dp;
-                              gain_m_[size_t(j)] += dm;
-                            });
+    for_each_deletion_gain(c_, g, s, p.x[k], p.v[k], nn, [&](int j, const DeletionGain& d) {
+      DeletionGain& a = gain_[size_t(j)];
+      a.px += d.px;
+      a.pz += d.pz;
+      a.m += d.m;
+    });
   }
   const int n2i = int(n2);
-  for (int j = 0; j < n2i; ++j) {
-    const Vec2 P = gain_p_[size_t(j)];
-    const float M = gain_m_[size_t(j)];
-    if (P.x != 0.0f || P.z != 0.0f || M != 0.0f) absorb_deletion(f.m[j], f.u[j], P, M);
-  }
+  for (int j = 0; j < n2i; ++j) absorb_gain(c_, f.m[j], f.u[j], gain_[size_t(j)]);
 
   // The landings that fit become 2D particles; then a stable compaction of the 3D state keeps the
   // particles that stay (kept, or their landing refused).

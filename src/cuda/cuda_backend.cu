@@ -2,7 +2,6 @@
 // The 3D stages are in cuda_backend_pbf.cu, the coupling stages in cuda_backend_coupling.cu.
 #include <cub/device/device_radix_sort.cuh>
 #include <cub/device/device_scan.cuh>
-#include <cub/device/device_segmented_radix_sort.cuh>
 
 #include <algorithm>
 #include <cstdio>
@@ -431,6 +430,7 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     }
     spawn_flag_.allocate(n2); spawn_slot_.allocate(n2); spawn_x_.allocate(n2); spawn_v_.allocate(n2);
     ghost_count_.allocate(n2); ghost_offset_.allocate(n2);
+    gain2_.allocate(n2);
   }
   // the grids' bucket tables
   const int nc2 = c_.grid2d.num_buckets();
@@ -448,8 +448,6 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
 
   csb_.allocate(size_t(nc2));
   ceb_.allocate(size_t(nc2));
-  const int nca = c_.grid2d_absorb.num_buckets();
-  dcs_.allocate(size_t(nca)); dce_.allocate(size_t(nca));
   const int nc3 = c_.grid3d.num_buckets();
   cs3_.allocate(size_t(nc3));
   ce3_.allocate(size_t(nc3));
@@ -498,10 +496,8 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   CountBytes count_rest(&bytes_other);
   if (n2) {
     SWSPH_CUDA(cudaMemset(spawn_flag_.get(), 0, n2 * sizeof(int)));
+    SWSPH_CUDA(cudaMemset(gain2_.get(), 0, n2 * sizeof(DeletionGain)));
   }
-  bits_del_ = cuda::bits_for(unsigned(std::max(nca - 1, 0)));
-  seg_.allocate(2);
-  SWSPH_CUDA(cudaMemset(seg_.get(), 0, 2 * sizeof(int)));
   capg_ = std::max(c_.params.max_ghosts, 0);
   ghost_x_.allocate(size_t(capg_));
 
@@ -523,10 +519,6 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
     need = std::max(need, b);
     SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(nullptr, b, keep3_.get(), keep_slot3_.get(), cap3_,
                                              stream_));
-    need = std::max(need, b);
-    SWSPH_CUDA(cub::DeviceSegmentedRadixSort::SortPairs(
-        nullptr, b, keys3_[0].get(), keys3_[1].get(), order3_[0].get(), order3_[1].get(), cap3_,
-        1, seg_.get(), seg_.get() + 1, 0, bits_del_, stream_));
     need = std::max(need, b);
   }
   cub_temp_bytes_ = std::max<size_t>(need, 16);

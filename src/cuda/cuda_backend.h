@@ -13,6 +13,7 @@
 
 #include "../core/backend.h"
 #include "../core/bookkeeping.h"
+#include "../core/coupling.h"
 #include "../core/step_sequence.h"
 #include "../core/shallow_water.h"
 
@@ -266,9 +267,7 @@ class CudaBackend final : public Backend {
   void sample_on_device(const float* xz, long n, int nx, int nz, WaterSample* out) const;
   DeviceArray<unsigned long long> keep3_, keep_slot3_;  // stay and land flags, their prefix counts
   DeviceArray<int> del_nn_;      // 2D neighbours of each deleted 3D particle (0: kept)
-  DeviceArray<int> dcs_, dce_;   // deleted 3D particles by 2D cell (ranges into the sorted list)
-  DeviceArray<int> seg_;         // [0, D): the deleted particles of the step (device)
-  int bits_del_ = 1;
+  DeviceArray<DeletionGain> gain2_;  // eq. 14 shares gathered by each 2D particle (zero between steps)
   DeviceArray<int> ghost_count_, ghost_offset_;
   int capg_ = 0;
   DeviceArray<Vec3> ghost_x_;

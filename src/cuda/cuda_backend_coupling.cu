@@ -2,9 +2,8 @@
 // (eq. 14) and ghost particles (eq. 15), over the shared functions of src/core/coupling.h.
 // Counts stay on the device: spawns are appended by an exclusive scan in 2D-particle order (the
 // CPU's order), deletion is a stable compaction by a scan of the keep flags into the other 3D
-// buffer set; the eq. 14 shares are gathered per 2D particle in the CPU's order (see below), so
-// the stage is exact and reproducible.
-#include <cub/device/device_segmented_radix_sort.cuh>
+// buffer set; the eq. 14 shares are summed in fixed point (coupling.h: DeletionGain), which
+// atomics in any order add to the CPU's bits, so the stage is exact and reproducible.
 #include <cub/device/device_scan.cuh>
 
 #include <algorithm>
@@ -88,13 +87,10 @@ __global__ void k_split_append(Fluid2D f, GridView2D g, GridView2D gb, Boundary2
 
 // ---- deletion ----
 //
-// The CPU gathers the eq. 14 shares serially over the deleted particles k in array order, so each
-// 2D particle j sums its shares in ascending k. The GPU reproduces that sum exactly from the j
-// side: the deleted particles, listed in ascending k by the keep scan, are sorted stably by their
-// 2D cell (a segmented radix sort whose one segment [0, D) has its end D in device memory, so the
-// cost follows the deletions, not the capacity), and each j walks the 3x3 cells around its own
-// with a 9-way merge in ascending k, evaluating the same pair test and share functions as the CPU
-// (the pair relation is symmetric: adjacent cells, |r_xz| < l2D <= cell size). No atomics.
+// Each deleted 3D particle adds its eq. 14 shares to its 2D neighbours' gains by 64-bit integer
+// atomics (for_each_deletion_gain: the CPU's walk from x_k, the CPU's pair test and shares); the
+// integers sum exactly, so any order gives the CPU's sums. k_absorb then applies each 2D
+// particle's gain and clears it for the next step.
 
 // Each slot's pair of flags, counted by one exclusive scan: kept in the low 32 bits, wants to
 // land (dry ground, coupling.h) in the high 32.
@@ -105,35 +101,44 @@ __device__ inline unsigned long long stay_land_flags(bool kept, bool lands) {
 __device__ inline int kept_part(unsigned long long v) { return int(v & 0xffffffffull); }
 __device__ inline int land_part(unsigned long long v) { return int(v >> kLandShift); }
 
+__device__ __forceinline__ void atomic_add_gain(DeletionGain* g, const DeletionGain& d) {
+  // (two's complement: unsigned adds give the signed sums)
+  auto add = [](long long* a, long long v) {
+    if (v != 0)
+      atomicAdd(reinterpret_cast<unsigned long long*>(a), static_cast<unsigned long long>(v));
+  };
+  add(&g->px, d.px);
+  add(&g->pz, d.pz);
+  add(&g->m, d.m);
+}
+
 __global__ void k_delete_flags(const SimConst* __restrict__ cp, GridView2D g,
-                               const Vec3* __restrict__ s, Fluid3D f,
-                               DeviceCounters* kc, unsigned long long* flags,
-                               int* nnb, int* dcs, int* dce, int nc2) {
+                               const Vec3* __restrict__ s, Fluid3D f, DeviceCounters* kc,
+                               unsigned long long* flags, int* nnb, DeletionGain* gain) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
-  if (k < nc2) {
-    dcs[k] = 0;
-    dce[k] = 0;
-  }
   if (k == 0) kc->n2_landing = kc->live.n2;  // (after this step's splits)
   if (k >= f.capacity) return;
   int nn = 0;
   if (k < kc->live.n3) {
     const GridView2D gl = g;
-    nn = deletion_neighbours(*cp, gl, s, f.x[k], f.v[k]);
+    const Vec3 x = f.x[k], v = f.v[k];
+    nn = deletion_neighbours(*cp, gl, s, x, v);
+    if (nn > 0)  // deleted
+      for_each_deletion_gain(*cp, gl, s, x, v, nn,
+                             [&](int j, const DeletionGain& d) { atomic_add_gain(&gain[j], d); });
   }
   flags[k] = stay_land_flags(k < kc->live.n3 && nn == 0, nn == kLands);
   nnb[k] = nn;
 }
 
 // Stable compaction of the particles that stay (kept, or their landing refused) into the other
-// buffer set, the landings that fit written as 2D particles after this step's (f2), the deleted
-// ones listed in ascending k with their 2D cell, and the new counts (bookkeeping.h). Only the last
-// thread writes the counts; the others read where the landings append, n2_landing, which stays.
+// buffer set, the landings that fit written as 2D particles after this step's (f2), and the new
+// counts (bookkeeping.h). Only the last thread writes the counts; the others read where the
+// landings append, n2_landing, which stays.
 __global__ void k_delete_compact(const SimConst* __restrict__ cp, Fluid3D s, Fluid3D d, Fluid2D f2,
                                  const unsigned long long* __restrict__ flags,
                                  const unsigned long long* __restrict__ before,
-                                 const int* __restrict__ nnb, unsigned* del_key, int* del_idx,
-                                 int* seg, DeviceCounters* kc) {
+                                 const int* __restrict__ nnb, DeviceCounters* kc) {
   const int k = blockIdx.x * blockDim.x + threadIdx.x;
   const int cap = s.capacity;
   if (k >= cap) return;
@@ -142,86 +147,27 @@ __global__ void k_delete_compact(const SimConst* __restrict__ cp, Fluid3D s, Flu
   const int wanted = land_part(total);
   const int accepted = landings_accepted(n2, wanted, f2.n);
   const int kb = kept_part(before[k]), lb = land_part(before[k]);
-  if (k == cap - 1) {
-    const int stay = stay_slot(kept_part(total), wanted, accepted);
-    seg[0] = 0;
-    seg[1] = deleted_count(kc->live, stay, accepted);
-    commit_deletion(kc->live, stay, wanted, accepted);
-  }
+  if (k == cap - 1)
+    commit_deletion(kc->live, stay_slot(kept_part(total), wanted, accepted), wanted, accepted);
   const int nn = nnb[k];
-  if (nn == kLands && lb < accepted) {
+  if (nn == kLands && lb < accepted)
     land_2d(*cp, f2, n2 + lb, s.x[k], s.v[k], s.id[k]);
-  } else if (kept_part(flags[k]) || nn == kLands) {
+  else if (kept_part(flags[k]) || nn == kLands)
     copy_state_3d(d, stay_slot(kb, lb, accepted), s, k);
-  } else if (nn > 0) {
-    const int r = deletion_slot(k, kb, lb);
-    const Vec3 x = s.x[k];
-    del_key[r] = unsigned(cp->grid2d_absorb.bucket_of(Vec2{x.x, x.z}));
-    del_idx[r] = k;
-  }
 }
 
-__global__ void k_deleted_ranges(const unsigned* __restrict__ keys, const int* __restrict__ seg,
-                                 int* dcs, int* dce) {
-  const int k = blockIdx.x * blockDim.x + threadIdx.x;
-  const int D = seg[1];
-  if (k >= D) return;
-  cuda::mark_cell_range(keys, k, D, dcs, dce);
-}
-
-__global__ void k_absorb(const SimConst* __restrict__ cp, GridGeom2D g, Fluid2D f, Fluid3D f3,
-                         const int* __restrict__ nnb, const int* __restrict__ order,
-                         const int* __restrict__ dcs, const int* __restrict__ dce) {
+// Eq. 14 with each 2D particle's gain, which it clears (the gains start every step at zero).
+__global__ void k_absorb(const SimConst* __restrict__ cp, Fluid2D f, DeletionGain* gain) {
   const int j = blockIdx.x * blockDim.x + threadIdx.x;
   if (j >= step_count(f)) return;  // not the particles landed this step
-  const SimConst& c = *cp;
-  const Vec3 sj = f.s[j];
-  // the deleted particles of the cells around j, one cursor per cell (ties of k cannot occur)
-  int cur[9], end[9];
-  int nc = 0;
-  bool any = false;
-  for_each_cell(g, neighbor_block(g, Vec2{sj.x, sj.z}), [&](int cell) {
-    cur[nc] = dcs[cell];
-    end[nc] = dce[cell];
-    any |= cur[nc] < end[nc];
-    ++nc;
-  });
-  for (int t = nc; t < 9; ++t) cur[t] = end[t] = 0;
-  if (!any) return;
-  const float R = c.delete_radius;
-  const float R2 = R * R;
-  Vec2 P{0.0f, 0.0f};
-  float M = 0.0f;
-  for (;;) {
-    int best = -1, bk = 0x7fffffff;
-#pragma unroll
-    for (int t = 0; t < 9; ++t)
-      if (cur[t] < end[t]) {
-        const int k = order[cur[t]];
-        if (k < bk) {
-          bk = k;
-          best = t;
-        }
-      }
-    if (best < 0) break;
-#pragma unroll
-    for (int t = 0; t < 9; ++t)
-      if (t == best) ++cur[t];
-    const Vec3 xk = f3.x[bk];
-    const Vec2 d{xk.x - sj.x, xk.z - sj.z};  // as the CPU's query from x_k: p - pos[j]
-    if (length2(d) < R2) {
-      const int nn = nnb[bk];
-      P += deletion_momentum_share(c.mass_3d, nn, f3.v[bk], -d);
-      M += deletion_mass_share(c, nn);
-    }
-  }
-  if (P.x != 0.0f || P.z != 0.0f || M != 0.0f) {
-    float m = f.m[j];
-    Vec2 u = f.u[j];
-    absorb_deletion(m, u, P, M);
-    f.m[j] = m;
-    f.u[j] = u;
-  }
+  const DeletionGain g = gain[j];
+  if (g.px == 0 && g.pz == 0 && g.m == 0) return;
+  gain[j] = DeletionGain{0, 0, 0};
+  float m = f.m[j];
+  Vec2 u = f.u[j];
+  absorb_gain(*cp, m, u, g);
+  f.m[j] = m;
+  f.u[j] = u;
 }
 
 // ---- ghosts ----
@@ -308,23 +254,15 @@ void CudaBackend::split_2d() {
 void CudaBackend::delete_and_couple() {
   if (cap2_ == 0 || cap3_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
-  const int nc2 = c_.grid2d_absorb.num_buckets();  // the deleted particles' cells
   const Fluid3D& src = f3_[cur3_];
-  SWSPH_LAUNCH3(k_delete_flags, std::max(cap3_, nc2), c_d_.get(), grid2d_view(), f.s, src,
-                counters_d_.get(), keep3_.get(), del_nn_.get(), dcs_.get(), dce_.get(), nc2);
+  SWSPH_LAUNCH3(k_delete_flags, cap3_, c_d_.get(), grid2d_view(), f.s, src, counters_d_.get(),
+                keep3_.get(), del_nn_.get(), gain2_.get());
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, keep3_.get(),
                                            keep_slot3_.get(), cap3_, stream_));
   SWSPH_LAUNCH(k_delete_compact, cap3_, c_d_.get(), src, f3_[cur3_ ^ 1], f, keep3_.get(),
-               keep_slot3_.get(), del_nn_.get(), keys3_[0].get(), order3_[0].get(), seg_.get(),
-               counters_d_.get());
-  bytes = cub_temp_bytes_;
-  SWSPH_CUDA(cub::DeviceSegmentedRadixSort::SortPairs(
-      cub_temp_.get(), bytes, keys3_[0].get(), keys3_[1].get(), order3_[0].get(),
-      order3_[1].get(), cap3_, 1, seg_.get(), seg_.get() + 1, 0, bits_del_, stream_));
-  SWSPH_LAUNCH(k_deleted_ranges, cap3_, keys3_[1].get(), seg_.get(), dcs_.get(), dce_.get());
-  SWSPH_LAUNCH(k_absorb, cap2_, c_d_.get(), c_.grid2d_absorb, f, src, del_nn_.get(),
-               order3_[1].get(), dcs_.get(), dce_.get());
+               keep_slot3_.get(), del_nn_.get(), counters_d_.get());
+  SWSPH_LAUNCH(k_absorb, cap2_, c_d_.get(), f, gain2_.get());
   cur3_ ^= 1;
 }
 
