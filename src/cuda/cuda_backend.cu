@@ -166,6 +166,26 @@ __global__ void SWSPH_PASS_BOUNDS k_forces_2d_gradh_thread(const SimConst* __res
   f.a[i] = acceleration_2d_gradh(c, fnb, f, bnb, b, i, Rs, ThreadSum{});
 }
 
+// The fixed support's density and force passes, one thread per particle.
+__global__ void SWSPH_PASS_BOUNDS k_density_2d_thread(const SimConst* __restrict__ cp,
+                                                      GridView2D g, Fluid2D f, GridView2D gb,
+                                                      Boundary2D b) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= step_count(f)) return;
+  const SimConst& c = *cp;
+  const ThreadNeighbors2D fnb{{g, f.x, c.support_2d}}, bnb{{gb, b.x, c.support_2d}};
+  store_density_2d(c, f, i, ::swsph::density_2d(c, fnb, f, bnb, b, f.x[i], ThreadSum{}));
+}
+__global__ void SWSPH_PASS_BOUNDS k_forces_2d_thread(const SimConst* __restrict__ cp,
+                                                     GridView2D g, Fluid2D f, GridView2D gb,
+                                                     Boundary2D b) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= step_count(f)) return;
+  const SimConst& c = *cp;
+  const ThreadNeighbors2D fnb{{g, f.x, c.support_2d}}, bnb{{gb, b.x, c.support_2d}};
+  f.a[i] = acceleration_2d(c, fnb, f, bnb, b, i, ThreadSum{});
+}
+
 __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
                              GridView2D gb, Boundary2D bv) {
   const cuda::GroupIndex t = cuda::group_index<G>();
@@ -736,8 +756,12 @@ void CudaBackend::density_2d() {
     SWSPH_LAUNCH(k_bucket_reach, nc, grid2d_view(), f2_[cur2_].support, reach2_.get(), nc);
     return;
   }
-  SWSPH_LAUNCH_GROUP(k_density_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
-                     boundary_grid_view(), boundary_view());
+  if (thread_2d_)
+    SWSPH_LAUNCH(k_density_2d_thread, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                 boundary_grid_view(), boundary_view());
+  else
+    SWSPH_LAUNCH_GROUP(k_density_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                       boundary_grid_view(), boundary_view());
 }
 
 void CudaBackend::forces_2d() {
@@ -745,7 +769,7 @@ void CudaBackend::forces_2d() {
   if (variable_smoothing(c_) || c_.params.shock_alpha_2d > 0.0f) {
     GridView2D g = grid2d_view();
     g.reach = reach2_.get();  // (null with the fixed support)
-    if (thread_2d_ && variable_smoothing(c_))
+    if (thread_2d_)
       SWSPH_LAUNCH(k_forces_2d_gradh_thread, cap2_, c_d_.get(), g, f2_[cur2_],
                    boundary_grid_view(), boundary_view(), support_bound_d_.get());
     else
@@ -753,8 +777,12 @@ void CudaBackend::forces_2d() {
                          boundary_grid_view(), boundary_view(), support_bound_d_.get());
     return;
   }
-  SWSPH_LAUNCH_GROUP(k_forces_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
-                     boundary_grid_view(), boundary_view());
+  if (thread_2d_)
+    SWSPH_LAUNCH(k_forces_2d_thread, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                 boundary_grid_view(), boundary_view());
+  else
+    SWSPH_LAUNCH_GROUP(k_forces_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                       boundary_grid_view(), boundary_view());
 }
 
 // ---- bodies (bodies.h) ----

@@ -422,8 +422,8 @@ TEST(CudaParity, VariableSupportAndShockStages) {
   stage_parity(s, 150, 4, "dry-bed dam break, fixed support and shock term");
 }
 
-// The one-thread neighbour passes, forced here: the variable support's 2D passes
-// (SWSPH_CUDA_THREAD_2D=1) and the 3D PBF passes with their column-major list
+// The one-thread neighbour passes, forced here: the 2D passes, variable and fixed support
+// (SWSPH_CUDA_THREAD_2D=1), and the 3D PBF passes with their column-major list
 // (SWSPH_CUDA_THREAD_3D=1), on the dam break, a splash basin (spawns, vorticity and XSPH) and
 // the scale excerpt: every stage from the CPU's inputs, as with the groups.
 TEST(CudaParity, OneThreadPerParticlePasses) {
@@ -445,6 +445,13 @@ TEST(CudaParity, OneThreadPerParticlePasses) {
   stage_parity(splash_basin(false), 40, 6, "flat splash basin, one thread per particle", false,
                1e-3);
   stage_parity(scale_excerpt(), 30, 3, "scale_4m excerpt, one thread per particle");
+  // the fixed support's passes (the paper's rules), without and with the shock term
+  Scene fixed = splash_basin(false);
+  fixed.params.smoothing_2d = Smoothing2D::Fixed;
+  fixed.params.shock_alpha_2d = 0.0f;
+  stage_parity(fixed, 40, 6, "flat splash basin, fixed support, one thread per particle");
+  fixed.params.shock_alpha_2d = 0.5f;
+  stage_parity(fixed, 40, 6, "flat splash basin, fixed support and shock term, one thread per particle");
 }
 
 // 2D cells finer than the support (cells_per_support_2d 2 and 3; grid.h's row walks): every
