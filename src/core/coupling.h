@@ -85,19 +85,26 @@ SWSPH_HD Vec3 spawn_position(const SimConst& c, Vec3 s_i, float max_y) {
 }
 
 // Lowest and highest surface height over the 2D neighbours j of point p within the 2D support
-// radius (the particle itself included: it is its own neighbour at distance 0).
+// radius (the particle itself included: it is its own neighbour at distance 0). Min, max and
+// count are exact in any order, so a walk split over several threads (the GPU's groups) merges
+// its parts to the same range.
 struct HeightRange {
   float min_y, max_y;
   int count;
 };
+SWSPH_HD HeightRange no_heights() { return {3.0e38f, -3.0e38f, 0}; }
+SWSPH_HD void add_height(HeightRange& r, float y) {
+  r.min_y = fminf(r.min_y, y);
+  r.max_y = fmaxf(r.max_y, y);
+  ++r.count;
+}
+SWSPH_HD HeightRange merge_heights(const HeightRange& a, const HeightRange& b) {
+  return {fminf(a.min_y, b.min_y), fmaxf(a.max_y, b.max_y), a.count + b.count};
+}
 SWSPH_HD HeightRange neighbour_heights(const SimConst& c, const GridView2D& grid, const Vec3* s,
                                        Vec2 p) {
-  HeightRange r{3.0e38f, -3.0e38f, 0};
-  for_each_neighbor(grid, s, p, c.support_2d, [&](int j, Vec2, float) {
-    r.min_y = fminf(r.min_y, s[j].y);
-    r.max_y = fmaxf(r.max_y, s[j].y);
-    ++r.count;
-  });
+  HeightRange r = no_heights();
+  for_each_neighbor(grid, s, p, c.support_2d, [&](int j, Vec2, float) { add_height(r, s[j].y); });
   return r;
 }
 
@@ -113,20 +120,32 @@ struct SpawnCandidate {
   Vec3 x, v;
 };
 
-// The whole spawn decision of 2D particle i (eq. 6 to 13): true with the new particle's kind,
-// position and velocity when it spawns.
-SWSPH_HD bool spawn_candidate(const SimConst& c, const GridView2D& grid, const Fluid2D& f, int i,
-                              SpawnCandidate* out) {
+// The spawn decision of 2D particle i (eq. 6 to 13) in two parts: whether it spawns (it rises
+// fast enough and has the mass), then, from the heights r of its neighbours
+// (neighbour_heights), the new particle's kind, position and velocity.
+SWSPH_HD bool spawn_wanted(const SimConst& c, const Fluid2D& f, int i) {
+  const float rate = rise_rate(c, f.h[i], f.h_prev[i]);
+  return rises_fast(spawn_limits(c, f.h[i]), rate) && has_mass_to_spawn(c, f.m[i]);
+}
+SWSPH_HD SpawnCandidate spawn_from(const SimConst& c, const Fluid2D& f, int i,
+                                   const HeightRange& r) {
   const float rate = rise_rate(c, f.h[i], f.h_prev[i]);
   const SpawnLimits t = spawn_limits(c, f.h[i]);
-  if (!rises_fast(t, rate) || !has_mass_to_spawn(c, f.m[i])) return false;
   const Vec3 si = f.s[i];
-  const HeightRange r = neighbour_heights(c, grid, f.s, Vec2{si.x, si.z});
   const float hdiff = r.count > 0 ? r.max_y - r.min_y : 0.0f;
   const float max_y = r.count > 0 ? r.max_y : si.y;
-  out->kind = classify_spawn(t, hdiff);
-  out->x = spawn_position(c, si, max_y);
-  out->v = spawn_velocity(c, t, out->kind, hdiff, rate, f.a[i], f.h[i]);
+  SpawnCandidate out;
+  out.kind = classify_spawn(t, hdiff);
+  out.x = spawn_position(c, si, max_y);
+  out.v = spawn_velocity(c, t, out.kind, hdiff, rate, f.a[i], f.h[i]);
+  return out;
+}
+// The whole decision: true with the new particle in *out when particle i spawns.
+SWSPH_HD bool spawn_candidate(const SimConst& c, const GridView2D& grid, const Fluid2D& f, int i,
+                              SpawnCandidate* out) {
+  if (!spawn_wanted(c, f, i)) return false;
+  const Vec3 si = f.s[i];
+  *out = spawn_from(c, f, i, neighbour_heights(c, grid, f.s, Vec2{si.x, si.z}));
   return true;
 }
 

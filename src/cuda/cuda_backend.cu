@@ -141,50 +141,50 @@ struct ThreadNeighbors2D : GridNeighbors2D {
 };
 using ThreadSum = cuda::SharedLaneSum<kSumLanes>;
 
-__global__ void SWSPH_PASS_BOUNDS k_density_support_2d_thread(const SimConst* __restrict__ cp,
-                                                              GridView2D g, Fluid2D f,
-                                                              GridView2D gb, Boundary2D b,
-                                                              float* bound) {
+// One thread per particle of the step: pass(c, fluid visitor, f, boundary visitor, b, i), one of
+// the four passes below.
+template <class Pass>
+__global__ void SWSPH_PASS_BOUNDS k_pass_2d_thread(const SimConst* __restrict__ cp, GridView2D g,
+                                                   Fluid2D f, GridView2D gb, Boundary2D b,
+                                                   Pass pass) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= step_count(f)) return;
   const SimConst& c = *cp;
   const ThreadNeighbors2D fnb{{g, f.x, c.support_2d}}, bnb{{gb, b.x, c.support_2d}};
-  const DensitySupport d = density_support_2d(c, fnb, f, bnb, b, i, ThreadSum{});
-  store_density_support_2d(c, f, i, d);
-  atomicMax(reinterpret_cast<int*>(bound), __float_as_int(d.R));
+  pass(c, fnb, f, bnb, b, i);
 }
-
-__global__ void SWSPH_PASS_BOUNDS k_forces_2d_gradh_thread(const SimConst* __restrict__ cp,
-                                                           GridView2D g, Fluid2D f, GridView2D gb,
-                                                           Boundary2D b,
-                                                           const float* __restrict__ bound) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= step_count(f)) return;
-  const SimConst& c = *cp;
-  const ThreadNeighbors2D fnb{{g, f.x, c.support_2d}}, bnb{{gb, b.x, c.support_2d}};
-  const float Rs = gradh_pair_bound(c, bound);
-  f.a[i] = acceleration_2d_gradh(c, fnb, f, bnb, b, i, Rs, ThreadSum{});
-}
-
-// The fixed support's density and force passes, one thread per particle.
-__global__ void SWSPH_PASS_BOUNDS k_density_2d_thread(const SimConst* __restrict__ cp,
-                                                      GridView2D g, Fluid2D f, GridView2D gb,
-                                                      Boundary2D b) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= step_count(f)) return;
-  const SimConst& c = *cp;
-  const ThreadNeighbors2D fnb{{g, f.x, c.support_2d}}, bnb{{gb, b.x, c.support_2d}};
-  store_density_2d(c, f, i, ::swsph::density_2d(c, fnb, f, bnb, b, f.x[i], ThreadSum{}));
-}
-__global__ void SWSPH_PASS_BOUNDS k_forces_2d_thread(const SimConst* __restrict__ cp,
-                                                     GridView2D g, Fluid2D f, GridView2D gb,
-                                                     Boundary2D b) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= step_count(f)) return;
-  const SimConst& c = *cp;
-  const ThreadNeighbors2D fnb{{g, f.x, c.support_2d}}, bnb{{gb, b.x, c.support_2d}};
-  f.a[i] = acceleration_2d(c, fnb, f, bnb, b, i, ThreadSum{});
-}
+// the variable support's density and support, the largest support into *bound (as
+// k_density_support_2d)
+struct DensitySupportPass {
+  float* bound;
+  __device__ void operator()(const SimConst& c, const ThreadNeighbors2D& fnb, const Fluid2D& f,
+                             const ThreadNeighbors2D& bnb, const Boundary2D& b, int i) const {
+    const DensitySupport d = density_support_2d(c, fnb, f, bnb, b, i, ThreadSum{});
+    store_density_support_2d(c, f, i, d);
+    atomicMax(reinterpret_cast<int*>(bound), __float_as_int(d.R));
+  }
+};
+// the grad-h force pass (variable support, or the shock term)
+struct GradhForcePass {
+  const float* bound;
+  __device__ void operator()(const SimConst& c, const ThreadNeighbors2D& fnb, const Fluid2D& f,
+                             const ThreadNeighbors2D& bnb, const Boundary2D& b, int i) const {
+    f.a[i] = acceleration_2d_gradh(c, fnb, f, bnb, b, i, gradh_pair_bound(c, bound), ThreadSum{});
+  }
+};
+// the fixed support's density and force passes
+struct DensityPass {
+  __device__ void operator()(const SimConst& c, const ThreadNeighbors2D& fnb, const Fluid2D& f,
+                             const ThreadNeighbors2D& bnb, const Boundary2D& b, int i) const {
+    store_density_2d(c, f, i, ::swsph::density_2d(c, fnb, f, bnb, b, f.x[i], ThreadSum{}));
+  }
+};
+struct ForcePass {
+  __device__ void operator()(const SimConst& c, const ThreadNeighbors2D& fnb, const Fluid2D& f,
+                             const ThreadNeighbors2D& bnb, const Boundary2D& b, int i) const {
+    f.a[i] = acceleration_2d(c, fnb, f, bnb, b, i, ThreadSum{});
+  }
+};
 
 __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
                              GridView2D gb, Boundary2D bv) {
@@ -747,8 +747,9 @@ void CudaBackend::density_2d() {
   if (variable_smoothing(c_)) {
     SWSPH_CUDA(cudaMemsetAsync(support_bound_d_.get(), 0, sizeof(float), stream_));
     if (thread_2d_)
-      SWSPH_LAUNCH(k_density_support_2d_thread, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
-                   boundary_grid_view(), boundary_view(), support_bound_d_.get());
+      SWSPH_LAUNCH(k_pass_2d_thread, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                   boundary_grid_view(), boundary_view(),
+                   DensitySupportPass{support_bound_d_.get()});
     else
       SWSPH_LAUNCH_GROUP(k_density_support_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                          boundary_grid_view(), boundary_view(), support_bound_d_.get());
@@ -757,8 +758,8 @@ void CudaBackend::density_2d() {
     return;
   }
   if (thread_2d_)
-    SWSPH_LAUNCH(k_density_2d_thread, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
-                 boundary_grid_view(), boundary_view());
+    SWSPH_LAUNCH(k_pass_2d_thread, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                 boundary_grid_view(), boundary_view(), DensityPass{});
   else
     SWSPH_LAUNCH_GROUP(k_density_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                        boundary_grid_view(), boundary_view());
@@ -770,16 +771,16 @@ void CudaBackend::forces_2d() {
     GridView2D g = grid2d_view();
     g.reach = reach2_.get();  // (null with the fixed support)
     if (thread_2d_)
-      SWSPH_LAUNCH(k_forces_2d_gradh_thread, cap2_, c_d_.get(), g, f2_[cur2_],
-                   boundary_grid_view(), boundary_view(), support_bound_d_.get());
+      SWSPH_LAUNCH(k_pass_2d_thread, cap2_, c_d_.get(), g, f2_[cur2_], boundary_grid_view(),
+                   boundary_view(), GradhForcePass{support_bound_d_.get()});
     else
       SWSPH_LAUNCH_GROUP(k_forces_2d_gradh, cap2_, c_d_.get(), g, f2_[cur2_],
                          boundary_grid_view(), boundary_view(), support_bound_d_.get());
     return;
   }
   if (thread_2d_)
-    SWSPH_LAUNCH(k_forces_2d_thread, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
-                 boundary_grid_view(), boundary_view());
+    SWSPH_LAUNCH(k_pass_2d_thread, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                 boundary_grid_view(), boundary_view(), ForcePass{});
   else
     SWSPH_LAUNCH_GROUP(k_forces_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                        boundary_grid_view(), boundary_view());

@@ -205,6 +205,22 @@ struct GroupNeighbors2D {
   }
 };
 
+// f(j) for this lane's share of the points j within R of p in the xz plane (pos: Vec2 positions
+// or Vec3 surface points): every G-th candidate of each row's range, not ranked, for reductions
+// whose result does not depend on which lane sees which point (min, max, counts). The rows and
+// ranges are for_each_neighbor's (grid.h).
+template <int G, class P, class F>
+__device__ __forceinline__ void group_for_each_neighbor(const GroupIndex& t, const GridView2D& grid,
+                                                        const P* pos, Vec2 p, float R, F&& f) {
+  const float R2 = R * R;
+  for_each_row_run(grid.g, neighbor_block_within(grid.g, p, R), p, FixedReach{R},
+                   [&](int b0, int b1) {
+                     const int end = grid.cell_end[b1];
+                     for (int j = grid.cell_start[b0] + t.lane; j < end; j += G)
+                       if (length2(p - detail::xz_of(pos[j])) < R2) f(j);
+                   });
+}
+
 }  // namespace cuda
 }  // namespace swsph
 
