@@ -167,21 +167,41 @@ constexpr int kLands = -1;
 // (y < y_j), else 0. A particle at rest is also deleted when it lies less than spacing_3d above
 // every neighbour's surface (3D water settled on a thin 2D layer), and lands (kLands) where it
 // rests on dry ground. Without dry landing a splash over dry land stays a 3D particle.
+// In parts: the neighbours' tally (their count, and whether x lies below every surface lifted by
+// deletion_lift: exact in any order, so a walk split over threads merges its parts to the same
+// tally), then the decision from it (deletion_from).
+struct DeletionTally {
+  int n;
+  bool below_all;
+};
+SWSPH_HD float deletion_lift(const SimConst& c, Vec3 v) {
+  return at_rest_3d(c, v) ? c.params.spacing_3d : 0.0f;
+}
+SWSPH_HD void tally_neighbour(DeletionTally& t, float y, float surface_y, float lift) {
+  t.below_all = t.below_all && y < surface_y + lift;
+  ++t.n;
+}
+SWSPH_HD DeletionTally merge_tallies(const DeletionTally& a, const DeletionTally& b) {
+  return {a.n + b.n, a.below_all && b.below_all};
+}
+SWSPH_HD int deletion_from(const SimConst& c, Vec3 x, Vec3 v, const DeletionTally& t) {
+  if (t.n == 0)
+    return at_rest_3d(c, v) && x.y - c.terrain.height(Vec2{x.x, x.z}) < c.params.spacing_3d
+               ? kLands
+               : 0;
+  return t.below_all ? t.n : 0;
+}
 SWSPH_HD int deletion_neighbours(const SimConst& c, const GridView2D& grid, const Vec3* s, Vec3 x,
                                  Vec3 v) {
-  const bool rest = at_rest_3d(c, v);
-  const float lift = rest ? c.params.spacing_3d : 0.0f;
-  int n = 0;
-  // Stops at the first neighbour whose surface is not above x: most 3D particles are in the air.
-  bool below_all = true;
+  const float lift = deletion_lift(c, v);
+  DeletionTally t{0, true};
+  // Stops at the first neighbour whose surface is not above x (most 3D particles are in the
+  // air): the count is then short, but the decision is 0 all the same.
   for_each_neighbor(grid, s, Vec2{x.x, x.z}, c.delete_radius, [&](int j, Vec2, float) {
-    below_all = x.y < s[j].y + lift;
-    ++n;
-    return below_all;
+    tally_neighbour(t, x.y, s[j].y, lift);
+    return t.below_all;
   });
-  if (n == 0)
-    return rest && x.y - c.terrain.height(Vec2{x.x, x.z}) < c.params.spacing_3d ? kLands : 0;
-  return below_all ? n : 0;
+  return deletion_from(c, x, v, t);
 }
 
 // The 2D particle a landed 3D particle (x, v, id) becomes in slot k: its mass m3D, its horizontal
@@ -239,17 +259,20 @@ SWSPH_HD float gain_value(long long units, float units_per_kg) {
   return float(double(units) / double(units_per_kg));
 }
 
-// Calls add(j, gain) for each 2D neighbour j of a deleted 3D particle (x, v) with N neighbours:
-// its eq. 14 momentum share and (conserving mode) its mass share, in gain units.
+// The gain of the neighbour at d = x_xz - s_j,xz of a deleted 3D particle with velocity v and N
+// neighbours: its eq. 14 momentum share and (conserving mode) its mass share, in gain units.
+SWSPH_HD DeletionGain deletion_gain(const SimConst& c, int n_neigh, Vec3 v, Vec2 d) {
+  const float units = gain_units_per_kg(c);
+  const Vec2 dp = deletion_momentum_share(c.mass_3d, n_neigh, v, -d);
+  return {gain_fixed(dp.x, units), gain_fixed(dp.z, units),
+          gain_fixed(deletion_mass_share(c, n_neigh), units)};
+}
+// Calls add(j, gain) for each 2D neighbour j of a deleted 3D particle (x, v) with N neighbours.
 template <class Add>
 SWSPH_HD void for_each_deletion_gain(const SimConst& c, const GridView2D& grid, const Vec3* s,
                                      Vec3 x, Vec3 v, int n_neigh, Add&& add) {
-  const float units = gain_units_per_kg(c);
-  const long long dm = gain_fixed(deletion_mass_share(c, n_neigh), units);
-  for_each_neighbor(grid, s, Vec2{x.x, x.z}, c.delete_radius, [&](int j, Vec2 d, float) {
-    const Vec2 dp = deletion_momentum_share(c.mass_3d, n_neigh, v, -d);
-    add(j, DeletionGain{gain_fixed(dp.x, units), gain_fixed(dp.z, units), dm});
-  });
+  for_each_neighbor(grid, s, Vec2{x.x, x.z}, c.delete_radius,
+                    [&](int j, Vec2 d, float) { add(j, deletion_gain(c, n_neigh, v, d)); });
 }
 
 // Eq. 14 applied with the shares P, M a 2D particle gathered from every 3D particle deleted this

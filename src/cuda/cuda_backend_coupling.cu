@@ -29,7 +29,7 @@ __device__ __forceinline__ HeightRange group_heights(const cuda::GroupIndex& t,
                                                      const GridView2D& g, const Vec3* s, Vec2 p,
                                                      float R) {
   HeightRange r = no_heights();
-  cuda::group_for_each_neighbor<G>(t, g, s, p, R, [&](int j) { add_height(r, s[j].y); });
+  cuda::group_for_each_neighbor<G>(t, g, s, p, R, [&](int j, Vec2) { add_height(r, s[j].y); });
 #pragma unroll
   for (int off = G / 2; off > 0; off /= 2) {
     const HeightRange o{__shfl_xor_sync(t.mask, r.min_y, off),
@@ -139,21 +139,46 @@ __device__ __forceinline__ void atomic_add_gain(DeletionGain* g, const DeletionG
   add(&g->m, d.m);
 }
 
+// A group of G threads per 3D particle (G = kSumLanes; 1 where the 3D passes take one thread a
+// particle: thread_3d_, which walks as the CPU does, stopping early): the lanes split the walk
+// of the 2D neighbours, merge their tallies by shuffles (exact in any order: DeletionTally), and
+// a deleted particle's lanes add their neighbours' gains.
+template <int G>
 __global__ void k_delete_flags(const SimConst* __restrict__ cp, GridView2D g,
                                const Vec3* __restrict__ s, Fluid3D f, DeviceCounters* kc,
                                unsigned long long* flags, int* nnb, DeletionGain* gain) {
-  const int k = blockIdx.x * blockDim.x + threadIdx.x;
-  if (k == 0) kc->n2_landing = kc->live.n2;  // (after this step's splits)
-  if (k >= f.capacity) return;
+  const cuda::GroupIndex t = cuda::group_index<G>();
+  const int k = t.item;
+  if (k == 0 && t.lane == 0) kc->n2_landing = kc->live.n2;  // (after this step's splits)
+  if (k >= f.capacity) return;  // whole groups leave together
+  const SimConst& c = *cp;
   int nn = 0;
   if (k < kc->live.n3) {
     const GridView2D gl = g;
     const Vec3 x = f.x[k], v = f.v[k];
-    nn = deletion_neighbours(*cp, gl, s, x, v);
+    const Vec2 p{x.x, x.z};
+    if (G == 1) {
+      nn = deletion_neighbours(c, gl, s, x, v);
+    } else {
+      const float lift = deletion_lift(c, v);
+      DeletionTally tally{0, true};
+      cuda::group_for_each_neighbor<G>(t, gl, s, p, c.delete_radius, [&](int j, Vec2) {
+        tally_neighbour(tally, x.y, s[j].y, lift);
+      });
+#pragma unroll
+      for (int off = G / 2; off > 0; off /= 2) {
+        const DeletionTally o{__shfl_xor_sync(t.mask, tally.n, off),
+                              __shfl_xor_sync(t.mask, int(tally.below_all), off) != 0};
+        tally = merge_tallies(tally, o);
+      }
+      nn = deletion_from(c, x, v, tally);
+    }
     if (nn > 0)  // deleted
-      for_each_deletion_gain(*cp, gl, s, x, v, nn,
-                             [&](int j, const DeletionGain& d) { atomic_add_gain(&gain[j], d); });
+      cuda::group_for_each_neighbor<G>(t, gl, s, p, c.delete_radius, [&](int j, Vec2 d) {
+        atomic_add_gain(&gain[j], deletion_gain(c, nn, v, d));
+      });
   }
+  if (t.lane != 0) return;
   flags[k] = stay_land_flags(k < kc->live.n3 && nn == 0, nn == kLands);
   nnb[k] = nn;
 }
@@ -286,8 +311,12 @@ void CudaBackend::delete_and_couple() {
   if (cap2_ == 0 || cap3_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
   const Fluid3D& src = f3_[cur3_];
-  SWSPH_LAUNCH3(k_delete_flags, cap3_, c_d_.get(), grid2d_view(), f.s, src, counters_d_.get(),
-                keep3_.get(), del_nn_.get(), gain2_.get());
+  if (thread_3d_)
+    SWSPH_LAUNCH3(k_delete_flags<1>, cap3_, c_d_.get(), grid2d_view(), f.s, src,
+                  counters_d_.get(), keep3_.get(), del_nn_.get(), gain2_.get());
+  else
+    SWSPH_LAUNCH_GROUP(k_delete_flags<kSumLanes>, cap3_, c_d_.get(), grid2d_view(), f.s, src,
+                       counters_d_.get(), keep3_.get(), del_nn_.get(), gain2_.get());
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, keep3_.get(),
                                            keep_slot3_.get(), cap3_, stream_));

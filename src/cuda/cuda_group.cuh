@@ -205,7 +205,7 @@ struct GroupNeighbors2D {
   }
 };
 
-// f(j) for this lane's share of the points j within R of p in the xz plane (pos: Vec2 positions
+// f(j, d) for this lane's share of the points j within R of p in the xz plane, d = p - x_j (pos: Vec2 positions
 // or Vec3 surface points): every G-th candidate of each row's range, not ranked, for reductions
 // whose result does not depend on which lane sees which point (min, max, counts). The rows and
 // ranges are for_each_neighbor's (grid.h).
@@ -216,8 +216,10 @@ __device__ __forceinline__ void group_for_each_neighbor(const GroupIndex& t, con
   for_each_row_run(grid.g, neighbor_block_within(grid.g, p, R), p, FixedReach{R},
                    [&](int b0, int b1) {
                      const int end = grid.cell_end[b1];
-                     for (int j = grid.cell_start[b0] + t.lane; j < end; j += G)
-                       if (length2(p - detail::xz_of(pos[j])) < R2) f(j);
+                     for (int j = grid.cell_start[b0] + t.lane; j < end; j += G) {
+                       const Vec2 d = p - detail::xz_of(pos[j]);
+                       if (length2(d) < R2) f(j, d);
+                     }
                    });
 }
 
