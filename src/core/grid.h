@@ -210,27 +210,30 @@ SWSPH_HD bool for_each_cell_within(const GridGeom3D& g, const CellBlock3D& b, Ve
 // candidates in for_each_cell's order. The cells trimmed off, and any interior cell of a run
 // that fails the test, hold no point within reach. So a walk gets every hit within reach of the
 // whole block, in the same order and ranks, at one range a row instead of one a cell.
+// The runs of row z of block b (for_each_row_run's): run(first, last) for each, one, or two
+// where the row wraps the table, none where every cell is trimmed; false if run ended the walk.
+template <class Reach, class F>
+SWSPH_HD bool for_each_run_of_row(const GridGeom2D& g, const CellBlock2D& b, Vec2 p,
+                                  const Reach& reach, int z, F&& run) {
+  const int base = table_coord(z, g.tz) * g.tx;
+  auto far = [&](int x) {
+    const float r = reach(base + table_coord(x, g.tx));
+    return cell_gap2(g, p, x, z) >= r * r;
+  };
+  int x0 = b.x0, x1 = b.x1;
+  while (x0 <= x1 && far(x0)) ++x0;
+  while (x1 > x0 && far(x1)) --x1;
+  if (x0 > x1) return true;
+  const int t0 = table_coord(x0, g.tx), t1 = t0 + (x1 - x0);
+  if (t1 < g.tx) return detail::keep_going(run, base + t0, base + t1);
+  return detail::keep_going(run, base + t0, base + g.tx - 1) &&
+         detail::keep_going(run, base, base + t1 - g.tx);
+}
 template <class Reach, class F>
 SWSPH_HD bool for_each_row_run(const GridGeom2D& g, const CellBlock2D& b, Vec2 p,
                                const Reach& reach, F&& run) {
-  for (int z = b.z0; z <= b.z1; ++z) {
-    const int base = table_coord(z, g.tz) * g.tx;
-    auto far = [&](int x) {
-      const float r = reach(base + table_coord(x, g.tx));
-      return cell_gap2(g, p, x, z) >= r * r;
-    };
-    int x0 = b.x0, x1 = b.x1;
-    while (x0 <= x1 && far(x0)) ++x0;
-    while (x1 > x0 && far(x1)) --x1;
-    if (x0 > x1) continue;
-    const int t0 = table_coord(x0, g.tx), t1 = t0 + (x1 - x0);
-    if (t1 < g.tx) {
-      if (!detail::keep_going(run, base + t0, base + t1)) return false;
-    } else {
-      if (!detail::keep_going(run, base + t0, base + g.tx - 1)) return false;
-      if (!detail::keep_going(run, base, base + t1 - g.tx)) return false;
-    }
-  }
+  for (int z = b.z0; z <= b.z1; ++z)
+    if (!for_each_run_of_row(g, b, p, reach, z, run)) return false;
   return true;
 }
 // A radius for every cell (for_each_row_run's reach): a walk within R.

@@ -155,6 +155,34 @@ __device__ __forceinline__ int walk_ranked(const GroupIndex& t, Walk&& walk, Own
   }
 }
 
+// for_each_row_run's runs, their rows trimmed in parallel: lane l takes rows z0 + l, z0 + l + G,
+// ... of block b (for_each_run_of_row) and loads their ranges; then range(start, end) follows on every lane
+// for each run in for_each_row_run's order, the ranges handed round by shuffles. The same ranges
+// in the same order as every lane walking every row, at a G-th of the trimming and the range
+// loads' latency once per G rows.
+template <int G, class Reach, class F>
+__device__ __forceinline__ void group_row_ranges(const GroupIndex& t, const GridView2D& grid,
+                                                 const CellBlock2D& b, Vec2 p,
+                                                 const Reach& reach, F&& range) {
+  for (int z = b.z0; z <= b.z1; z += G) {
+    int s0 = 0, e0 = 0, s1 = 0, e1 = 0;
+    if (z + t.lane <= b.z1) {
+      bool second = false;
+      for_each_run_of_row(grid.g, b, p, reach, z + t.lane, [&](int first, int last) {
+        (second ? s1 : s0) = grid.cell_start[first];
+        (second ? e1 : e0) = grid.cell_end[last];
+        second = true;
+      });
+    }
+    const int rows = min(G, b.z1 - z + 1);
+    for (int k = 0; k < rows; ++k) {
+      range(__shfl_sync(t.mask, s0, k, G), __shfl_sync(t.mask, e0, k, G));
+      const int s = __shfl_sync(t.mask, s1, k, G), e = __shfl_sync(t.mask, e1, k, G);
+      if (s < e) range(s, e);
+    }
+  }
+}
+
 // The 2D visitor of a group thread (shallow_water.h's GridNeighbors2D, split over the group):
 // f(j, p - x_j, r^2) for this lane's ranks among the neighbours within R of p.
 template <int G>
@@ -192,10 +220,8 @@ struct GroupNeighbors2D {
             const float r2 = length2(p - x[j]);
             return r2 < R2 && hit(j, r2);
           };
-          for_each_row_run(grid.g, neighbor_block_within(grid.g, p, Rs), p, reach,
-                           [&](int b0, int b1) {
-                             rank.add(grid.cell_start[b0], grid.cell_end[b1], test);
-                           });
+          group_row_ranges<G>(t, grid, neighbor_block_within(grid.g, p, Rs), p, reach,
+                              [&](int s, int e) { rank.add(s, e, test); });
           rank.flush(test);
         },
         [&](int j, int) {
@@ -205,22 +231,21 @@ struct GroupNeighbors2D {
   }
 };
 
-// f(j, d) for this lane's share of the points j within R of p in the xz plane, d = p - x_j (pos: Vec2 positions
-// or Vec3 surface points): every G-th candidate of each row's range, not ranked, for reductions
-// whose result does not depend on which lane sees which point (min, max, counts). The rows and
-// ranges are for_each_neighbor's (grid.h).
+// f(j, d) for this lane's share of the points j within R of p in the xz plane, d = p - x_j
+// (pos: Vec2 positions or Vec3 surface points): every G-th candidate of each row's range, not
+// ranked, for reductions whose result does not depend on which lane sees which point (min, max,
+// counts). The rows and ranges are for_each_neighbor's (grid.h).
 template <int G, class P, class F>
 __device__ __forceinline__ void group_for_each_neighbor(const GroupIndex& t, const GridView2D& grid,
                                                         const P* pos, Vec2 p, float R, F&& f) {
   const float R2 = R * R;
-  for_each_row_run(grid.g, neighbor_block_within(grid.g, p, R), p, FixedReach{R},
-                   [&](int b0, int b1) {
-                     const int end = grid.cell_end[b1];
-                     for (int j = grid.cell_start[b0] + t.lane; j < end; j += G) {
-                       const Vec2 d = p - detail::xz_of(pos[j]);
-                       if (length2(d) < R2) f(j, d);
-                     }
-                   });
+  group_row_ranges<G>(t, grid, neighbor_block_within(grid.g, p, R), p, FixedReach{R},
+                      [&](int s, int e) {
+                        for (int j = s + t.lane; j < e; j += G) {
+                          const Vec2 d = p - detail::xz_of(pos[j]);
+                          if (length2(d) < R2) f(j, d);
+                        }
+                      });
 }
 
 }  // namespace cuda
