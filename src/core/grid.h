@@ -202,14 +202,6 @@ SWSPH_HD bool for_each_cell_within(const GridGeom3D& g, const CellBlock3D& b, Ve
   });
 }
 
-// The rows of a 2D walk: run(b0, b1) (buckets b0 to b1, inclusive) for each row of block b, z
-// ascending, over the row's cells trimmed at both ends to those that can hold a point nearer p
-// than reach(c) (c the cell's bucket, a radius per bucket: cell_gap2 < reach(c)^2), as runs of
-// consecutive buckets: one, or two where the row wraps the table along x (a block spans at most
-// tx cells, so never more). A run's range (contiguous ranges, GridView2D) holds its cells'
-// candidates in for_each_cell's order. The cells trimmed off, and any interior cell of a run
-// that fails the test, hold no point within reach. So a walk gets every hit within reach of the
-// whole block, in the same order and ranks, at one range a row instead of one a cell.
 // The runs of row z of block b (for_each_row_run's): run(first, last) for each, one, or two
 // where the row wraps the table, none where every cell is trimmed; false if run ended the walk.
 template <class Reach, class F>
@@ -229,6 +221,14 @@ SWSPH_HD bool for_each_run_of_row(const GridGeom2D& g, const CellBlock2D& b, Vec
   return detail::keep_going(run, base + t0, base + g.tx - 1) &&
          detail::keep_going(run, base, base + t1 - g.tx);
 }
+// The rows of a 2D walk: run(b0, b1) (buckets b0 to b1, inclusive) for each row of block b, z
+// ascending, over the row's cells trimmed at both ends to those that can hold a point nearer p
+// than reach(c) (c the cell's bucket, a radius per bucket: cell_gap2 < reach(c)^2), as runs of
+// consecutive buckets: one, or two where the row wraps the table along x (a block spans at most
+// tx cells, so never more). A run's range (contiguous ranges, GridView2D) holds its cells'
+// candidates in for_each_cell's order. The cells trimmed off, and any interior cell of a run
+// that fails the test, hold no point within reach. So a walk gets every hit within reach of the
+// whole block, in the same order and ranks, at one range a row instead of one a cell.
 template <class Reach, class F>
 SWSPH_HD bool for_each_row_run(const GridGeom2D& g, const CellBlock2D& b, Vec2 p,
                                const Reach& reach, F&& run) {
