@@ -22,8 +22,13 @@ inline unsigned blocks_for(long n, int block = kBlock) {
 // (blocks of up to 128 threads, at least 10 of them resident on an SM), so an SM holds 40 warps of
 // them. With the lane partials in shared memory (cuda_thread.cuh) they spill little there; at
 // scale_4m (H100) 48 ran 3.3% faster than 64 (145.4 against 140.7 steps/s), 40 (12 blocks) 0.8%
-// slower than 64.
+// slower than 64. Turing (sm_75) holds 1,024 threads an SM, so 8 blocks there (10 drew a ptxas
+// warning and was ignored).
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ == 750
+#define SWSPH_PASS_BOUNDS __launch_bounds__(128, 8)
+#else
 #define SWSPH_PASS_BOUNDS __launch_bounds__(128, 10)
+#endif
 
 // Bits a radix sort needs for keys 0..max_key.
 inline int bits_for(unsigned max_key) {
