@@ -120,10 +120,6 @@ SWSPH_HD int refused_before(int land_before, int accepted) {
 SWSPH_HD int stay_slot(int kept_before, int land_before, int accepted) {
   return kept_before + refused_before(land_before, accepted);
 }
-// The index of an eq. 14 deletion among the step's deletions, in 3D-index order.
-SWSPH_HD int deletion_slot(int k, int kept_before, int land_before) {
-  return k - kept_before - land_before;
-}
 // The deletions of a step whose compaction keeps `stay` of the n3 particles and lands `accepted`.
 SWSPH_HD int deleted_count(const LiveCounters& k, int stay, int accepted) {
   return k.n3 - stay - accepted;

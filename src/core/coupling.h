@@ -237,8 +237,9 @@ SWSPH_HD float deletion_mass_share(const SimConst& c, int n_neigh) {
 // fixed point"): each share is rounded to a whole number of gain units, 2^-32 m3D for the mass
 // and 2^-32 m3D m/s for the momentum, and the integers add exactly, in any order. So both backends
 // get the same sums whatever order their deletions add in (the GPU's by atomics). A share is held
-// to kGainLimit units (2^20 m3D m/s, far beyond any flow), so that sums of 2^11 of them cannot
-// overflow.
+// to kGainLimit units (2^20 m3D m/s, far beyond any flow), so that a sum of fewer than 2^11 shares
+// (one from each 3D particle deleted within l2D of the 2D particle in a step) cannot overflow
+// even at the limit.
 struct DeletionGain {
   long long px, pz, m;  // momentum (x, z) and mass, in gain units
 };

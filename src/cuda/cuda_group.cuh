@@ -5,8 +5,9 @@
 // G = kSumLanes threads of one warp. The group walks the candidates G at a time; a ballot ranks
 // the neighbours found in the order of the sequential walk, they wait in a buffer in shared
 // memory, and the neighbour of rank k goes to lane k mod G, which adds its term. The lanes'
-// partial sums are combined by a butterfly of shuffles. That is exactly the summation order of src/core/reduce.h,
-// which the CPU backend follows on one thread: the two backends agree to the last bit.
+// partial sums are combined by a butterfly of shuffles. That is exactly the summation order of
+// src/core/reduce.h, which the CPU backend follows on one thread: the two backends agree to the
+// last bit.
 #pragma once
 #include <cuda_runtime.h>
 
@@ -156,10 +157,10 @@ __device__ __forceinline__ int walk_ranked(const GroupIndex& t, Walk&& walk, Own
 }
 
 // for_each_row_run's runs, their rows trimmed in parallel: lane l takes rows z0 + l, z0 + l + G,
-// ... of block b (for_each_run_of_row) and loads their ranges; then range(start, end) follows on every lane
-// for each run in for_each_row_run's order, the ranges handed round by shuffles. The same ranges
-// in the same order as every lane walking every row, at a G-th of the trimming and the range
-// loads' latency once per G rows.
+// ... of block b (for_each_run_of_row) and loads their ranges; then range(start, end) follows on
+// every lane for each run in for_each_row_run's order, the ranges handed round by shuffles. The
+// same ranges in the same order as every lane walking every row, at a G-th of the trimming and
+// the range loads' latency once per G rows.
 template <int G, class Reach, class F>
 __device__ __forceinline__ void group_row_ranges(const GroupIndex& t, const GridView2D& grid,
                                                  const CellBlock2D& b, Vec2 p,
