@@ -1,6 +1,5 @@
 // CUDA backend: buffers, upload/download, the 2D shallow-water stages, timers and graph replay.
 // The 3D stages are in cuda_backend_pbf.cu, the coupling stages in cuda_backend_coupling.cu.
-#include <cub/device/device_radix_sort.cuh>
 #include <cub/device/device_scan.cuh>
 
 #include <algorithm>
@@ -285,6 +284,7 @@ CudaBackend::CudaBackend(const CudaOptions& opt) {
   device_ = opt.device >= 0 ? opt.device : previous;
   SWSPH_CUDA(cudaSetDevice(device_));
   const RestoreDevice restore{previous};  // the caller's device again when the constructor ends
+  SWSPH_CUDA(cudaDeviceGetAttribute(&sms_, cudaDevAttrMultiProcessorCount, device_));
   if (opt.stream) {
     stream_ = opt.stream;
   } else {
@@ -524,18 +524,18 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   // CUB temporary storage: one allocation large enough for every CUB call of a step
   size_t need = 0, b = 0;
   if (n2) {
-    SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(nullptr, b, keys2_[0].get(), keys2_[1].get(),
-                                               order2_[0].get(), order2_[1].get(), cap2_, 0,
-                                               bits2_, stream_));
+    sort2_ = cuda::sort_tile_for(cap2_, sms_);
+    SWSPH_CUDA(cuda::sort_cell_keys(sort2_, nullptr, b, keys2_[0].get(), keys2_[1].get(),
+                                    order2_[0].get(), order2_[1].get(), cap2_, bits2_, stream_));
     need = std::max(need, b);
     SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(nullptr, b, spawn_flag_.get(), spawn_slot_.get(),
                                              cap2_, stream_));
     need = std::max(need, b);
   }
   if (cap3_) {
-    SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(nullptr, b, keys3_[0].get(), keys3_[1].get(),
-                                               order3_[0].get(), order3_[1].get(), cap3_, 0,
-                                               bits3_, stream_));
+    sort3_ = cuda::sort_tile_for(cap3_, sms_);
+    SWSPH_CUDA(cuda::sort_cell_keys(sort3_, nullptr, b, keys3_[0].get(), keys3_[1].get(),
+                                    order3_[0].get(), order3_[1].get(), cap3_, bits3_, stream_));
     need = std::max(need, b);
     SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(nullptr, b, keep3_.get(), keep_slot3_.get(), cap3_,
                                              stream_));
@@ -715,9 +715,8 @@ void CudaBackend::sort_keys_2d(cudaStream_t st, unsigned char* temp, size_t temp
       keys2_[0].get(), order2_[0].get(), nc);
   check_launch("launch of k_keys_2d");
   size_t bytes = temp_bytes;
-  SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(temp, bytes, keys2_[0].get(), keys2_[1].get(),
-                                             order2_[0].get(), order2_[1].get(), cap2_, 0, bits2_,
-                                             st));
+  SWSPH_CUDA(cuda::sort_cell_keys(sort2_, temp, bytes, keys2_[0].get(), keys2_[1].get(),
+                                  order2_[0].get(), order2_[1].get(), cap2_, bits2_, st));
 }
 
 void CudaBackend::build_grid_2d() {
@@ -1044,9 +1043,9 @@ void CudaBackend::sample_on_device(const float* xz, long n, int nx, int nz, Wate
         nc);
     check_launch("launch of k_keys_2d (queries)");
     size_t bytes = cub_temp_bytes_;
-    SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(cub_temp_.get(), bytes, q_keys_[0].get(),
-                                               q_keys_[1].get(), q_order_[0].get(),
-                                               q_order_[1].get(), cap2_, 0, bits2_, stream_));
+    SWSPH_CUDA(cuda::sort_cell_keys(sort2_, cub_temp_.get(), bytes, q_keys_[0].get(),
+                                    q_keys_[1].get(), q_order_[0].get(), q_order_[1].get(), cap2_,
+                                    bits2_, stream_));
     Fluid2D from = f2_[cur2_];
     from.n_step = n_live;
     SWSPH_LAUNCH(k_query_gather, std::max(cap2_, nc), from, q_order_[1].get(), q_keys_[1].get(),

@@ -16,6 +16,7 @@
 #include "../core/coupling.h"
 #include "../core/step_sequence.h"
 #include "../core/shallow_water.h"
+#include "cuda_sort.h"
 
 namespace swsph {
 
@@ -205,6 +206,7 @@ class CudaBackend final : public Backend {
   int block3_ = 0;
   bool capturing_ = false;
   int device_ = 0;
+  int sms_ = 1;  // the device's multiprocessors (the sorts' tiles, cuda_sort.h)
 
   SimConst c_{};                // host copy (terrain.map points at the device height map)
   DeviceArray<SimConst> c_d_;   // the same on the device, passed to every kernel by pointer
@@ -222,6 +224,7 @@ class CudaBackend final : public Backend {
   DeviceArray<int> cs2_[2], ce2_[2];  // cell ranges of the 2D fluid, one per buffer set
   bool presorted_ = false;           // keys2_[1], order2_[1] hold the sort of the current x
   int bits2_ = 1;                // radix-sort bits covering the 2D cell count
+  cuda::SortTile sort2_ = cuda::SortTile::kCub;  // the 2D sorts' tile (cuda_sort.h)
 
   // boundary particles (sorted by cell once, at upload)
   int nb_ = 0;
@@ -249,6 +252,7 @@ class CudaBackend final : public Backend {
   int iterations_done_ = 0;
   bool velocity_done_ = false;
   int bits3_ = 1;
+  cuda::SortTile sort3_ = cuda::SortTile::kCub;
 
   // coupling scratch
   DeviceArray<int> spawn_flag_, spawn_slot_;

@@ -15,7 +15,6 @@
 // CPU's sums to the bit; the backend picks one for all the 3D passes of a scene (thread_3d_).
 //
 // Kernels run over the capacity and read the live count from device memory.
-#include <cub/device/device_radix_sort.cuh>
 
 #include <utility>
 
@@ -308,9 +307,9 @@ void CudaBackend::build_grid_3d() {
   SWSPH_LAUNCH(k_keys_3d, cap3_, c_d_.get(), src.p, cap3_, counters_d_.get(), keys3_[0].get(),
                order3_[0].get(), cell3_.get(), cs3_.get(), ce3_.get(), nc);
   size_t bytes = cub_temp_bytes_;
-  SWSPH_CUDA(cub::DeviceRadixSort::SortPairs(cub_temp_.get(), bytes, keys3_[0].get(),
-                                             keys3_[1].get(), order3_[0].get(), order3_[1].get(),
-                                             cap3_, 0, bits3_, stream_));
+  SWSPH_CUDA(cuda::sort_cell_keys(sort3_, cub_temp_.get(), bytes, keys3_[0].get(),
+                                  keys3_[1].get(), order3_[0].get(), order3_[1].get(), cap3_,
+                                  bits3_, stream_));
   const Fluid3D& dst = f3_[cur3_ ^ 1];
   SWSPH_LAUNCH3(k_gather_3d, cap3_, src, dst, p0_3_.get(), order3_[1].get(), keys3_[1].get(),
                 counters_d_.get(), cs3_.get(), ce3_.get(), cell3_.get());

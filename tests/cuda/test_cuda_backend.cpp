@@ -361,6 +361,69 @@ TEST(CudaErrors, FailedCallBecomesErrorNamingTheCall) {
   cudaGetLastError();
 }
 
+// ---- GPU: the cell keys' sort ----
+
+// Every onesweep tile sorts like std::stable_sort: keys of `bits` bits (many equal ones, and a
+// run of the largest key as the grids' free slots have), values the keys' first places, across
+// the lengths where CUB switches from one block to many and from one portion of blocks to more.
+TEST(CudaSort, EveryTileIsAStableSortByKey) {
+  REQUIRE_GPU();
+  unsigned state = 12345u;
+  auto next = [&] { return state = state * 1664525u + 1013904223u; };
+  for (const int n : {1, 100, 4864, 4865, 13689, 24590, 60000, 250000}) {
+    for (const int bits : {5, 14, 21}) {
+      std::vector<unsigned> keys(static_cast<size_t>(n));
+      for (int i = 0; i < n; ++i)
+        keys[size_t(i)] = i > n - n / 5 ? (1u << bits) - 1u : (next() >> 8) & ((1u << bits) - 1u);
+      std::vector<int> order(static_cast<size_t>(n));
+      for (int i = 0; i < n; ++i) order[size_t(i)] = i;
+      std::stable_sort(order.begin(), order.end(),
+                       [&](int a, int b) { return keys[size_t(a)] < keys[size_t(b)]; });
+      for (int t = 0; t < int(cuda::SortTile::kCount); ++t) {
+        const cuda::SortTile tile = cuda::SortTile(t);
+        size_t bytes = 0;
+        ASSERT_EQ(cuda::sort_cell_keys(tile, nullptr, bytes, nullptr, nullptr, nullptr, nullptr, n,
+                                       bits, nullptr),
+                  cudaSuccess);
+        DeviceArray<unsigned> kin, kout;
+        DeviceArray<int> vin, vout;
+        DeviceArray<unsigned char> temp;
+        kin.allocate(static_cast<size_t>(n));
+        kout.allocate(static_cast<size_t>(n));
+        vin.allocate(static_cast<size_t>(n));
+        vout.allocate(static_cast<size_t>(n));
+        temp.allocate(bytes);
+        std::vector<int> iota(static_cast<size_t>(n));
+        for (int i = 0; i < n; ++i) iota[size_t(i)] = i;
+        SWSPH_CUDA(cudaMemcpy(kin.get(), keys.data(), size_t(n) * 4, cudaMemcpyHostToDevice));
+        SWSPH_CUDA(cudaMemcpy(vin.get(), iota.data(), size_t(n) * 4, cudaMemcpyHostToDevice));
+        ASSERT_EQ(cuda::sort_cell_keys(tile, temp.get(), bytes, kin.get(), kout.get(), vin.get(),
+                                       vout.get(), n, bits, nullptr),
+                  cudaSuccess);
+        std::vector<unsigned> k(static_cast<size_t>(n));
+        std::vector<int> v(static_cast<size_t>(n));
+        SWSPH_CUDA(cudaMemcpy(k.data(), kout.get(), size_t(n) * 4, cudaMemcpyDeviceToHost));
+        SWSPH_CUDA(cudaMemcpy(v.data(), vout.get(), size_t(n) * 4, cudaMemcpyDeviceToHost));
+        int wrong = 0;
+        for (int i = 0; i < n; ++i)
+          wrong += v[size_t(i)] != order[size_t(i)] || k[size_t(i)] != keys[size_t(order[size_t(i)])];
+        EXPECT_EQ(wrong, 0) << "tile " << t << ", " << n << " keys of " << bits << " bits";
+      }
+    }
+  }
+}
+
+// The short sorts take the short tile until CUB's own would fill the multiprocessors.
+TEST(CudaSort, ShortTileUntilCubsTilesFillTheDevice) {
+  if (std::getenv("SWSPH_CUDA_SORT_TILE")) GTEST_SKIP() << "SWSPH_CUDA_SORT_TILE forces a tile";
+  EXPECT_EQ(cuda::sort_tile_for(24590, 132), cuda::SortTile::kShort);  // paper scene 5's 2D
+  EXPECT_EQ(cuda::sort_tile_for(200000, 132), cuda::SortTile::kShort);  // the default 3D capacity
+  EXPECT_EQ(cuda::sort_tile_for(132L * 8832 - 1, 132), cuda::SortTile::kShort);
+  EXPECT_EQ(cuda::sort_tile_for(132L * 8832, 132), cuda::SortTile::kCub);
+  EXPECT_EQ(cuda::sort_tile_for(4200000, 132), cuda::SortTile::kCub);  // scale_4m's 2D
+  EXPECT_EQ(cuda::sort_tile_for(200000, 16), cuda::SortTile::kCub);
+}
+
 // ---- GPU: stage parity ----
 
 // An excerpt of scenes/scale_4m.json at its spacings: a 6 m pool with a 0.6 m cube of 3D water
