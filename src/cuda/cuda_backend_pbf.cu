@@ -43,8 +43,8 @@ __device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3*
         auto test = [&](int j) { return j != i && length2(p - pos[j]) < R2; };
         // every cell of the 27: skipping the far ones (for_each_cell_within, each lane testing
         // each cell) made the paper scenes up to 1.6% slower (docs/cuda.md)
-        for_each_cell(grid.g, neighbor_block(grid.g, p),
-                      [&](int c) { rank.add(grid.cell_start[c], grid.cell_end[c], test); });
+        cuda::group_cell_ranges<G>(t, grid, neighbor_block(grid.g, p),
+                                   [&](int s, int e) { rank.add(s, e, test); });
         rank.flush(test);
       },
       own);
