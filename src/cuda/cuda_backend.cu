@@ -10,6 +10,7 @@
 #include "cuda_backend.h"
 #include "cuda_backend_kernels.cuh"
 #include "cuda_group.cuh"
+#include "cuda_spawn.cuh"
 #include "cuda_thread.cuh"
 #include "../core/queries.h"
 #include "swsph/error.hpp"
@@ -199,31 +200,65 @@ __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Flui
   if (t.lane == 0) store_density_2d(c, f, i, rho);
 }
 
-__global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
-                            GridView2D gb, Boundary2D bv) {
+// The group force passes. kSpawn: then the spawn candidates of the same particles (cuda_spawn.cuh;
+// the backend asks for them where no stage changes the accelerations before the spawn stage),
+// one kernel less on the step's chain (docs/cuda.md, "The spawn candidates in the force pass").
+// The kernels with the candidates keep the plain passes' register counts (64 and 84: 8 and 6
+// blocks an SM) by their launch bounds.
+template <bool kSpawn>
+__device__ __forceinline__ void forces_2d_group(const SimConst* __restrict__ cp, GridView2D g,
+                                                const Fluid2D f, GridView2D gb, const Boundary2D b,
+                                                const cuda::SpawnCandidates& spawns) {
   const cuda::GroupIndex t = cuda::group_index<G>();
-  const Fluid2D f = fv;
-  if (t.item >= step_count(f)) return;
+  if (t.item >= step_count(f)) {
+    if (kSpawn) cuda::spawn_slot_zero(t, f, t.item, spawns);
+    return;
+  }
   const SimConst& c = *cp;
-  const Boundary2D b = bv;
   const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
   const Vec2 a = acceleration_2d(c, fnb, f, bnb, b, t.item, cuda::GroupSum<G>{t.mask});
   if (t.lane == 0) f.a[t.item] = a;
+  if (kSpawn) cuda::find_spawn_candidate<G>(t, c, g, f, t.item, spawns);
+}
+__global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f,
+                            GridView2D gb, Boundary2D b) {
+  forces_2d_group<false>(cp, g, f, gb, b, {});
+}
+__global__ void __launch_bounds__(cuda::kGroupBlock, 8)
+    k_forces_2d_spawn(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f, GridView2D gb,
+                      Boundary2D b, cuda::SpawnCandidates spawns) {
+  forces_2d_group<true>(cp, g, f, gb, b, spawns);
 }
 
 // The grad-h form (variable support, or the shock term): pairs within the largest support of
 // this step's density pass (*bound), or within R0 with the fixed support.
-__global__ void k_forces_2d_gradh(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
-                                  GridView2D gb, Boundary2D bv, const float* __restrict__ bound) {
+template <bool kSpawn>
+__device__ __forceinline__ void forces_2d_gradh_group(const SimConst* __restrict__ cp,
+                                                      GridView2D g, const Fluid2D f,
+                                                      GridView2D gb, const Boundary2D b,
+                                                      const float* __restrict__ bound,
+                                                      const cuda::SpawnCandidates& spawns) {
   const cuda::GroupIndex t = cuda::group_index<G>();
-  const Fluid2D f = fv;
-  if (t.item >= step_count(f)) return;
+  if (t.item >= step_count(f)) {
+    if (kSpawn) cuda::spawn_slot_zero(t, f, t.item, spawns);
+    return;
+  }
   const SimConst& c = *cp;
-  const Boundary2D b = bv;
   const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
   const float Rs = gradh_pair_bound(c, bound);
   const Vec2 a = acceleration_2d_gradh(c, fnb, f, bnb, b, t.item, Rs, cuda::GroupSum<G>{t.mask});
   if (t.lane == 0) f.a[t.item] = a;
+  if (kSpawn) cuda::find_spawn_candidate<G>(t, c, g, f, t.item, spawns);
+}
+__global__ void k_forces_2d_gradh(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f,
+                                  GridView2D gb, Boundary2D b, const float* __restrict__ bound) {
+  forces_2d_gradh_group<false>(cp, g, f, gb, b, bound, {});
+}
+__global__ void __launch_bounds__(cuda::kGroupBlock, 6)
+    k_forces_2d_gradh_spawn(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f,
+                            GridView2D gb, Boundary2D b, const float* __restrict__ bound,
+                            cuda::SpawnCandidates spawns) {
+  forces_2d_gradh_group<true>(cp, g, f, gb, b, bound, spawns);
 }
 
 __global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f, DeviceCounters* kc,
@@ -294,6 +329,7 @@ CudaBackend::CudaBackend(const CudaOptions& opt) {
   graph_on_ = opt.graph && !env_flag_off("SWSPH_CUDA_GRAPH");
   force_thread_2d_ = env_switch("SWSPH_CUDA_THREAD_2D");
   force_thread_3d_ = env_switch("SWSPH_CUDA_THREAD_3D");
+  spawn_in_forces_ = !env_flag_off("SWSPH_CUDA_SPAWN_IN_FORCES");
   side_on_ = graph_on_;  // with plain stream launches everything stays in order on one stream
   if (side_on_) SWSPH_CUDA(cudaStreamCreateWithFlags(&side_, cudaStreamNonBlocking));
   for (cudaEvent_t& e : ev_side_) SWSPH_CUDA(cudaEventCreateWithFlags(&e, cudaEventDisableTiming));
@@ -397,6 +433,7 @@ void CudaBackend::set_constants(const SimConst& c) {
   next.terrain.map = c_.terrain.map;
   next.bodies = c_.bodies;
   drop_graphs();
+  spawns_found_ = false;
   SWSPH_CUDA(cudaMemcpy(c_d_.get(), &next, sizeof(SimConst), cudaMemcpyHostToDevice));
   c_ = next;
 }
@@ -404,6 +441,7 @@ void CudaBackend::set_constants(const SimConst& c) {
 void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   drop_graphs();
   presorted_ = false;
+  spawns_found_ = false;  // (a force pass's candidates belong to the state before)
   c_ = c;
   cur2_ = cur3_ = 0;
   pswap_[0] = pswap_[1] = 0;
@@ -643,6 +681,7 @@ void CudaBackend::write_state(const ParticleState& s) {
   // a restored state has no body stage of its own yet
   SWSPH_CUDA(cudaMemsetAsync(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare), stream_));
   presorted_ = false;
+  spawns_found_ = false;  // (a force pass's candidates belong to the state before)
   list_ready_ = false;
   velocity_done_ = false;
   SWSPH_CUDA(cudaStreamSynchronize(stream_));
@@ -766,12 +805,20 @@ void CudaBackend::density_2d() {
 
 void CudaBackend::forces_2d() {
   if (cap2_ == 0) return;
+  // The group passes find the spawn candidates too where the spawn stage follows with these
+  // accelerations: 3D capacity (the coupling stages run) and no bodies (bodies_2d adds their push
+  // to the accelerations in between: step_sequence.h).
+  spawns_found_ = spawn_in_forces_ && !thread_2d_ && cap3_ > 0 && bodies_host_.count == 0;
   if (variable_smoothing(c_) || c_.params.shock_alpha_2d > 0.0f) {
     GridView2D g = grid2d_view();
     g.reach = reach2_.get();  // (null with the fixed support)
     if (thread_2d_)
       SWSPH_LAUNCH(k_pass_2d_thread, cap2_, c_d_.get(), g, f2_[cur2_], boundary_grid_view(),
                    boundary_view(), GradhForcePass{support_bound_d_.get()});
+    else if (spawns_found_)
+      SWSPH_LAUNCH_GROUP(k_forces_2d_gradh_spawn, cap2_, c_d_.get(), g, f2_[cur2_],
+                         boundary_grid_view(), boundary_view(), support_bound_d_.get(),
+                         spawn_out());
     else
       SWSPH_LAUNCH_GROUP(k_forces_2d_gradh, cap2_, c_d_.get(), g, f2_[cur2_],
                          boundary_grid_view(), boundary_view(), support_bound_d_.get());
@@ -780,6 +827,9 @@ void CudaBackend::forces_2d() {
   if (thread_2d_)
     SWSPH_LAUNCH(k_pass_2d_thread, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                  boundary_grid_view(), boundary_view(), ForcePass{});
+  else if (spawns_found_)
+    SWSPH_LAUNCH_GROUP(k_forces_2d_spawn, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
+                       boundary_grid_view(), boundary_view(), spawn_out());
   else
     SWSPH_LAUNCH_GROUP(k_forces_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                        boundary_grid_view(), boundary_view());

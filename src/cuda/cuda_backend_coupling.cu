@@ -13,6 +13,7 @@
 #include "cuda_backend.h"
 #include "cuda_backend_kernels.cuh"
 #include "cuda_group.cuh"
+#include "cuda_spawn.cuh"
 
 namespace swsph {
 
@@ -21,45 +22,18 @@ namespace {
 // ---- spawning ----
 
 // A group of G threads per 2D particle (G = kSumLanes; 1, one thread per particle, where the 2D
-// passes take one: thread_2d_): the particles that spawn (spawn_wanted, the same on every lane)
-// split the walk of their neighbours' heights over the group and merge the lanes' ranges by
-// shuffles (exact in any order: HeightRange); lane 0 writes the candidate.
-template <int G>
-__device__ __forceinline__ HeightRange group_heights(const cuda::GroupIndex& t,
-                                                     const GridView2D& g, const Vec3* s, Vec2 p,
-                                                     float R) {
-  HeightRange r = no_heights();
-  cuda::group_for_each_neighbor<G>(t, g, s, p, R, [&](int j, Vec2) { add_height(r, s[j].y); });
-#pragma unroll
-  for (int off = G / 2; off > 0; off /= 2) {
-    const HeightRange o{__shfl_xor_sync(t.mask, r.min_y, off),
-                        __shfl_xor_sync(t.mask, r.max_y, off),
-                        __shfl_xor_sync(t.mask, r.count, off)};
-    r = merge_heights(r, o);
-  }
-  return r;
-}
-
+// passes take one: thread_2d_): cuda_spawn.cuh.
 template <int G>
 __global__ void k_spawn_candidates(const SimConst* __restrict__ cp, GridView2D g, Fluid2D fv,
-                                   int* flag, Vec3* sx, Vec3* sv) {
+                                   cuda::SpawnCandidates out) {
   const cuda::GroupIndex t = cuda::group_index<G>();
   const Fluid2D f = fv;
   const int i = t.item;
   if (i >= f.n) return;  // whole groups leave together
-  const SimConst& c = *cp;
-  // the slots past this step's 2D count (where it can grow) take part in the scan as zeros
-  const bool yes = i < step_count(f) && spawn_wanted(c, f, i);
-  if (yes) {
-    const Vec3 si = f.s[i];
-    const HeightRange r = group_heights<G>(t, g, f.s, Vec2{si.x, si.z}, c.support_2d);
-    if (t.lane == 0) {
-      const SpawnCandidate sc = spawn_from(c, f, i, r);
-      sx[i] = sc.x;
-      sv[i] = sc.v;
-    }
-  }
-  if (t.lane == 0) flag[i] = yes ? 1 : 0;
+  if (i < step_count(f))
+    cuda::find_spawn_candidate<G>(t, *cp, g, f, i, out);
+  else
+    cuda::spawn_slot_zero(t, f, i, out);
 }
 
 // Appends the accepted spawns at [n3, n3 + accepted) (bookkeeping.h); the last block commits
@@ -282,12 +256,15 @@ void CudaBackend::emit_3d(const std::vector<Vec3>& x, const std::vector<Vec3>& v
 void CudaBackend::spawn_3d() {
   if (cap2_ == 0 || cap3_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
-  if (thread_2d_)
-    SWSPH_LAUNCH(k_spawn_candidates<1>, cap2_, c_d_.get(), grid2d_view(), f, spawn_flag_.get(),
-                 spawn_x_.get(), spawn_v_.get());
-  else
-    SWSPH_LAUNCH_GROUP(k_spawn_candidates<kSumLanes>, cap2_, c_d_.get(), grid2d_view(), f,
-                       spawn_flag_.get(), spawn_x_.get(), spawn_v_.get());
+  // (found by this step's force pass where it could: forces_2d)
+  if (!spawns_found_) {
+    if (thread_2d_)
+      SWSPH_LAUNCH(k_spawn_candidates<1>, cap2_, c_d_.get(), grid2d_view(), f, spawn_out());
+    else
+      SWSPH_LAUNCH_GROUP(k_spawn_candidates<kSumLanes>, cap2_, c_d_.get(), grid2d_view(), f,
+                         spawn_out());
+  }
+  spawns_found_ = false;
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, spawn_flag_.get(),
                                            spawn_slot_.get(), cap2_, stream_));

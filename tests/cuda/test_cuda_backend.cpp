@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <string>
@@ -823,6 +824,44 @@ TEST(CudaGraph, CallersStreamAndDevicePointers) {
     for (long i = 0; i < d.n2; ++i) EXPECT_EQ(surf[size_t(3 * i + 1)], s.y2[size_t(i)]);
   }
   cudaStreamDestroy(st);
+}
+
+// The spawn candidates found by the group force passes (forces_2d, where no body stage runs
+// before the spawn stage) against those of the spawn stage's own kernel
+// (SWSPH_CUDA_SPAWN_IN_FORCES=0): 60 steps of the splash basin with the variable and the fixed
+// support (k_forces_2d_gradh and k_forces_2d), every 2D and 3D field and counter bitwise.
+TEST(CudaSpawn, ForcePassCandidatesEqualTheSpawnKernel) {
+  REQUIRE_GPU();
+  for (const bool fixed : {false, true}) {
+    Scene s = splash_basin(false);
+    if (fixed) s.params.smoothing_2d = Smoothing2D::Fixed;
+    validate_scene(s);
+    const SimConst c = make_sim_const(s);
+    const InitialState init = make_initial_state(s, c);
+    const StepPlan plan = plan_of(c, init);
+    CudaBackend fused;
+    setenv("SWSPH_CUDA_SPAWN_IN_FORCES", "0", 1);
+    CudaBackend apart;
+    unsetenv("SWSPH_CUDA_SPAWN_IN_FORCES");
+    for (CudaBackend* b : {&fused, &apart}) {
+      b->upload(init, c);
+      prime(*b);
+      for (int k = 0; k < 60; ++k) step_sequence(*b, plan);
+    }
+    const ParticleState a = state_of(fused), b = state_of(apart);
+    const std::string what = fixed ? "fixed support" : "variable support";
+    expect_same_counters(a, b, what);
+    EXPECT_GT(a.counters.spawned, 0) << what;
+    std::printf("spawn candidates, %s: %ld spawned, %ld deleted in 60 steps\n", what.c_str(),
+                long(a.counters.spawned), long(a.counters.deleted));
+    auto same = [&](FieldInfo fi, const auto& x, const auto& y) {
+      ASSERT_EQ(x.size(), y.size()) << what << ": " << fi.name;
+      EXPECT_EQ(0, std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])))
+          << what << ": " << fi.name << " differs";
+    };
+    visit_fields_2d(same, a.f2, b.f2);
+    visit_fields_3d(same, a.f3, b.f3);
+  }
 }
 
 // ---- GPU: 200-step aggregates on scenes ----
