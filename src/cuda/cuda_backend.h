@@ -267,11 +267,13 @@ class CudaBackend final : public Backend {
   // coupling scratch
   DeviceArray<int> spawn_flag_, spawn_slot_;
   DeviceArray<Vec3> spawn_x_, spawn_v_;
-  cuda::SpawnCandidates spawn_out() const { return {spawn_flag_.get(), spawn_x_.get(), spawn_v_.get()}; }
+  cuda::SpawnCandidates spawn_out() const {
+    return {spawn_flag_.get(), spawn_x_.get(), spawn_v_.get()};
+  }
   // This step's force pass found the spawn candidates (forces_2d; spawn_3d then takes them; a
   // state written in between, write_state or upload, clears it)
   bool spawns_found_ = false;
-  bool spawn_in_forces_ = true;  // SWSPH_CUDA_SPAWN_IN_FORCES=0 keeps them in the spawn stage (tests)
+  bool spawn_in_forces_ = true;  // SWSPH_CUDA_SPAWN_IN_FORCES=0: the spawn stage's kernel (tests)
   DeviceArray<Vec3> emit_x_, emit_v_;  // an emission's particles (grown on demand)
   DeviceArray<BodySet> bodies_d_;      // the bodies the kernels see (SimConst::bodies)
   BodySet bodies_host_{};              // its host copy (the source of the last upload)

@@ -406,8 +406,8 @@ TEST(CudaSort, EveryTileIsAStableSortByKey) {
         SWSPH_CUDA(cudaMemcpy(k.data(), kout.get(), size_t(n) * 4, cudaMemcpyDeviceToHost));
         SWSPH_CUDA(cudaMemcpy(v.data(), vout.get(), size_t(n) * 4, cudaMemcpyDeviceToHost));
         int wrong = 0;
-        for (int i = 0; i < n; ++i)
-          wrong += v[size_t(i)] != order[size_t(i)] || k[size_t(i)] != keys[size_t(order[size_t(i)])];
+        for (size_t i = 0; i < size_t(n); ++i)
+          wrong += v[i] != order[i] || k[i] != keys[size_t(order[i])];
         EXPECT_EQ(wrong, 0) << "tile " << t << ", " << n << " keys of " << bits << " bits";
       }
     }
