@@ -200,14 +200,17 @@ __global__ void k_density_2d(const SimConst* __restrict__ cp, GridView2D g, Flui
   if (t.lane == 0) store_density_2d(c, f, i, rho);
 }
 
-// The group force passes. kSpawn: then the spawn candidates of the same particles (cuda_spawn.cuh;
-// the backend asks for them where no stage changes the accelerations before the spawn stage),
-// one kernel less on the step's chain (docs/cuda.md, "The spawn candidates in the force pass").
-// The kernels with the candidates keep the plain passes' register counts (64 and 84: 8 and 6
-// blocks an SM) by their launch bounds.
-template <bool kSpawn>
+// The group force passes: the fixed support's acceleration_2d, or (kGradh: the variable support,
+// or the shock term) the grad-h form over the pairs within the largest support of this step's
+// density pass (*bound), or within R0 with the fixed support. kSpawn: then the spawn candidates
+// of the same particles (cuda_spawn.cuh; the backend asks for them where no stage changes the
+// accelerations before the spawn stage), one kernel less on the step's chain (docs/cuda.md, "The
+// spawn candidates in the force pass"). The kernels with the candidates keep the plain passes'
+// register counts (64 and 84: 8 and 6 blocks an SM) by their launch bounds.
+template <bool kGradh, bool kSpawn>
 __device__ __forceinline__ void forces_2d_group(const SimConst* __restrict__ cp, GridView2D g,
                                                 const Fluid2D f, GridView2D gb, const Boundary2D b,
+                                                const float* __restrict__ bound,
                                                 const cuda::SpawnCandidates& spawns) {
   const cuda::GroupIndex t = cuda::group_index<G>();
   if (t.item >= step_count(f)) {
@@ -216,49 +219,34 @@ __device__ __forceinline__ void forces_2d_group(const SimConst* __restrict__ cp,
   }
   const SimConst& c = *cp;
   const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
-  const Vec2 a = acceleration_2d(c, fnb, f, bnb, b, t.item, cuda::GroupSum<G>{t.mask});
+  Vec2 a;
+  if constexpr (kGradh) {
+    const float Rs = gradh_pair_bound(c, bound);
+    a = acceleration_2d_gradh(c, fnb, f, bnb, b, t.item, Rs, cuda::GroupSum<G>{t.mask});
+  } else {
+    a = acceleration_2d(c, fnb, f, bnb, b, t.item, cuda::GroupSum<G>{t.mask});
+  }
   if (t.lane == 0) f.a[t.item] = a;
   if (kSpawn) cuda::find_spawn_candidate<G>(t, c, g, f, t.item, spawns);
 }
 __global__ void k_forces_2d(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f,
                             GridView2D gb, Boundary2D b) {
-  forces_2d_group<false>(cp, g, f, gb, b, {});
+  forces_2d_group<false, false>(cp, g, f, gb, b, nullptr, {});
 }
 __global__ void __launch_bounds__(cuda::kGroupBlock, 8)
     k_forces_2d_spawn(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f, GridView2D gb,
                       Boundary2D b, cuda::SpawnCandidates spawns) {
-  forces_2d_group<true>(cp, g, f, gb, b, spawns);
-}
-
-// The grad-h form (variable support, or the shock term): pairs within the largest support of
-// this step's density pass (*bound), or within R0 with the fixed support.
-template <bool kSpawn>
-__device__ __forceinline__ void forces_2d_gradh_group(const SimConst* __restrict__ cp,
-                                                      GridView2D g, const Fluid2D f,
-                                                      GridView2D gb, const Boundary2D b,
-                                                      const float* __restrict__ bound,
-                                                      const cuda::SpawnCandidates& spawns) {
-  const cuda::GroupIndex t = cuda::group_index<G>();
-  if (t.item >= step_count(f)) {
-    if (kSpawn) cuda::spawn_slot_zero(t, f, t.item, spawns);
-    return;
-  }
-  const SimConst& c = *cp;
-  const cuda::GroupNeighbors2D<G> fnb{g, f.x, c.support_2d, t}, bnb{gb, b.x, c.support_2d, t};
-  const float Rs = gradh_pair_bound(c, bound);
-  const Vec2 a = acceleration_2d_gradh(c, fnb, f, bnb, b, t.item, Rs, cuda::GroupSum<G>{t.mask});
-  if (t.lane == 0) f.a[t.item] = a;
-  if (kSpawn) cuda::find_spawn_candidate<G>(t, c, g, f, t.item, spawns);
+  forces_2d_group<false, true>(cp, g, f, gb, b, nullptr, spawns);
 }
 __global__ void k_forces_2d_gradh(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f,
                                   GridView2D gb, Boundary2D b, const float* __restrict__ bound) {
-  forces_2d_gradh_group<false>(cp, g, f, gb, b, bound, {});
+  forces_2d_group<true, false>(cp, g, f, gb, b, bound, {});
 }
 __global__ void __launch_bounds__(cuda::kGroupBlock, 6)
     k_forces_2d_gradh_spawn(const SimConst* __restrict__ cp, GridView2D g, Fluid2D f,
                             GridView2D gb, Boundary2D b, const float* __restrict__ bound,
                             cuda::SpawnCandidates spawns) {
-  forces_2d_gradh_group<true>(cp, g, f, gb, b, bound, spawns);
+  forces_2d_group<true, true>(cp, g, f, gb, b, bound, spawns);
 }
 
 __global__ void k_integrate_2d(const SimConst* __restrict__ cp, Fluid2D f, DeviceCounters* kc,
