@@ -147,6 +147,23 @@ TEST(GridTable, DenseWhereTheDomainFits) {
   EXPECT_EQ(g2.num_buckets(), 120);
 }
 
+// block_cell's q-th cell is for_each_cell's q-th, for blocks inside the grid, clamped at its
+// corners and edges, and in a table that wraps (shared buckets).
+TEST(GridTable, BlockCellFollowsForEachCellsOrder) {
+  for (const long long buckets : {1LL << 21, 64LL}) {
+    const GridGeom3D g = make_grid_3d({0, 0, 0}, 0.1f, 9, 5, 7, buckets);
+    for (const Vec3 p : {Vec3{0.45f, 0.25f, 0.35f}, Vec3{0.0f, 0.0f, 0.0f},
+                         Vec3{0.89f, 0.49f, 0.69f}, Vec3{0.05f, 0.3f, 0.69f}}) {
+      const CellBlock3D b = neighbor_block(g, p);
+      std::vector<int> walked;
+      for_each_cell(g, b, [&](int c) { walked.push_back(c); });
+      ASSERT_EQ(int(walked.size()), block_cells(b));
+      for (int q = 0; q < block_cells(b); ++q)
+        EXPECT_EQ(block_cell(g, b, q), walked[size_t(q)]) << "cell " << q << ", " << buckets;
+    }
+  }
+}
+
 // A wide, shallow domain keeps its whole depth and wraps along x and z only; the table holds at
 // most the budget, with the largest cap that fits; no axis has fewer than 3 buckets.
 TEST(GridTable, WideShallowDomainWrapsAlongItsLongAxes) {

@@ -165,6 +165,16 @@ SWSPH_HD bool for_each_cell(const GridGeom3D& g, const CellBlock3D& b, F&& cell)
   return detail::for_each_cell_xyz(
       b, [&](int x, int y, int z) { return detail::keep_going(cell, g.bucket(x, y, z)); });
 }
+// The cells of block b, and the bucket of its q-th cell (0 <= q < block_cells(b)) in
+// for_each_cell's order, for a walk that takes them out of order (the GPU groups load the cells'
+// ranges all at once: cuda_group.cuh, group_cell_ranges).
+SWSPH_HD int block_cells(const CellBlock3D& b) {
+  return (b.x1 - b.x0 + 1) * (b.y1 - b.y0 + 1) * (b.z1 - b.z0 + 1);
+}
+SWSPH_HD int block_cell(const GridGeom3D& g, const CellBlock3D& b, int q) {
+  const int nx = b.x1 - b.x0 + 1, nxy = nx * (b.y1 - b.y0 + 1);
+  return g.bucket(b.x0 + q % nx, b.y0 + (q % nxy) / nx, b.z0 + q / nxy);
+}
 
 // The gap along one axis between coordinate q and cell k of n (cells of size `cell` from
 // origin): no point sorted into the cell is nearer q along the axis. The cell is widened by a

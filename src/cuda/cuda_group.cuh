@@ -185,7 +185,7 @@ __device__ __forceinline__ void group_row_ranges(const GroupIndex& t, const Grid
 }
 
 // for_each_cell's cells of 3D block b (at most 27), their ranges loaded at once: lane l loads
-// those of cells l, l + G, ... of the block (for_each_cell's order: z, then y, then x); then
+// those of cells l, l + G, ... of the block (block_cell: for_each_cell's order); then
 // range(start, end) follows on every lane for each cell in that order, the ranges handed round by
 // shuffles. The same ranges in the same order as a walk of for_each_cell, with the range loads'
 // latency once, not once per cell.
@@ -193,15 +193,14 @@ template <int G, class F>
 __device__ __forceinline__ void group_cell_ranges(const GroupIndex& t, const GridView3D& grid,
                                                   const CellBlock3D& b, F&& range) {
   constexpr int kChunks = (27 + G - 1) / G;
-  const int nx = b.x1 - b.x0 + 1, nxy = nx * (b.y1 - b.y0 + 1);
-  const int n = nxy * (b.z1 - b.z0 + 1);
+  const int n = block_cells(b);
   int s[kChunks], e[kChunks];
 #pragma unroll
   for (int k = 0; k < kChunks; ++k) {
     const int q = k * G + t.lane;
     s[k] = e[k] = 0;
     if (q < n) {
-      const int c = grid.g.bucket(b.x0 + q % nx, b.y0 + (q % nxy) / nx, b.z0 + q / nxy);
+      const int c = block_cell(grid.g, b, q);
       s[k] = grid.cell_start[c];
       e[k] = grid.cell_end[c];
     }
