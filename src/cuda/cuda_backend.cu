@@ -318,6 +318,8 @@ CudaBackend::CudaBackend(const CudaOptions& opt) {
   force_thread_2d_ = env_switch("SWSPH_CUDA_THREAD_2D");
   force_thread_3d_ = env_switch("SWSPH_CUDA_THREAD_3D");
   spawn_in_forces_ = !env_flag_off("SWSPH_CUDA_SPAWN_IN_FORCES");
+  if (const char* r = std::getenv("SWSPH_CUDA_LIST_REACH"))
+    list_reach_ = std::min(std::max(std::atoi(r), 0), kNeighborOffsetReach);
   side_on_ = graph_on_;  // with plain stream launches everything stays in order on one stream
   if (side_on_) SWSPH_CUDA(cudaStreamCreateWithFlags(&side_, cudaStreamNonBlocking));
   for (cudaEvent_t& e : ev_side_) SWSPH_CUDA(cudaEventCreateWithFlags(&e, cudaEventDisableTiming));

@@ -20,6 +20,11 @@
 
 namespace swsph {
 
+// A PBF neighbour list entry: the neighbour's index less the particle's, within
+// +-kNeighborOffsetReach (cuda_backend_pbf.cu).
+using NeighborOffset = short;
+constexpr int kNeighborOffsetReach = 32767;
+
 namespace cuda {
 // Where a step's spawns are found (cuda_spawn.cuh): each 2D slot's flag (1: it spawns) and, for
 // those, the new 3D particle's position and velocity.
@@ -254,7 +259,9 @@ class CudaBackend final : public Backend {
   DeviceArray<unsigned> cell3_;  // cell of each sorted particle at the last build
   int pswap_[2] = {0, 0};
   static constexpr int kListK = 64;  // neighbours kept per particle in the list (more: grid walk)
-  DeviceArray<int> nbr_cnt_, nbr_idx_;
+  DeviceArray<int> nbr_cnt_;
+  DeviceArray<NeighborOffset> nbr_idx_;  // j - i (cuda_backend_pbf.cu, PbfListArgs)
+  int list_reach_ = kNeighborOffsetReach;  // SWSPH_CUDA_LIST_REACH=r keeps less (tests)
   DeviceArray<Vec3> bgrad3_;  // solids' part of grad C_i, density pass -> correction pass
   bool list_ready_ = false;  // the list holds this step's neighbours
   // The iterations since the last prediction; the step's last one (pbf_iterations) also takes

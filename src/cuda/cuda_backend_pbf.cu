@@ -1,16 +1,16 @@
 // CUDA PBF stages (docs/paper.md §2) over the shared functions of src/core/pbf.h.
 //
 // Neighbours: the CPU builds a CSR list from the predicted positions at the grid build. The GPU
-// walks the sorted grid over a copy p0 of those same positions, which gives exactly the CPU
-// list's candidates in its order (cells in z, y, x order, ascending index within a cell,
-// |p0_i - p0_j| < R); every pbf.h function re-tests the distance on the current p. The first
-// pass of a step that needs neighbours records them while it walks (the visitors' kRecord) into a
-// list of up to kListK per particle; later passes read the list. A particle
-// with more neighbours than kListK walks the grid again in every pass: slower, never wrong,
-// nothing overflows. Each neighbour kernel gives a particle either a group of G threads
-// (cuda_group.cuh) that split its neighbours and sum with warp shuffles, the list row-major
-// (idx[i * K + k], a group's lanes read neighbouring entries), or one thread that walks them
-// in order and keeps LaneSum's partition in shared memory (cuda_thread.cuh), the list
+// walks the sorted grid over a copy p0 of those same positions, which gives exactly the CPU list's
+// candidates in its order (cells in z, y, x order, ascending index within a cell, |p0_i - p0_j| <
+// R); every pbf.h function re-tests the distance on the current p. The first pass of a step that
+// needs neighbours records them while it walks (the visitors' kRecord) into a list of up to kListK
+// per particle, as 16-bit offsets in the sorted order; later passes read the list. A particle with
+// more neighbours than kListK, or one farther than an offset reaches, walks the grid again in every
+// pass: slower, never wrong, nothing overflows. Each neighbour kernel gives a particle either a
+// group of G threads (cuda_group.cuh) that split its neighbours and sum with warp shuffles, the
+// list row-major (idx[i * K + k], a group's lanes read neighbouring entries), or one thread that
+// walks them in order and keeps LaneSum's partition in shared memory (cuda_thread.cuh), the list
 // column-major (idx[k * cap + i], neighbouring threads read neighbouring entries). Both give the
 // CPU's sums to the bit; the backend picks one for all the 3D passes of a scene (thread_3d_).
 //
@@ -50,15 +50,25 @@ __device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3*
       own);
 }
 
-// What the neighbour visitors of a pass need (the step's grid over p0 and its list).
+// What the neighbour visitors of a pass need (the step's grid over p0 and its list). The list
+// keeps each neighbour j of particle i as the offset j - i in 16 bits (NeighborOffset: half the
+// bytes of an index, and the list passes at scale are bound by its loads); a particle with a
+// neighbour farther than that in the sorted order gets the count of a full list (list_count) and
+// walks the grid again in every pass, as one with more than K neighbours does.
 struct PbfListArgs {
   GridView3D grid;
   const Vec3* p0;
   float R;
   int* cnt;
-  int* idx;
+  NeighborOffset* idx;
   int K;
+  int reach;  // the largest |j - i| kept (kNeighborOffsetReach; less under a test hook)
+  __device__ bool fits(int i, int j) const { return j - i >= -reach && j - i <= reach; }
 };
+// The count a recording pass stores: the true one, or past K where an offset did not fit.
+__device__ __forceinline__ int list_count(int n, bool far, int K) {
+  return far && n <= K ? K + 1 : n;
+}
 
 // A group per particle. The first neighbour pass of a step (kRecord) walks the cells and
 // records the neighbours: the lane that owns rank k writes slot k of particle i's row (up to K,
@@ -72,11 +82,16 @@ struct GroupNeighbors3D {
   template <class F>
   __device__ void operator()(int i, F&& f) const {
     if (kRecord) {
+      bool far = false;
       const int n = walk_cells_3d(a.grid, a.p0, a.R, i, t, [&](int j, int k) {
-        if (k < a.K) a.idx[size_t(i) * a.K + k] = j;
+        if (k < a.K) {
+          far |= !a.fits(i, j);
+          a.idx[size_t(i) * a.K + k] = NeighborOffset(j - i);
+        }
         f(j);
       });
-      if (t.lane == 0) a.cnt[i] = n;
+      far = __any_sync(t.mask, far);
+      if (t.lane == 0) a.cnt[i] = list_count(n, far, a.K);
       return;
     }
     const int n = a.cnt[i];
@@ -84,8 +99,8 @@ struct GroupNeighbors3D {
       walk_cells_3d(a.grid, a.p0, a.R, i, t, [&](int j, int) { f(j); });
       return;
     }
-    const int* row = a.idx + size_t(i) * a.K;
-    for (int k = t.lane; k < n; k += G) f(row[k]);
+    const NeighborOffset* row = a.idx + size_t(i) * a.K;
+    for (int k = t.lane; k < n; k += G) f(i + row[k]);
   }
 };
 
@@ -98,10 +113,15 @@ struct ThreadNeighbors3D {
   template <class F>
   __device__ void operator()(int i, F&& f) const {
     if (kRecord) {
-      a.cnt[i] = pbf_list_walk(a.grid, a.p0, i, a.R, [&](int j, int k) {
-        if (k < a.K) a.idx[size_t(k) * cap + i] = j;
+      bool far = false;
+      const int n = pbf_list_walk(a.grid, a.p0, i, a.R, [&](int j, int k) {
+        if (k < a.K) {
+          far |= !a.fits(i, j);
+          a.idx[size_t(k) * cap + i] = NeighborOffset(j - i);
+        }
         f(j);
       });
+      a.cnt[i] = list_count(n, far, a.K);
       return;
     }
     const int n = a.cnt[i];
@@ -110,7 +130,7 @@ struct ThreadNeighbors3D {
       return;
     }
 #pragma unroll 4  // the loads of four neighbours issued together: 0.4% at scale_4m (H100)
-    for (int k = 0; k < n; ++k) f(a.idx[size_t(k) * cap + i]);
+    for (int k = 0; k < n; ++k) f(i + a.idx[size_t(k) * cap + i]);
   }
 };
 
@@ -319,7 +339,8 @@ void CudaBackend::build_grid_3d() {
 
 void CudaBackend::pbf_iterate() {
   if (cap3_ == 0) return;
-  const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.support_3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
+  const PbfListArgs la{grid3d_view(),  p0_3_.get(), c_.support_3d, nbr_cnt_.get(),
+                       nbr_idx_.get(), kListK,      list_reach_};
   // the first neighbour pass of the step records the list
   if (!list_ready_)
     launch_pass3(thread_3d_, k_pbf_density_lambda<true, PassThread>,
@@ -343,7 +364,8 @@ void CudaBackend::pbf_iterate() {
 
 void CudaBackend::pbf_finalize() {
   if (cap3_ == 0) return;
-  const PbfListArgs la{grid3d_view(), p0_3_.get(), c_.support_3d, nbr_cnt_.get(), nbr_idx_.get(), kListK};
+  const PbfListArgs la{grid3d_view(),  p0_3_.get(), c_.support_3d, nbr_cnt_.get(),
+                       nbr_idx_.get(), kListK,      list_reach_};
   if (!velocity_done_)
     SWSPH_LAUNCH3(k_pbf_velocity, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
   velocity_done_ = false;

@@ -826,42 +826,66 @@ TEST(CudaGraph, CallersStreamAndDevicePointers) {
   cudaStreamDestroy(st);
 }
 
+// Two CUDA backends run `steps` steps of a scene from the same upload, the second made with the
+// environment variable `var` set to `value` (a test hook); every 2D and 3D field and counter of
+// the two must be bitwise equal. Returns the first backend's counters.
+LiveCounters expect_same_under_hook(const Scene& s, const char* var, const char* value,
+                                    int steps, const std::string& what) {
+  validate_scene(s);
+  const SimConst c = make_sim_const(s);
+  const InitialState init = make_initial_state(s, c);
+  const StepPlan plan = plan_of(c, init);
+  CudaBackend plain;
+  setenv(var, value, 1);
+  CudaBackend hooked;
+  unsetenv(var);
+  for (CudaBackend* b : {&plain, &hooked}) {
+    b->upload(init, c);
+    prime(*b);
+    for (int k = 0; k < steps; ++k) step_sequence(*b, plan);
+  }
+  const ParticleState a = state_of(plain), b = state_of(hooked);
+  expect_same_counters(a, b, what);
+  auto same = [&](FieldInfo fi, const auto& x, const auto& y) {
+    ASSERT_EQ(x.size(), y.size()) << what << ": " << fi.name;
+    EXPECT_EQ(0, std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])))
+        << what << ": " << fi.name << " differs";
+  };
+  visit_fields_2d(same, a.f2, b.f2);
+  visit_fields_3d(same, a.f3, b.f3);
+  std::printf("%s: %ld spawned, %ld deleted in %d steps, %d 3D particles\n", what.c_str(),
+              long(a.counters.spawned), long(a.counters.deleted), steps, a.n3);
+  return a.counters;
+}
+
 // The spawn candidates found by the group force passes (forces_2d, where no body stage runs
 // before the spawn stage) against those of the spawn stage's own kernel
 // (SWSPH_CUDA_SPAWN_IN_FORCES=0): 60 steps of the splash basin with the variable and the fixed
-// support (k_forces_2d_gradh and k_forces_2d), every 2D and 3D field and counter bitwise.
+// support (k_forces_2d_gradh_spawn and k_forces_2d_spawn).
 TEST(CudaSpawn, ForcePassCandidatesEqualTheSpawnKernel) {
   REQUIRE_GPU();
   for (const bool fixed : {false, true}) {
     Scene s = splash_basin(false);
     if (fixed) s.params.smoothing_2d = Smoothing2D::Fixed;
-    validate_scene(s);
-    const SimConst c = make_sim_const(s);
-    const InitialState init = make_initial_state(s, c);
-    const StepPlan plan = plan_of(c, init);
-    CudaBackend fused;
-    setenv("SWSPH_CUDA_SPAWN_IN_FORCES", "0", 1);
-    CudaBackend apart;
-    unsetenv("SWSPH_CUDA_SPAWN_IN_FORCES");
-    for (CudaBackend* b : {&fused, &apart}) {
-      b->upload(init, c);
-      prime(*b);
-      for (int k = 0; k < 60; ++k) step_sequence(*b, plan);
-    }
-    const ParticleState a = state_of(fused), b = state_of(apart);
-    const std::string what = fixed ? "fixed support" : "variable support";
-    expect_same_counters(a, b, what);
-    EXPECT_GT(a.counters.spawned, 0) << what;
-    std::printf("spawn candidates, %s: %ld spawned, %ld deleted in 60 steps\n", what.c_str(),
-                long(a.counters.spawned), long(a.counters.deleted));
-    auto same = [&](FieldInfo fi, const auto& x, const auto& y) {
-      ASSERT_EQ(x.size(), y.size()) << what << ": " << fi.name;
-      EXPECT_EQ(0, std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])))
-          << what << ": " << fi.name << " differs";
-    };
-    visit_fields_2d(same, a.f2, b.f2);
-    visit_fields_3d(same, a.f3, b.f3);
+    const std::string what =
+        fixed ? "spawn candidates, fixed support" : "spawn candidates, variable support";
+    EXPECT_GT(expect_same_under_hook(s, "SWSPH_CUDA_SPAWN_IN_FORCES", "0", 60, what).spawned, 0);
   }
+}
+
+// The PBF list's 16-bit offsets (cuda_backend_pbf.cu): with SWSPH_CUDA_LIST_REACH=4 almost every
+// particle has a neighbour beyond the offsets' reach and walks the grid again in every pass; the
+// run must not change by a bit, with the groups' row-major list and the threads' column-major
+// one (SWSPH_CUDA_THREAD_3D=1 on both backends).
+TEST(CudaList, NeighboursBeyondTheOffsetsWalkTheGrid) {
+  REQUIRE_GPU();
+  const Scene s = splash_basin(false);
+  EXPECT_GT(expect_same_under_hook(s, "SWSPH_CUDA_LIST_REACH", "4", 40, "list reach 4, groups").n3,
+            0);
+  setenv("SWSPH_CUDA_THREAD_3D", "1", 1);
+  EXPECT_GT(expect_same_under_hook(s, "SWSPH_CUDA_LIST_REACH", "4", 40, "list reach 4, threads").n3,
+            0);
+  unsetenv("SWSPH_CUDA_THREAD_3D");
 }
 
 // ---- GPU: 200-step aggregates on scenes ----
