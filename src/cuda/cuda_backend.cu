@@ -519,6 +519,7 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   thread_2d_ = force_thread_2d_ >= 0 ? force_thread_2d_ == 1 : cap2_ >= kThread2DFrom;
   thread_3d_ = force_thread_3d_ >= 0 ? force_thread_3d_ == 1 : cap3_ >= kThread3DFrom;
   block3_ = cap3_ >= kThread3DFrom ? cuda::kBlock3Wide : cuda::kBlock3;
+  block2_ = cap2_ >= kThread2DFrom ? cuda::kBlock2Wide : cuda::kBlock;
   const size_t cap = size_t(cap3_);
   {
     CountBytes count(&bytes_3d);
@@ -739,10 +740,9 @@ bool CudaBackend::device_arrays(DeviceArrays* out) const {
 void CudaBackend::sort_keys_2d(cudaStream_t st, unsigned char* temp, size_t temp_bytes) {
   const int nc = c_.grid2d.num_buckets();
   DeviceCounters* kc = grow2_ ? counters_d_.get() : nullptr;
-  k_keys_2d<<<cuda::blocks_for(cap2_), cuda::kBlock, 0, st>>>(
-      c_d_.get(), f2_[cur2_].x, cap2_, kc ? &kc->live.n2 : nullptr, kc ? &kc->n2_step : nullptr,
-      keys2_[0].get(), order2_[0].get(), nc);
-  check_launch("launch of k_keys_2d");
+  SWSPH_LAUNCH2(st, k_keys_2d, cap2_, c_d_.get(), f2_[cur2_].x, cap2_,
+                kc ? &kc->live.n2 : nullptr, kc ? &kc->n2_step : nullptr, keys2_[0].get(),
+                order2_[0].get(), nc);
   size_t bytes = temp_bytes;
   SWSPH_CUDA(cuda::sort_cell_keys(sort2_, temp, bytes, keys2_[0].get(), keys2_[1].get(),
                                   order2_[0].get(), order2_[1].get(), cap2_, bits2_, st));
@@ -757,14 +757,14 @@ void CudaBackend::build_grid_2d() {
   presorted_ = false;
   const int other = cur2_ ^ 1;
   const int nc = c_.grid2d.num_buckets();
-  SWSPH_LAUNCH(k_gather_2d, std::max(cap2_, nc), f2_[cur2_], f2_[other], order2_[1].get(),
+  SWSPH_LAUNCH2(stream_, k_gather_2d, std::max(cap2_, nc), f2_[cur2_], f2_[other], order2_[1].get(),
                keys2_[1].get(), cs2_[other].get(), ce2_[other].get(), nc);
   cur2_ = other;
 }
 
 void CudaBackend::boundary_mass_2d() {
   if (variable_smoothing(c_) && cap2_ > 0)
-    SWSPH_LAUNCH(k_support_guess, cap2_, c_d_.get(), f2_[cur2_]);
+    SWSPH_LAUNCH2(stream_, k_support_guess, cap2_, c_d_.get(), f2_[cur2_]);
   if (nb_ == 0) return;
   SWSPH_LAUNCH_GROUP(k_boundary_mass, nb_, c_d_.get(), grid2d_view(), f2_[cur2_],
                      boundary_view());
@@ -782,7 +782,7 @@ void CudaBackend::density_2d() {
       SWSPH_LAUNCH_GROUP(k_density_support_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                          boundary_grid_view(), boundary_view(), support_bound_d_.get());
     const int nc = c_.grid2d.num_buckets();
-    SWSPH_LAUNCH(k_bucket_reach, nc, grid2d_view(), f2_[cur2_].support, reach2_.get(), nc);
+    SWSPH_LAUNCH2(stream_, k_bucket_reach, nc, grid2d_view(), f2_[cur2_].support, reach2_.get(), nc);
     return;
   }
   if (thread_2d_)
@@ -885,7 +885,7 @@ void CudaBackend::bodies_2d() {
   SWSPH_CUDA(cudaMemsetAsync(body_out_d_.get(), 0, kMaxBodies * sizeof(BodyShare), stream_));
   if (cap2_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
-  SWSPH_LAUNCH(k_body_head, cap2_, c_d_.get(), f);
+  SWSPH_LAUNCH2(stream_, k_body_head, cap2_, c_d_.get(), f);
   SWSPH_LAUNCH_GROUP(k_body_gradient, cap2_, c_d_.get(), grid2d_view(), f);
   k_body_forces<<<dim3(kBodyBlocks, kMaxBodies), kBodyBlock, 0, stream_>>>(c_d_.get(), f,
                                                                           body_out_d_.get());
@@ -901,7 +901,7 @@ void CudaBackend::body_forces(BodyShare* out, int count) const {
 
 void CudaBackend::integrate_2d() {
   if (cap2_ == 0) return;
-  SWSPH_LAUNCH(k_integrate_2d, cap2_, c_d_.get(), f2_[cur2_], counters_d_.get(), body_out_d_.get());
+  SWSPH_LAUNCH2(stream_, k_integrate_2d, cap2_, c_d_.get(), f2_[cur2_], counters_d_.get(), body_out_d_.get());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1078,7 +1078,7 @@ void CudaBackend::sample_on_device(const float* xz, long n, int nx, int nz, Wate
   q.n = cap2_;
   q.n_step = n_live;
   if (cap2_ > 0) {
-    k_keys_2d<<<cuda::blocks_for(cap2_), cuda::kBlock, 0, stream_>>>(
+    k_keys_2d<<<cuda::blocks_for(cap2_, block2_), block2_, 0, stream_>>>(
         c_d_.get(), f2_[cur2_].x, cap2_, n_live, nullptr, q_keys_[0].get(), q_order_[0].get(),
         nc);
     check_launch("launch of k_keys_2d (queries)");
@@ -1088,7 +1088,7 @@ void CudaBackend::sample_on_device(const float* xz, long n, int nx, int nz, Wate
                                     bits2_, stream_));
     Fluid2D from = f2_[cur2_];
     from.n_step = n_live;
-    SWSPH_LAUNCH(k_query_gather, std::max(cap2_, nc), from, q_order_[1].get(), q_keys_[1].get(),
+    SWSPH_LAUNCH2(stream_, k_query_gather, std::max(cap2_, nc), from, q_order_[1].get(), q_keys_[1].get(),
                  q, q_cs_.get(), q_ce_.get(), nc);
   }
   const GridView2D qg{c_.grid2d, q_cs_.get(), q_ce_.get()};

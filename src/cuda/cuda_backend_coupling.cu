@@ -259,7 +259,7 @@ void CudaBackend::spawn_3d() {
   // (found by this step's force pass where it could: forces_2d)
   if (!spawns_found_) {
     if (thread_2d_)
-      SWSPH_LAUNCH(k_spawn_candidates<1>, cap2_, c_d_.get(), grid2d_view(), f, spawn_out());
+      SWSPH_LAUNCH2(stream_, k_spawn_candidates<1>, cap2_, c_d_.get(), grid2d_view(), f, spawn_out());
     else
       SWSPH_LAUNCH_GROUP(k_spawn_candidates<kSumLanes>, cap2_, c_d_.get(), grid2d_view(), f,
                          spawn_out());
@@ -268,19 +268,19 @@ void CudaBackend::spawn_3d() {
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, spawn_flag_.get(),
                                            spawn_slot_.get(), cap2_, stream_));
-  SWSPH_LAUNCH(k_spawn_append, cap2_, c_d_.get(), f, spawn_flag_.get(), spawn_slot_.get(),
+  SWSPH_LAUNCH2(stream_, k_spawn_append, cap2_, c_d_.get(), f, spawn_flag_.get(), spawn_slot_.get(),
                spawn_x_.get(), spawn_v_.get(), f3_[cur3_], counters_d_.get());
 }
 
 void CudaBackend::split_2d() {
   if (cap2_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
-  SWSPH_LAUNCH(k_split_flags, cap2_, c_d_.get(), f, grid2d_view(), boundary_grid_view(),
+  SWSPH_LAUNCH2(stream_, k_split_flags, cap2_, c_d_.get(), f, grid2d_view(), boundary_grid_view(),
                boundary_view(), spawn_flag_.get());
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, spawn_flag_.get(),
                                            spawn_slot_.get(), cap2_, stream_));
-  SWSPH_LAUNCH(k_split_append, cap2_, f, grid2d_view(), boundary_grid_view(), boundary_view(),
+  SWSPH_LAUNCH2(stream_, k_split_append, cap2_, f, grid2d_view(), boundary_grid_view(), boundary_view(),
                spawn_flag_.get(), spawn_slot_.get(), counters_d_.get());
 }
 
@@ -299,7 +299,7 @@ void CudaBackend::delete_and_couple() {
                                            keep_slot3_.get(), cap3_, stream_));
   SWSPH_LAUNCH(k_delete_compact, cap3_, c_d_.get(), src, f3_[cur3_ ^ 1], f, keep3_.get(),
                keep_slot3_.get(), del_nn_.get(), counters_d_.get());
-  SWSPH_LAUNCH(k_absorb, cap2_, c_d_.get(), f, gain2_.get());
+  SWSPH_LAUNCH2(stream_, k_absorb, cap2_, c_d_.get(), f, gain2_.get());
   cur3_ ^= 1;
 }
 
@@ -311,15 +311,12 @@ void CudaBackend::ghosts() {
   if (side) fork_side(ev_side_[kSideGhosts]);
   const cudaStream_t st = work_stream(side);
   const Fluid2D& f = f2_[cur2_];
-  k_ghost_count<<<cuda::blocks_for(cap2_), cuda::kBlock, 0, st>>>(c_d_.get(), f, ghost_count_.get());
-  check_launch("launch of k_ghost_count");
+  SWSPH_LAUNCH2(st, k_ghost_count, cap2_, c_d_.get(), f, ghost_count_.get());
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(side ? cub_temp_side_.get() : cub_temp_.get(), bytes,
                                            ghost_count_.get(), ghost_offset_.get(), cap2_, st));
-  k_ghost_write<<<cuda::blocks_for(cap2_), cuda::kBlock, 0, st>>>(
-      c_d_.get(), f, ghost_count_.get(), ghost_offset_.get(), ghost_x_.get(), capg_,
-      counters_d_.get());
-  check_launch("launch of k_ghost_write");
+  SWSPH_LAUNCH2(st, k_ghost_write, cap2_, c_d_.get(), f, ghost_count_.get(), ghost_offset_.get(),
+                ghost_x_.get(), capg_, counters_d_.get());
 }
 
 }  // namespace swsph

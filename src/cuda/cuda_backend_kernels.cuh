@@ -14,6 +14,7 @@ namespace cuda {
 constexpr int kBlock = 64;
 constexpr int kBlock3 = 32;
 constexpr int kBlock3Wide = 256;  // the same kernels at millions of 3D slots (block3_)
+constexpr int kBlock2Wide = 256;  // the 2D layer's one-thread kernels at millions of slots (block2_)
 inline unsigned blocks_for(long n, int block = kBlock) {
   return unsigned(n > 0 ? (n + block - 1) / block : 1);
 }
@@ -118,5 +119,12 @@ struct ImpactAtomics {
 #define SWSPH_LAUNCH3(kernel, n, ...)                                                        \
   do {                                                                                       \
     kernel<<<cuda::blocks_for(n, block3_), block3_, 0, stream_>>>(__VA_ARGS__);              \
+    check_launch("launch of " #kernel);                                                      \
+  } while (0)
+// SWSPH_LAUNCH2 is for the 2D layer's kernels of one thread a particle that need no shared memory
+// of kBlock threads (every one but the one-thread neighbour passes), on stream st.
+#define SWSPH_LAUNCH2(st, kernel, n, ...)                                                    \
+  do {                                                                                       \
+    kernel<<<cuda::blocks_for(n, block2_), block2_, 0, st>>>(__VA_ARGS__);                   \
     check_launch("launch of " #kernel);                                                      \
   } while (0)
