@@ -127,6 +127,9 @@ TEST(Kernels, WendlandDerivativeInTheSupportRadiusIsTheDifferenceQuotient) {
     const float g3 = WendlandKernel<3>(float(R)).dW_dR(float(r));
     EXPECT_NEAR(g2, d2, 1e-4 * std::fabs(W2(0, R) / R)) << "q = " << q;
     EXPECT_NEAR(g3, d3, 1e-4 * std::fabs(W3(0, R) / R)) << "q = " << q;
+    // the pair of the density pass: W(r) to the bit beside dW/dR
+    const WendlandKernel<2> K2{float(R)};
+    EXPECT_EQ(K2.W_and_dW_dR(float(r)).W, K2.W(float(r))) << "q = " << q;
   }
   EXPECT_EQ(WendlandKernel<2>(0.2f).dW_dR(0.2f), 0.0f);  // outside the support
 }

@@ -130,15 +130,21 @@ struct WendlandKernel {
   }
   // dW/dq = -20 C q (1-q)^3, so grad W = -20 C (1-q)^3 / R^2 * x.
   SWSPH_HD float gradf(float r) const;
-  // dW/dR at fixed r (the variable smoothing length's Newton step and grad-h factor):
+  // W and dW/dR at fixed r (the variable smoothing length's Newton step and grad-h factor):
   // W = C(R) w(q) with C ~ R^-D, so dW/dR = -(D W + C q w'(q)) / R, w'(q) = -20 q (1-q)^3.
-  SWSPH_HD float dW_dR(float r) const {
+  // W is W(r)'s to the bit, and dW/dR reuses its products C (1-q)^3 and W (the density pass
+  // takes both at every pair: a third of its arithmetic a pair fewer than two separate calls).
+  struct ValueAndRadiusDerivative {
+    float W, dW_dR;
+  };
+  SWSPH_HD ValueAndRadiusDerivative W_and_dW_dR(float r) const {
     const float q = r * inv_R;
-    if (q >= 1.0f) return 0.0f;
-    const float a = 1.0f - q, a3 = a * a * a;
-    const float w = norm * a3 * a * (1.0f + 4.0f * q);
-    return -(float(D) * w - 20.0f * norm * q * q * a3) * inv_R;
+    if (q >= 1.0f) return {0.0f, 0.0f};
+    const float a = 1.0f - q, c_a3 = norm * a * a * a;
+    const float w = c_a3 * a * (1.0f + 4.0f * q);
+    return {w, -(float(D) * w - 20.0f * q * q * c_a3) * inv_R};
   }
+  SWSPH_HD float dW_dR(float r) const { return W_and_dW_dR(r).dW_dR; }
 };
 // grad W's factor scale (1 - q)^3, q = r inv_R, for a support R = 1 / inv_R whose scale,
 // grad_norm(R) times any factor, is known (0 beyond R): the gradient of another particle's

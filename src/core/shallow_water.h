@@ -110,7 +110,7 @@ SWSPH_HD float boundary_mass_variable(const SimConst& c, const FluidNb& fluid_nb
 constexpr int kSupportNewtonSteps = 1;
 constexpr float kSupportTolerance = 1e-3f;
 constexpr float kGradhMin = 0.25f;
-struct DensitySupportSums {
+struct alignas(8) DensitySupportSums {  // (aligned: a partial loads and stores as one)
   float rho, drho;
 };
 struct DensitySupport {
@@ -130,16 +130,16 @@ SWSPH_HD DensitySupport density_support_2d(const SimConst& c, const FluidNb& flu
     int k = 0;
     fluid_nb.within(xi, R, AnyPair{}, [&](int j, Vec2, float r2) {
       DensitySupportSums& a = acc.at(k++);
-      const float r = sqrtf(r2);
-      a.rho += f.m[j] * K.W(r);
-      a.drho += f.m[j] * K.dW_dR(r);
+      const auto w = K.W_and_dW_dR(sqrtf(r2));
+      a.rho += f.m[j] * w.W;
+      a.drho += f.m[j] * w.dW_dR;
     });
     k = 0;
     bnd_nb.within(xi, R, AnyPair{}, [&](int j, Vec2, float r2) {
       DensitySupportSums& a = acc.at(k++);
-      const float r = sqrtf(r2);
-      a.rho += b.m[j] * K.W(r);
-      a.drho += b.m[j] * K.dW_dR(r);
+      const auto w = K.W_and_dW_dR(sqrtf(r2));
+      a.rho += b.m[j] * w.W;
+      a.drho += b.m[j] * w.dW_dR;
     });
     s = acc.total();
     if (step == kSupportNewtonSteps) break;

@@ -6,7 +6,9 @@
 
 namespace swsph {
 
-struct Vec2 {
+// Aligned to its size, so the GPU loads and stores one in a single 8-byte access (two 4-byte
+// ones otherwise: at every neighbour candidate of the 2D walks).
+struct alignas(8) Vec2 {
   float x, z;  // 2D particles live in the xz plane
 };
 
