@@ -54,7 +54,7 @@ enum FieldRole : int { kState = 0, kScratch = 1 };
   X(Vec3, p, kState, "predicted position, corrected by the constraint iterations (= x between steps)") \
   X(Vec3, dp, kScratch, "position correction of an iteration; the velocity change in finalize") \
   X(float, lambda, kScratch, "constraint multiplier")                                   \
-  X(float, rho, kScratch, "density of the last iteration (the CPU keeps |omega| there in finalize)") \
+  X(float, rho, kScratch, "density of the last iteration; in finalize |omega| (both backends)") \
   X(Vec3, omega, kScratch, "vorticity (for confinement)")                               \
   X(int, id, kState, "persistent particle id")
 

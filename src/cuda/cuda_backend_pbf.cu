@@ -266,6 +266,7 @@ __global__ void SWSPH_PASS_BOUNDS k_pbf_vort_xsph(const SimConst* __restrict__ c
       pbf_vorticity_xsph(c, f.p, f.v, i, w.template nb<kRecord>(la), nullptr, w.sum());
   if (!w.writer()) return;
   f.omega[i] = r.omega;
+  f.rho[i] = length(r.omega);  // |omega| for k_pbf_apply, as on the CPU (fields.h: rho)
   f.dp[i] = c.params.xsph_c * r.xsph;  // dv, as on the CPU
 }
 
@@ -279,8 +280,8 @@ __global__ void SWSPH_PASS_BOUNDS k_pbf_apply(const SimConst* __restrict__ cp, F
   const SimConst& c = *cp;
   Vec3 d = f.dp[i];
   if (c.params.vorticity_eps > 0.0f)  // uniform: the whole group walks or none
-    d += c.params.dt * pbf_vorticity_accel(c, f.p, f.omega, i, w.template nb<false>(la), nullptr, nullptr,
-                                           w.sum());
+    d += c.params.dt * pbf_vorticity_accel(c, f.p, f.omega, i, w.template nb<false>(la), f.rho,
+                                           nullptr, w.sum());
   if (!w.writer()) return;
   f.v[i] += d;
   f.x[i] = f.p[i];

@@ -266,6 +266,7 @@ void stage_parity(const Scene& scene, int warm_steps, int steps, const std::stri
       sync(); cpu.pbf_finalize(); gpu.pbf_finalize();
       snap(); compare_3d(t, "finalize_3d", sc, sg);
       field("finalize_3d", true, "omega");
+      field("finalize_3d", true, "rho");  // |omega| there on both backends
     }
     if (plan.coupling) {
       const long before = cpu.counters().deleted;
