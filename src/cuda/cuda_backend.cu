@@ -757,8 +757,8 @@ void CudaBackend::build_grid_2d() {
   presorted_ = false;
   const int other = cur2_ ^ 1;
   const int nc = c_.grid2d.num_buckets();
-  SWSPH_LAUNCH2(stream_, k_gather_2d, std::max(cap2_, nc), f2_[cur2_], f2_[other], order2_[1].get(),
-               keys2_[1].get(), cs2_[other].get(), ce2_[other].get(), nc);
+  SWSPH_LAUNCH2(stream_, k_gather_2d, std::max(cap2_, nc), f2_[cur2_], f2_[other],
+                order2_[1].get(), keys2_[1].get(), cs2_[other].get(), ce2_[other].get(), nc);
   cur2_ = other;
 }
 
@@ -782,7 +782,8 @@ void CudaBackend::density_2d() {
       SWSPH_LAUNCH_GROUP(k_density_support_2d, cap2_, c_d_.get(), grid2d_view(), f2_[cur2_],
                          boundary_grid_view(), boundary_view(), support_bound_d_.get());
     const int nc = c_.grid2d.num_buckets();
-    SWSPH_LAUNCH2(stream_, k_bucket_reach, nc, grid2d_view(), f2_[cur2_].support, reach2_.get(), nc);
+    SWSPH_LAUNCH2(stream_, k_bucket_reach, nc, grid2d_view(), f2_[cur2_].support, reach2_.get(),
+                  nc);
     return;
   }
   if (thread_2d_)
@@ -901,7 +902,8 @@ void CudaBackend::body_forces(BodyShare* out, int count) const {
 
 void CudaBackend::integrate_2d() {
   if (cap2_ == 0) return;
-  SWSPH_LAUNCH2(stream_, k_integrate_2d, cap2_, c_d_.get(), f2_[cur2_], counters_d_.get(), body_out_d_.get());
+  SWSPH_LAUNCH2(stream_, k_integrate_2d, cap2_, c_d_.get(), f2_[cur2_], counters_d_.get(),
+                body_out_d_.get());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1088,8 +1090,8 @@ void CudaBackend::sample_on_device(const float* xz, long n, int nx, int nz, Wate
                                     bits2_, stream_));
     Fluid2D from = f2_[cur2_];
     from.n_step = n_live;
-    SWSPH_LAUNCH2(stream_, k_query_gather, std::max(cap2_, nc), from, q_order_[1].get(), q_keys_[1].get(),
-                 q, q_cs_.get(), q_ce_.get(), nc);
+    SWSPH_LAUNCH2(stream_, k_query_gather, std::max(cap2_, nc), from, q_order_[1].get(),
+                  q_keys_[1].get(), q, q_cs_.get(), q_ce_.get(), nc);
   }
   const GridView2D qg{c_.grid2d, q_cs_.get(), q_ce_.get()};
   SWSPH_LAUNCH(k_sample_water, n, c_d_.get(), qg, q, boundary_grid_view(), boundary_view(), xz, n,

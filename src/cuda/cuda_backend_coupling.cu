@@ -259,7 +259,8 @@ void CudaBackend::spawn_3d() {
   // (found by this step's force pass where it could: forces_2d)
   if (!spawns_found_) {
     if (thread_2d_)
-      SWSPH_LAUNCH2(stream_, k_spawn_candidates<1>, cap2_, c_d_.get(), grid2d_view(), f, spawn_out());
+      SWSPH_LAUNCH2(stream_, k_spawn_candidates<1>, cap2_, c_d_.get(), grid2d_view(), f,
+                    spawn_out());
     else
       SWSPH_LAUNCH_GROUP(k_spawn_candidates<kSumLanes>, cap2_, c_d_.get(), grid2d_view(), f,
                          spawn_out());
@@ -268,20 +269,20 @@ void CudaBackend::spawn_3d() {
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, spawn_flag_.get(),
                                            spawn_slot_.get(), cap2_, stream_));
-  SWSPH_LAUNCH2(stream_, k_spawn_append, cap2_, c_d_.get(), f, spawn_flag_.get(), spawn_slot_.get(),
-               spawn_x_.get(), spawn_v_.get(), f3_[cur3_], counters_d_.get());
+  SWSPH_LAUNCH2(stream_, k_spawn_append, cap2_, c_d_.get(), f, spawn_flag_.get(),
+                spawn_slot_.get(), spawn_x_.get(), spawn_v_.get(), f3_[cur3_], counters_d_.get());
 }
 
 void CudaBackend::split_2d() {
   if (cap2_ == 0) return;
   const Fluid2D& f = f2_[cur2_];
-  SWSPH_LAUNCH2(stream_, k_split_flags, cap2_, c_d_.get(), f, grid2d_view(), boundary_grid_view(),
-               boundary_view(), spawn_flag_.get());
+  SWSPH_LAUNCH2(stream_, k_split_flags, cap2_, c_d_.get(), f, grid2d_view(),
+                boundary_grid_view(), boundary_view(), spawn_flag_.get());
   size_t bytes = cub_temp_bytes_;
   SWSPH_CUDA(cub::DeviceScan::ExclusiveSum(cub_temp_.get(), bytes, spawn_flag_.get(),
                                            spawn_slot_.get(), cap2_, stream_));
-  SWSPH_LAUNCH2(stream_, k_split_append, cap2_, f, grid2d_view(), boundary_grid_view(), boundary_view(),
-               spawn_flag_.get(), spawn_slot_.get(), counters_d_.get());
+  SWSPH_LAUNCH2(stream_, k_split_append, cap2_, f, grid2d_view(), boundary_grid_view(),
+                boundary_view(), spawn_flag_.get(), spawn_slot_.get(), counters_d_.get());
 }
 
 void CudaBackend::delete_and_couple() {
