@@ -26,6 +26,7 @@ using NeighborOffset = short;
 constexpr int kNeighborOffsetReach = 32767;
 
 namespace cuda {
+struct PbfListArgs;  // the PBF passes' grid and neighbour list (cuda_backend_pbf.cu)
 // Where a step's spawns are found (cuda_spawn.cuh): each 2D slot's flag (1: it spawns) and, for
 // those, the new 3D particle's position and velocity.
 struct SpawnCandidates {
@@ -267,6 +268,7 @@ class CudaBackend final : public Backend {
   DeviceArray<int> nbr_cnt_;
   DeviceArray<NeighborOffset> nbr_idx_;  // j - i (cuda_backend_pbf.cu, PbfListArgs)
   int list_reach_ = kNeighborOffsetReach;  // SWSPH_CUDA_LIST_REACH=r keeps less (tests)
+  cuda::PbfListArgs pbf_list_args() const;  // the step's grid over p0 and its list
   DeviceArray<Vec3> bgrad3_;  // solids' part of grad C_i, density pass -> correction pass
   bool list_ready_ = false;  // the list holds this step's neighbours
   // The iterations since the last prediction; the step's last one (pbf_iterations) also takes

@@ -50,11 +50,14 @@ __device__ __forceinline__ int walk_cells_3d(const GridView3D& grid, const Vec3*
       own);
 }
 
-// What the neighbour visitors of a pass need (the step's grid over p0 and its list). The list
-// keeps each neighbour j of particle i as the offset j - i in 16 bits (NeighborOffset: half the
-// bytes of an index, and the list passes at scale are bound by its loads); a particle with a
-// neighbour farther than that in the sorted order gets the count of a full list (list_count) and
-// walks the grid again in every pass, as one with more than K neighbours does.
+}  // namespace
+
+namespace cuda {
+// What the neighbour visitors of a pass need (the step's grid over p0 and its list;
+// CudaBackend::pbf_list_args). The list keeps each neighbour j of particle i as the offset j - i
+// in 16 bits (NeighborOffset: half the bytes of an index); a particle with a neighbour farther
+// than that in the sorted order gets the count of a full list (list_count) and walks the grid
+// again in every pass, as one with more than K neighbours does.
 struct PbfListArgs {
   GridView3D grid;
   const Vec3* p0;
@@ -65,6 +68,10 @@ struct PbfListArgs {
   int reach;  // the largest |j - i| kept (kNeighborOffsetReach; less under a test hook)
   __device__ bool fits(int i, int j) const { return j - i >= -reach && j - i <= reach; }
 };
+}  // namespace cuda
+
+namespace {
+using cuda::PbfListArgs;
 // The count a recording pass stores: the true one, or past K where an offset did not fit.
 __device__ __forceinline__ int list_count(int n, bool far, int K) {
   return far && n <= K ? K + 1 : n;
@@ -338,10 +345,14 @@ void CudaBackend::build_grid_3d() {
   list_ready_ = false;  // the next neighbour pass records the list of this grid
 }
 
+cuda::PbfListArgs CudaBackend::pbf_list_args() const {
+  return {grid3d_view(), p0_3_.get(), c_.support_3d, nbr_cnt_.get(), nbr_idx_.get(), kListK,
+          list_reach_};
+}
+
 void CudaBackend::pbf_iterate() {
   if (cap3_ == 0) return;
-  const PbfListArgs la{grid3d_view(),  p0_3_.get(), c_.support_3d, nbr_cnt_.get(),
-                       nbr_idx_.get(), kListK,      list_reach_};
+  const PbfListArgs la = pbf_list_args();
   // the first neighbour pass of the step records the list
   if (!list_ready_)
     launch_pass3(thread_3d_, k_pbf_density_lambda<true, PassThread>,
@@ -365,8 +376,7 @@ void CudaBackend::pbf_iterate() {
 
 void CudaBackend::pbf_finalize() {
   if (cap3_ == 0) return;
-  const PbfListArgs la{grid3d_view(),  p0_3_.get(), c_.support_3d, nbr_cnt_.get(),
-                       nbr_idx_.get(), kListK,      list_reach_};
+  const PbfListArgs la = pbf_list_args();
   if (!velocity_done_)
     SWSPH_LAUNCH3(k_pbf_velocity, cap3_, c_d_.get(), f3_[cur3_], counters_d_.get());
   velocity_done_ = false;
