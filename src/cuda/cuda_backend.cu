@@ -518,8 +518,9 @@ void CudaBackend::upload(const InitialState& s, const SimConst& c) {
   cap3_ = c_.params.max_particles_3d;
   thread_2d_ = force_thread_2d_ >= 0 ? force_thread_2d_ == 1 : cap2_ >= kThread2DFrom;
   thread_3d_ = force_thread_3d_ >= 0 ? force_thread_3d_ == 1 : cap3_ >= kThread3DFrom;
-  block3_ = cap3_ >= kThread3DFrom ? cuda::kBlock3Wide : cuda::kBlock3;
-  block2_ = cap2_ >= kThread2DFrom ? cuda::kBlock2Wide : cuda::kBlock;
+  // the wide blocks go with the one-thread passes (so the tests that force those run them too)
+  block3_ = thread_3d_ ? cuda::kBlock3Wide : cuda::kBlock3;
+  block2_ = thread_2d_ ? cuda::kBlock2Wide : cuda::kBlock;
   const size_t cap = size_t(cap3_);
   {
     CountBytes count(&bytes_3d);

@@ -217,13 +217,15 @@ class CudaBackend final : public Backend {
   bool thread_2d_ = false;
   bool thread_3d_ = false;
   // Threads a block of the kernels over the 3D capacity (SWSPH_LAUNCH3): cuda::kBlock3 (one
-  // warp, so a live prefix of 10^4 spreads over the SMs), cuda::kBlock3Wide from kThread3DFrom
-  // on, where one-warp blocks ran at 11 to 13% of the SMs' warps (ncu, scale_4m).
+  // warp, so a live prefix of 10^4 spreads over the SMs), cuda::kBlock3Wide with the one-thread
+  // 3D passes (thread_3d_: from kThread3DFrom on), where one-warp blocks ran at 11 to 13% of the
+  // SMs' warps (ncu, scale_4m).
   int block3_ = 0;
   // Threads a block of the 2D layer's one-thread kernels without shared partials (SWSPH_LAUNCH2):
-  // cuda::kBlock, cuda::kBlock2Wide from kThread2DFrom 2D slots on, where blocks of 64 threads
-  // held those kernels near 50 us each at 5M slots, however little each thread did (ncu,
-  // scale_4m, H200: the blocks' launch, not the bytes, bound them; docs/cuda.md).
+  // cuda::kBlock, cuda::kBlock2Wide with the one-thread 2D passes (thread_2d_: from
+  // kThread2DFrom 2D slots on), where blocks of 64 threads held those kernels near 50 us each at
+  // 5M slots, however little each thread did (ncu, scale_4m, H200: the blocks' launch, not the
+  // bytes, bound them; docs/cuda.md).
   int block2_ = 0;
   bool capturing_ = false;
   int device_ = 0;
