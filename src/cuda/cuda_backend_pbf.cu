@@ -4,10 +4,11 @@
 // walks the sorted grid over a copy p0 of those same positions, which gives exactly the CPU list's
 // candidates in its order (cells in z, y, x order, ascending index within a cell, |p0_i - p0_j| <
 // R); every pbf.h function re-tests the distance on the current p. The first pass of a step that
-// needs neighbours records them while it walks (the visitors' kRecord) into a list of up to kListK
-// per particle, as 16-bit offsets in the sorted order; later passes read the list. A particle with
-// more neighbours than kListK, or one farther than an offset reaches, walks the grid again in every
-// pass: slower, never wrong, nothing overflows. Each neighbour kernel gives a particle either a
+// needs neighbours records them as it walks (the visitors' kRecord; one thread a particle then
+// takes its terms from the list) into a list of up to kListK per particle, as 16-bit offsets in
+// the sorted order; later passes read the list. A particle with more neighbours than kListK, or
+// one farther than an offset reaches, walks the grid again in every pass: slower, never wrong,
+// nothing overflows. Each neighbour kernel gives a particle either a
 // group of G threads (cuda_group.cuh) that split its neighbours and sum with warp shuffles, the
 // list row-major (idx[i * K + k], a group's lanes read neighbouring entries), or one thread that
 // walks them in order and keeps LaneSum's partition in shared memory (cuda_thread.cuh), the list
@@ -112,26 +113,31 @@ struct GroupNeighbors3D {
 };
 
 // One thread per particle: the CPU's walk (pbf_list_walk over p0), recording the neighbours
-// column-major (idx[k * cap + i]) when kRecord, else reading them back.
+// column-major (idx[k * cap + i]) when kRecord, else reading them back. The recording pass walks
+// first and evaluates the terms afterwards from the list it has just written, as a later pass
+// does (a particle whose list does not hold its neighbours walks again): a term inside the walk
+// ran wherever any thread of the warp hit, and a candidate hits about one time in five
+// (docs/cuda.md, "The recording pass's terms from its list").
 template <bool kRecord>
 struct ThreadNeighbors3D {
   PbfListArgs a;
   int cap;  // the column length
   template <class F>
   __device__ void operator()(int i, F&& f) const {
+    int n;
     if (kRecord) {
       bool far = false;
-      const int n = pbf_list_walk(a.grid, a.p0, i, a.R, [&](int j, int k) {
+      n = pbf_list_walk(a.grid, a.p0, i, a.R, [&](int j, int k) {
         if (k < a.K) {
           far |= !a.fits(i, j);
           a.idx[size_t(k) * cap + i] = NeighborOffset(j - i);
         }
-        f(j);
       });
-      a.cnt[i] = list_count(n, far, a.K);
-      return;
+      n = list_count(n, far, a.K);
+      a.cnt[i] = n;
+    } else {
+      n = a.cnt[i];
     }
-    const int n = a.cnt[i];
     if (n > a.K) {
       pbf_list_walk(a.grid, a.p0, i, a.R, [&](int j, int) { f(j); });
       return;
