@@ -5,15 +5,15 @@
 // candidates in its order (cells in z, y, x order, ascending index within a cell, |p0_i - p0_j| <
 // R); every pbf.h function re-tests the distance on the current p. The first pass of a step that
 // needs neighbours records them as it walks (the visitors' kRecord; one thread a particle then
-// takes its terms from the list) into a list of up to kListK per particle, as 16-bit offsets in
-// the sorted order; later passes read the list. A particle with more neighbours than kListK, or
-// one farther than an offset reaches, walks the grid again in every pass: slower, never wrong,
-// nothing overflows. Each neighbour kernel gives a particle either a
-// group of G threads (cuda_group.cuh) that split its neighbours and sum with warp shuffles, the
-// list row-major (idx[i * K + k], a group's lanes read neighbouring entries), or one thread that
-// walks them in order and keeps LaneSum's partition in shared memory (cuda_thread.cuh), the list
-// column-major (idx[k * cap + i], neighbouring threads read neighbouring entries). Both give the
-// CPU's sums to the bit; the backend picks one for all the 3D passes of a scene (thread_3d_).
+// takes its terms from the list) into a list of up to kListK per particle, as 16-bit offsets in the
+// sorted order; later passes read the list. A particle with more neighbours than kListK, or one
+// farther than an offset reaches, walks the grid again in every pass: slower, never wrong, nothing
+// overflows. Each neighbour kernel gives a particle either a group of G threads (cuda_group.cuh)
+// that split its neighbours and sum with warp shuffles, the list row-major (idx[i * K + k], a
+// group's lanes read neighbouring entries), or one thread that walks them in order and keeps
+// LaneSum's partition in shared memory (cuda_thread.cuh), the list column-major (idx[k * cap + i],
+// neighbouring threads read neighbouring entries). Both give the CPU's sums to the bit; the backend
+// picks one for all the 3D passes of a scene (thread_3d_).
 //
 // Kernels run over the capacity and read the live count from device memory.
 
