@@ -122,18 +122,13 @@ struct WendlandKernel {
       : inv_R(1.0f / R),
         norm(WendlandC2<D>::norm(R)),
         grad_norm(-20.0f * WendlandC2<D>::norm(R) * (1.0f / (R * R))) {}
-  SWSPH_HD float W(float r) const {
-    const float q = r * inv_R;
-    if (q >= 1.0f) return 0.0f;
-    const float a = 1.0f - q;
-    return norm * a * a * a * a * (1.0f + 4.0f * q);
-  }
+  SWSPH_HD float W(float r) const { return W_and_dW_dR(r).W; }  // (dW/dR is dead code here)
   // dW/dq = -20 C q (1-q)^3, so grad W = -20 C (1-q)^3 / R^2 * x.
   SWSPH_HD float gradf(float r) const;
-  // W and dW/dR at fixed r (the variable smoothing length's Newton step and grad-h factor):
-  // W = C(R) w(q) with C ~ R^-D, so dW/dR = -(D W + C q w'(q)) / R, w'(q) = -20 q (1-q)^3.
-  // W is W(r)'s to the bit, and dW/dR reuses its products C (1-q)^3 and W (the density pass
-  // takes both at every pair: a third of its arithmetic a pair fewer than two separate calls).
+  // W = C (1-q)^4 (1 + 4q), and dW/dR at fixed r (the variable smoothing length's Newton step
+  // and grad-h factor): W = C(R) w(q) with C ~ R^-D, so dW/dR = -(D W + C q w'(q)) / R,
+  // w'(q) = -20 q (1-q)^3, from W's products C (1-q)^3 and W (the density pass takes both at
+  // every pair: a third of its arithmetic a pair fewer than two separate evaluations).
   struct ValueAndRadiusDerivative {
     float W, dW_dR;
   };

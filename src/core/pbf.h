@@ -520,20 +520,29 @@ SWSPH_HD PbfVortXsph pbf_vorticity_xsph(const SimConst& c, const Vec3* p, const 
   return {V * s.omega, V * s.xsph};
 }
 
+// What the vorticity pass keeps of particle i: omega, |omega| (in rho: the densities are not read
+// after the iterations; the confinement pass's omega_len) and the XSPH velocity change in dp.
+SWSPH_HD void store_vorticity_xsph(const SimConst& c, const Fluid3D& f, int i,
+                                   const PbfVortXsph& r) {
+  f.omega[i] = r.omega;
+  f.rho[i] = length(r.omega);
+  f.dp[i] = c.params.xsph_c * r.xsph;
+}
+
 // Vorticity confinement (M&M eq. 16): eta = grad |omega| ~ sum_j (|omega_j| - |omega_i|) grad W_ij
 // (only its direction is used), N = eta / |eta|, acceleration a = eps (N x omega_i) (eps in
-// m/s; docs/pbf.md). Optional: `omega_len` = |omega| per particle, `gfac` the factors
-// pbf_vorticity_xsph wrote (positions unchanged since).
+// m/s; docs/pbf.md). `omega_len` = |omega| per particle (store_vorticity_xsph); optional `gfac`,
+// the factors pbf_vorticity_xsph wrote (positions unchanged since).
 template <class Nb, class Sum>
 SWSPH_HD Vec3 pbf_vorticity_accel(const SimConst& c, const Vec3* p, const Vec3* omega, int i,
                                   const Nb& nb, const float* omega_len,
                                   const float* gfac, const Sum& sum) {
   const PbfKernel K(c);
   const Vec3 wi = omega[i];
-  const float li = omega_len ? omega_len[i] : length(wi);
+  const float li = omega_len[i];
   auto acc = sum.start(Vec3{0.0f, 0.0f, 0.0f});
   pbf_pairs(K, p, i, nb, gfac, [&](int k, int j, Vec3 d, float, float g) {
-    const float lj = omega_len ? omega_len[j] : length(omega[j]);
+    const float lj = omega_len[j];
     acc.at(k) += ((lj - li) * g) * d;
   });
   const Vec3 eta = acc.total();

@@ -157,21 +157,18 @@ void CpuBackend::pbf_finalize() {
   Vec3* dv = f.dp;
   Vec3* omega = f.omega;
   const bool vort = c_.params.vorticity_eps > 0.0f;
-  const float xc = c_.params.xsph_c, dt = c_.params.dt;
+  const float dt = c_.params.dt;
   float* gfac = nb_gfac3_.data();
-  float* wlen = f.rho;  // |omega|; the densities are not needed after the iterations
+  const float* wlen = f.rho;  // |omega| (store_vorticity_xsph)
   const int* start = nb_start3_.data();
 #pragma omp parallel if (n >= kParallelMinNeighbors)
   {
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) v[i] = pbf_velocity(c_, x[i], p[i], v[i]);
 #pragma omp for schedule(static)
-    for (int i = 0; i < n; ++i) {
-      const PbfVortXsph r = pbf_vorticity_xsph(c_, p, v, i, nb, gfac + start[i], BackendSum{});
-      omega[i] = r.omega;
-      wlen[i] = length(r.omega);
-      dv[i] = xc * r.xsph;
-    }
+    for (int i = 0; i < n; ++i)
+      store_vorticity_xsph(c_, f, i,
+                           pbf_vorticity_xsph(c_, p, v, i, nb, gfac + start[i], BackendSum{}));
 #pragma omp for schedule(static)
     for (int i = 0; i < n; ++i) {
       Vec3 d = dv[i];

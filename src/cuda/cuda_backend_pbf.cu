@@ -278,9 +278,7 @@ __global__ void SWSPH_PASS_BOUNDS k_pbf_vort_xsph(const SimConst* __restrict__ c
   const PbfVortXsph r =
       pbf_vorticity_xsph(c, f.p, f.v, i, w.template nb<kRecord>(la), nullptr, w.sum());
   if (!w.writer()) return;
-  f.omega[i] = r.omega;
-  f.rho[i] = length(r.omega);  // |omega| for k_pbf_apply, as on the CPU (fields.h: rho)
-  f.dp[i] = c.params.xsph_c * r.xsph;  // dv, as on the CPU
+  store_vorticity_xsph(c, f, i, r);
 }
 
 template <class Pass>
