@@ -122,7 +122,8 @@ struct WendlandKernel {
       : inv_R(1.0f / R),
         norm(WendlandC2<D>::norm(R)),
         grad_norm(-20.0f * WendlandC2<D>::norm(R) * (1.0f / (R * R))) {}
-  SWSPH_HD float W(float r) const { return W_and_dW_dR(r).W; }  // (dW/dR is dead code here)
+  // (the compiler drops the unused dW/dR: the 2D kernels' sm_90 PTX is the same instructions)
+  SWSPH_HD float W(float r) const { return W_and_dW_dR(r).W; }
   // dW/dq = -20 C q (1-q)^3, so grad W = -20 C (1-q)^3 / R^2 * x.
   SWSPH_HD float gradf(float r) const;
   // W = C (1-q)^4 (1 + 4q), and dW/dR at fixed r (the variable smoothing length's Newton step
